@@ -1,0 +1,10 @@
+//! spikelane-models: the paper's SNN, the ESN and LSTM baselines, their shared trainer,
+//! metrics and model files (DESIGN §3).
+//!
+//! Every model implements [`Classifier`]: a flat parameter vector, a fused forward + backward
+//! pass over a batch, and a forward pass that returns class probabilities. The trainer (Adam,
+//! early stopping, balancing) only ever sees that trait, so all three models train the same way.
+
+pub mod classifier;
+
+pub use classifier::{Batch, Classifier};

@@ -1,0 +1,33 @@
+//! One module per subcommand: its flags (`Args`) and its implementation (`run`).
+
+pub mod eval;
+pub mod export;
+pub mod extract;
+pub mod import;
+pub mod profile;
+pub mod run;
+pub mod stream;
+pub mod synth;
+pub mod train;
+
+use crate::cli::{Cli, Command};
+
+/// Runs the subcommand chosen on the command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Run(a) => run::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Extract(a) => extract::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Profile(a) => profile::run(a),
+        Command::Stream(a) => stream::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Import(a) => import::run(a),
+    }
+}
+
+/// The error of a subcommand whose issue has not landed yet.
+pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
+    anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
+}
