@@ -6,4 +6,5 @@
 pub mod cli;
 pub mod commands;
 pub mod logging;
+pub mod plot;
 pub mod progress;
