@@ -1,4 +1,28 @@
-//! spikelane-engine: event queue, LIF populations, projections, event-driven and dense
-//! (clock-driven) executors, NeuroBench-compatible operation counting and energy estimates.
-//!
-//! Not built yet: see issue "Event-driven LIF engine with operation counting and energy model".
+//! spikelane-engine: event-driven and dense LIF executors with operation counting and energy.
+#![forbid(unsafe_code)]
+
+mod compiled;
+pub mod counts;
+pub mod dense;
+pub mod error;
+pub mod event;
+pub mod lif;
+pub mod network;
+pub mod precision;
+pub mod record;
+pub mod scheduler;
+pub mod stimulus;
+
+pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
+pub use dense::DenseExecutor;
+pub use error::{BuildError, PresetError, RunError, StimulusError};
+pub use event::EventExecutor;
+pub use lif::{LifParams, ResetMode, ResetTiming};
+pub use network::{
+    InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
+    ProjectionSpec, ReadoutKind, ReadoutSpec, Source,
+};
+pub use precision::{Fixed, Float, Precision};
+pub use record::{RunRecord, Spike, argmax, softmax};
+pub use scheduler::SchedulerKind;
+pub use stimulus::{EventKind, FrameEvents, InputEvent, Stimulus};

@@ -1,0 +1,287 @@
+//! A [`Network`] converted to one precision, laid out for execution: column-major weights
+//! (`W[:, j]` contiguous), per-column non-zero counts for op counting, summed biases.
+
+use crate::counts::{OpCounts, PopulationCounts, ProjectionCounts};
+use crate::error::{BuildError, RunError};
+use crate::network::{InputKind, Network, ReadoutKind, Source};
+use crate::precision::{Decay, Precision, QuantLif};
+use crate::stimulus::{EventKind, Stimulus};
+
+pub(crate) struct CompiledProjection<P: Precision> {
+    pub source: Source,
+    pub target: usize,
+    pub n_in: usize,
+    pub n_out: usize,
+    pub real_valued: bool,
+    /// Column-major: `w_col[j * n_out + i] = W[i][j]`.
+    pub w_col: Vec<P::Value>,
+    /// Non-zero weights per column.
+    pub nnz_col: Vec<u64>,
+}
+
+pub(crate) struct CompiledPopulation<P: Precision> {
+    pub size: usize,
+    pub lif: QuantLif<P::Value>,
+    pub decay: Decay,
+    /// `Σ_p b_p`, summed in projection order, as an accumulator.
+    pub bias: Vec<P::Acc>,
+    /// Incoming projections, in projection order.
+    pub incoming: Vec<usize>,
+}
+
+pub(crate) struct CompiledReadout {
+    pub source: usize,
+    pub kind: ReadoutKind,
+    pub outputs: usize,
+    pub n_in: usize,
+    pub w_col: Vec<f32>,
+    pub bias: Vec<f32>,
+    pub nnz_col: Vec<u64>,
+}
+
+pub(crate) struct Compiled<P: Precision> {
+    pub precision: P,
+    pub network: Network,
+    /// Offset of each input group in a dense frame.
+    pub input_offsets: Vec<usize>,
+    pub projections: Vec<CompiledProjection<P>>,
+    pub populations: Vec<CompiledPopulation<P>>,
+    pub readout: CompiledReadout,
+    /// Real-valued projections fed by each input group.
+    pub real_fanout: Vec<Vec<usize>>,
+}
+
+fn column_major<T: Copy>(
+    weights: &[f32],
+    n_out: usize,
+    n_in: usize,
+    f: impl Fn(f32) -> T,
+) -> Vec<T> {
+    (0..n_in)
+        .flat_map(|j| (0..n_out).map(move |i| (j, i)))
+        .map(|(j, i)| f(weights[i * n_in + j]))
+        .collect()
+}
+
+fn nnz_columns<T: Copy>(w_col: &[T], n_out: usize, is_zero: impl Fn(T) -> bool) -> Vec<u64> {
+    w_col
+        .chunks(n_out.max(1))
+        .map(|c| c.iter().filter(|&&w| !is_zero(w)).count() as u64)
+        .collect()
+}
+
+impl<P: Precision> Compiled<P> {
+    pub fn new(network: &Network, precision: P) -> Result<Self, BuildError> {
+        let mut offset = 0;
+        let input_offsets = network
+            .inputs()
+            .iter()
+            .map(|g| {
+                offset += g.size;
+                offset - g.size
+            })
+            .collect();
+        let mut projections = Vec::new();
+        let mut real_fanout = vec![Vec::new(); network.inputs().len()];
+        for (k, spec) in network.projections().iter().enumerate() {
+            let n_in = network.source_size(spec.source);
+            let n_out = spec.bias.len();
+            let real_valued = match spec.source {
+                Source::Input(id) => network.inputs()[id.0].kind == InputKind::Real,
+                Source::Population(_) => false,
+            };
+            if let (Source::Input(id), true) = (spec.source, real_valued) {
+                real_fanout[id.0].push(k);
+            }
+            let w_col = column_major(&spec.weights, n_out, n_in, |w| precision.value(w));
+            let nnz_col = nnz_columns(&w_col, n_out, P::is_zero);
+            projections.push(CompiledProjection {
+                source: spec.source,
+                target: spec.target.0,
+                n_in,
+                n_out,
+                real_valued,
+                w_col,
+                nnz_col,
+            });
+        }
+        let mut populations = Vec::new();
+        for (p, spec) in network.populations().iter().enumerate() {
+            let lif = precision.lif(&spec.lif);
+            if P::EXACT && lif.theta <= P::Value::default() {
+                return Err(BuildError::FixedPoint(format!(
+                    "population '{}': threshold {} rounds to 0 with these fractional bits",
+                    spec.name, spec.lif.threshold
+                )));
+            }
+            let incoming: Vec<usize> = (0..projections.len())
+                .filter(|&k| projections[k].target == p)
+                .collect();
+            let mut bias = vec![P::Acc::default(); spec.size];
+            for &k in &incoming {
+                for (acc, &b) in bias.iter_mut().zip(&network.projections()[k].bias) {
+                    *acc = precision.add(*acc, precision.bias(precision.value(b)));
+                }
+            }
+            populations.push(CompiledPopulation {
+                size: spec.size,
+                lif,
+                decay: Decay::new(spec.lif.beta, 64),
+                bias,
+                incoming,
+            });
+        }
+        let spec = network.readout();
+        let n_in = network.populations()[spec.source.0].size;
+        let w_col = column_major(&spec.weights, spec.outputs, n_in, |w| w);
+        let nnz_col = nnz_columns(&w_col, spec.outputs, |w| w == 0.0);
+        let readout = CompiledReadout {
+            source: spec.source.0,
+            kind: spec.kind,
+            outputs: spec.outputs,
+            n_in,
+            w_col,
+            bias: spec.bias.clone(),
+            nnz_col,
+        };
+        let compiled = Self {
+            precision,
+            network: network.clone(),
+            input_offsets,
+            projections,
+            populations,
+            readout,
+            real_fanout,
+        };
+        if P::EXACT {
+            compiled.check_accumulator_bound()?;
+        }
+        Ok(compiled)
+    }
+
+    /// Fixed point: `Σ_p (fan_in_p · max|w| · 2^31 + max|b| · 2^F)` must stay below `2^62`, so
+    /// the exact `i64` accumulators (and their rounding offset) can never overflow.
+    fn check_accumulator_bound(&self) -> Result<(), BuildError> {
+        for (p, pop) in self.populations.iter().enumerate() {
+            let bound: f64 = pop
+                .incoming
+                .iter()
+                .map(|&k| {
+                    let proj = &self.projections[k];
+                    let bias: Vec<P::Value> = self.network.projections()[k]
+                        .bias
+                        .iter()
+                        .map(|&b| self.precision.value(b))
+                        .collect();
+                    self.precision
+                        .accumulator_bound(proj.n_in, &proj.w_col, &bias)
+                })
+                .sum();
+            if bound >= 2f64.powi(62) {
+                return Err(BuildError::FixedPoint(format!(
+                    "population '{}': the current accumulator could overflow i64 (bound {bound:.3e} >= 2^62); use fewer fractional bits or smaller weights",
+                    self.network.populations()[p].name
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn grow_decay(&mut self, steps: u32) {
+        for (pop, spec) in self.populations.iter_mut().zip(self.network.populations()) {
+            pop.decay.extend(spec.lif.beta, steps as usize + 1);
+        }
+    }
+
+    /// Checks every event of `stimulus` against the network.
+    pub fn validate(&self, stimulus: &Stimulus) -> Result<(), RunError> {
+        if stimulus.steps() == 0 {
+            return Err(RunError::NoSteps);
+        }
+        let groups = self.network.inputs();
+        for (n, event) in stimulus.events().iter().enumerate() {
+            let group = groups.get(event.group.0).ok_or(RunError::UnknownGroup {
+                event: n,
+                group: event.group.0,
+                groups: groups.len(),
+            })?;
+            if event.index >= group.size {
+                return Err(RunError::IndexOutOfRange {
+                    event: n,
+                    group: group.name.clone(),
+                    index: event.index,
+                    size: group.size,
+                });
+            }
+            let kind_ok = matches!(
+                (group.kind, event.kind),
+                (InputKind::Real, EventKind::Set(_)) | (InputKind::Spike, EventKind::Spike)
+            );
+            if !kind_ok {
+                let expected = if group.kind == InputKind::Real {
+                    "value (Set)"
+                } else {
+                    "spike"
+                };
+                return Err(RunError::KindMismatch {
+                    event: n,
+                    group: group.name.clone(),
+                    expected,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Zeroed counts shaped like this network, for one run of `steps` steps.
+    pub fn empty_counts(&self, steps: u32) -> OpCounts {
+        let net = &self.network;
+        OpCounts {
+            runs: 1,
+            steps: u64::from(steps),
+            input_events: 0,
+            projections: net
+                .projections()
+                .iter()
+                .zip(&self.projections)
+                .map(|(spec, proj)| ProjectionCounts {
+                    name: spec.name.clone(),
+                    target: Some(proj.target),
+                    real_valued: proj.real_valued,
+                    ..ProjectionCounts::default()
+                })
+                .collect(),
+            populations: net
+                .populations()
+                .iter()
+                .map(|p| PopulationCounts {
+                    name: p.name.clone(),
+                    neuron_steps: p.size as u64 * u64::from(steps),
+                    ..PopulationCounts::default()
+                })
+                .collect(),
+            readout: ProjectionCounts {
+                name: net.readout().name.clone(),
+                target: None,
+                real_valued: true,
+                ..ProjectionCounts::default()
+            },
+        }
+    }
+
+    /// `z = b + Σ_j W[:, j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
+    pub fn readout_logits(&self, r: &[f32], logits: &mut [f32], counts: &mut ProjectionCounts) {
+        let ro = &self.readout;
+        logits.copy_from_slice(&ro.bias);
+        for (j, &x) in r.iter().enumerate() {
+            let column = &ro.w_col[j * ro.outputs..(j + 1) * ro.outputs];
+            for (z, &w) in logits.iter_mut().zip(column) {
+                *z += w * x;
+            }
+            if x != 0.0 {
+                counts.effective_macs += ro.nnz_col[j];
+            }
+        }
+        counts.dense_synops += (ro.outputs * ro.n_in) as u64;
+    }
+}

@@ -1,0 +1,455 @@
+//! Arithmetic of the executors: [`Float`] (f32) and [`Fixed`] (integer fixed point).
+//!
+//! Both executors are generic over a [`Precision`]; they share its step function, so the only
+//! difference between them is *which* arithmetic they perform, never *how* a step is computed.
+//!
+//! **Fixed point** ([`Fixed`], `F` fractional bits): values (inputs, weights, biases, β, θ,
+//! currents, membranes) are `i32` holding `round(x · 2^F)` (saturated to the `i32` range).
+//! Currents accumulate exactly in `i64` with `2F` fractional bits (`acc = b·2^F + Σ w·x`), so the
+//! order of accumulation cannot matter: the event executor's running sums equal the dense sums
+//! bit for bit. [`Fixed::new`] plus the build-time bound check guarantee the accumulator never
+//! overflows. A current enters the membrane as `sat_i32(round(acc / 2^F))`. Rounding is to
+//! nearest with ties towards +∞ (`(x + 2^(F-1)) >> F`); `β u` is rounded the same way; the
+//! membrane update saturates to the `i32` range.
+
+use crate::lif::{LifParams, ResetMode, ResetTiming};
+use std::fmt::Debug;
+
+/// LIF parameters converted to a precision's value type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuantLif<V> {
+    pub params: LifParams,
+    pub beta: V,
+    pub theta: V,
+}
+
+/// Closed-form decay tables `pow[k] = β^k`, `sum[k] = Σ_{m<k} β^m` (computed in f64, stored f32),
+/// used by [`Float`] to advance a neuron `k` steps under a constant current in O(1):
+/// `u_{t+k} = pow[k] u_t + sum[k] I`.
+#[derive(Clone, Debug, Default)]
+pub struct Decay {
+    pow: Vec<f32>,
+    sum: Vec<f32>,
+}
+
+impl Decay {
+    /// Tables for `k = 0..=steps`.
+    pub fn new(beta: f32, steps: usize) -> Self {
+        let mut decay = Self::default();
+        decay.extend(beta, steps);
+        decay
+    }
+
+    /// Grows the tables to cover `k = 0..=steps` (no-op when already long enough).
+    pub fn extend(&mut self, beta: f32, steps: usize) {
+        if self.pow.len() > steps {
+            return;
+        }
+        let beta = f64::from(beta);
+        self.pow.clear();
+        self.sum.clear();
+        let (mut pow, mut sum) = (1.0f64, 0.0f64);
+        for _ in 0..=steps {
+            self.pow.push(pow as f32);
+            self.sum.push(sum as f32);
+            sum = sum * beta + 1.0;
+            pow *= beta;
+        }
+    }
+
+    fn at(&self, k: u32) -> (f32, f32) {
+        (self.pow[k as usize], self.sum[k as usize])
+    }
+}
+
+/// Number arithmetic of an executor.
+pub trait Precision: Clone + Debug + Send + Sync + 'static {
+    /// Inputs, weights, currents and membranes.
+    type Value: Copy + PartialOrd + Default + Debug + Send + Sync + 'static;
+    /// Current accumulators.
+    type Acc: Copy + Default + Debug + Send + Sync + 'static;
+    /// Whether event and dense executors agree bit for bit in this precision.
+    const EXACT: bool;
+
+    /// `x` in this precision.
+    fn value(&self, x: f32) -> Self::Value;
+    /// `v` as f32.
+    fn to_f32(&self, v: Self::Value) -> f32;
+    /// The spike value 1.
+    fn one(&self) -> Self::Value;
+    /// Whether `v` is exactly zero.
+    fn is_zero(v: Self::Value) -> bool;
+    /// An accumulator holding the bias `b`.
+    fn bias(&self, b: Self::Value) -> Self::Acc;
+    /// `a + b`.
+    fn add(&self, a: Self::Acc, b: Self::Acc) -> Self::Acc;
+    /// `acc + w x`.
+    fn mac(&self, acc: Self::Acc, w: Self::Value, x: Self::Value) -> Self::Acc;
+    /// `acc + w (new - old)`, the event update of a held input that changed.
+    fn mac_delta(
+        &self,
+        acc: Self::Acc,
+        w: Self::Value,
+        new: Self::Value,
+        old: Self::Value,
+    ) -> Self::Acc;
+    /// `acc + w`, the accumulate of one spike.
+    fn accumulate(&self, acc: Self::Acc, w: Self::Value) -> Self::Acc;
+    /// The current that enters the membrane.
+    fn current(&self, acc: Self::Acc) -> Self::Value;
+    /// Largest magnitude a projection can add to an accumulator (for overflow checks).
+    fn accumulator_bound(
+        &self,
+        fan_in: usize,
+        weights: &[Self::Value],
+        bias: &[Self::Value],
+    ) -> f64;
+    /// LIF parameters in this precision.
+    fn lif(&self, params: &LifParams) -> QuantLif<Self::Value>;
+    /// One LIF step `(u_{t-1}, s_{t-1}, I_t) -> (u_t, s_t)` (see [`crate::lif`]).
+    fn step(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        u: Self::Value,
+        spiked: bool,
+        i: Self::Value,
+    ) -> (Self::Value, bool);
+    /// The state `k ≥ 1` steps after `(u0, spiked0)` under the constant current `i`, assuming
+    /// no spike before step `k` (guaranteed by [`next_crossing`](Self::next_crossing)).
+    fn advance(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        decay: &Decay,
+        u0: Self::Value,
+        spiked0: bool,
+        i: Self::Value,
+        k: u32,
+    ) -> (Self::Value, bool);
+    /// Membrane updates that [`advance`](Self::advance) by `k` steps costs.
+    fn advance_cost(k: u32) -> u64;
+    /// The smallest `k` in `1..=max_k` at which [`advance`](Self::advance) spikes, and the number
+    /// of trajectory evaluations spent finding it.
+    fn next_crossing(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        decay: &Decay,
+        u0: Self::Value,
+        spiked0: bool,
+        i: Self::Value,
+        max_k: u32,
+    ) -> (Option<u32>, u64);
+}
+
+/// IEEE f32 arithmetic, in the trainer's operation order. Between events the event executor
+/// advances neurons in closed form (`β^k u + I Σβ^m`), so its membranes differ from the dense
+/// executor's step-by-step values by rounding only (see the crate docs for the tolerance).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Float;
+
+impl Float {
+    /// `pow[k] base + sum[k] i`.
+    fn closed_form(decay: &Decay, base: f32, i: f32, k: u32) -> f32 {
+        let (pow, sum) = decay.at(k);
+        pow * base + sum * i
+    }
+
+    /// The closed form's starting point: after a spike with delayed reset the first step is
+    /// taken explicitly (it subtracts θ or zeroes the membrane), then the closed form runs.
+    fn origin(lif: &QuantLif<f32>, u0: f32, spiked0: bool, i: f32) -> (f32, u32) {
+        if spiked0 && lif.params.delayed_reset() {
+            (lif.params.step(u0, true, i).0, 1)
+        } else {
+            (u0, 0)
+        }
+    }
+
+    fn finish(lif: &QuantLif<f32>, v: f32) -> (f32, bool) {
+        let spiked = v > lif.theta;
+        if spiked && lif.params.timing == ResetTiming::Immediate {
+            match lif.params.reset {
+                ResetMode::Subtract => (v - lif.theta, true),
+                ResetMode::Zero => (0.0, true),
+                ResetMode::None => (v, true),
+            }
+        } else {
+            (v, spiked)
+        }
+    }
+}
+
+impl Precision for Float {
+    type Value = f32;
+    type Acc = f32;
+    const EXACT: bool = false;
+
+    fn value(&self, x: f32) -> f32 {
+        x
+    }
+    fn to_f32(&self, v: f32) -> f32 {
+        v
+    }
+    fn one(&self) -> f32 {
+        1.0
+    }
+    fn is_zero(v: f32) -> bool {
+        v == 0.0
+    }
+    fn bias(&self, b: f32) -> f32 {
+        b
+    }
+    fn add(&self, a: f32, b: f32) -> f32 {
+        a + b
+    }
+    #[inline(always)]
+    fn mac(&self, acc: f32, w: f32, x: f32) -> f32 {
+        acc + w * x
+    }
+    fn mac_delta(&self, acc: f32, w: f32, new: f32, old: f32) -> f32 {
+        acc + w * (new - old)
+    }
+    fn accumulate(&self, acc: f32, w: f32) -> f32 {
+        acc + w
+    }
+    fn current(&self, acc: f32) -> f32 {
+        acc
+    }
+    fn accumulator_bound(&self, _fan_in: usize, _weights: &[f32], _bias: &[f32]) -> f64 {
+        0.0
+    }
+    fn lif(&self, params: &LifParams) -> QuantLif<f32> {
+        QuantLif {
+            params: *params,
+            beta: params.beta,
+            theta: params.threshold,
+        }
+    }
+    #[inline(always)]
+    fn step(&self, lif: &QuantLif<f32>, u: f32, spiked: bool, i: f32) -> (f32, bool) {
+        lif.params.step(u, spiked, i)
+    }
+
+    fn advance(
+        &self,
+        lif: &QuantLif<f32>,
+        decay: &Decay,
+        u0: f32,
+        spiked0: bool,
+        i: f32,
+        k: u32,
+    ) -> (f32, bool) {
+        let (base, offset) = Self::origin(lif, u0, spiked0, i);
+        Self::finish(lif, Self::closed_form(decay, base, i, k - offset))
+    }
+
+    fn advance_cost(_k: u32) -> u64 {
+        1
+    }
+
+    fn next_crossing(
+        &self,
+        lif: &QuantLif<f32>,
+        decay: &Decay,
+        u0: f32,
+        spiked0: bool,
+        i: f32,
+        max_k: u32,
+    ) -> (Option<u32>, u64) {
+        if max_k == 0 {
+            return (None, 0);
+        }
+        let theta = lif.theta;
+        let (base, offset) = Self::origin(lif, u0, spiked0, i);
+        let mut work = u64::from(offset);
+        if offset == 1 && base > theta {
+            return (Some(1), work);
+        }
+        // No crossing is possible when the trajectory stays below θ: with I ≤ 0 every
+        // closed-form value is ≤ max(base, 0); with β < 1 it stays between base and the
+        // asymptote I/(1-β) (the margin covers the closed form's rounding).
+        if base <= theta && i <= 0.0 {
+            return (None, work);
+        }
+        let beta = f64::from(lif.beta);
+        if beta < 1.0 {
+            let (b, asymptote) = (f64::from(base), f64::from(i) / (1.0 - beta));
+            let margin = 1e-5 * (b.abs() + asymptote.abs() + f64::from(theta));
+            if b.max(asymptote) + margin < f64::from(theta) {
+                return (None, work);
+            }
+        }
+        for k in (1 + offset)..=max_k {
+            work += 1;
+            if Self::closed_form(decay, base, i, k - offset) > theta {
+                return (Some(k), work);
+            }
+        }
+        (None, work)
+    }
+}
+
+/// Fixed-point arithmetic with `frac_bits` fractional bits (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fixed {
+    frac_bits: u32,
+}
+
+impl Fixed {
+    /// Largest supported number of fractional bits.
+    pub const MAX_FRAC_BITS: u32 = 30;
+
+    /// Fixed point with `frac_bits` (0 to 30) fractional bits.
+    pub fn new(frac_bits: u32) -> Result<Self, crate::BuildError> {
+        if frac_bits > Self::MAX_FRAC_BITS {
+            return Err(crate::BuildError::FixedPoint(format!(
+                "{frac_bits} fractional bits requested, at most {} are supported",
+                Self::MAX_FRAC_BITS
+            )));
+        }
+        Ok(Self { frac_bits })
+    }
+
+    /// Number of fractional bits.
+    pub fn frac_bits(&self) -> u32 {
+        self.frac_bits
+    }
+
+    /// `round(x / 2^F)`, ties towards +∞.
+    fn round_shift(&self, x: i64) -> i64 {
+        match self.frac_bits {
+            0 => x,
+            f => x.saturating_add(1 << (f - 1)) >> f,
+        }
+    }
+
+    fn saturate(x: i64) -> i32 {
+        x.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+    }
+
+    fn decay(&self, beta: i32, u: i32) -> i64 {
+        self.round_shift(i64::from(beta) * i64::from(u))
+    }
+}
+
+impl Precision for Fixed {
+    type Value = i32;
+    type Acc = i64;
+    const EXACT: bool = true;
+
+    fn value(&self, x: f32) -> i32 {
+        let scaled = (f64::from(x) * f64::from(1u32 << self.frac_bits)).round();
+        scaled.clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+    }
+    fn to_f32(&self, v: i32) -> f32 {
+        (f64::from(v) / f64::from(1u32 << self.frac_bits)) as f32
+    }
+    fn one(&self) -> i32 {
+        1 << self.frac_bits
+    }
+    fn is_zero(v: i32) -> bool {
+        v == 0
+    }
+    fn bias(&self, b: i32) -> i64 {
+        i64::from(b) << self.frac_bits
+    }
+    fn add(&self, a: i64, b: i64) -> i64 {
+        a + b
+    }
+    #[inline(always)]
+    fn mac(&self, acc: i64, w: i32, x: i32) -> i64 {
+        acc + i64::from(w) * i64::from(x)
+    }
+    fn mac_delta(&self, acc: i64, w: i32, new: i32, old: i32) -> i64 {
+        acc + i64::from(w) * (i64::from(new) - i64::from(old))
+    }
+    fn accumulate(&self, acc: i64, w: i32) -> i64 {
+        acc + (i64::from(w) << self.frac_bits)
+    }
+    fn current(&self, acc: i64) -> i32 {
+        Self::saturate(self.round_shift(acc))
+    }
+    /// `fan_in · max|w| · 2^31 + max|b| · 2^F` (inputs saturate to `i32`).
+    fn accumulator_bound(&self, fan_in: usize, weights: &[i32], bias: &[i32]) -> f64 {
+        let max_abs = |v: &[i32]| v.iter().map(|x| f64::from(*x).abs()).fold(0.0, f64::max);
+        fan_in as f64 * max_abs(weights) * 2f64.powi(31)
+            + max_abs(bias) * f64::from(1u32 << self.frac_bits)
+    }
+    fn lif(&self, params: &LifParams) -> QuantLif<i32> {
+        QuantLif {
+            params: *params,
+            beta: self.value(params.beta),
+            theta: self.value(params.threshold),
+        }
+    }
+
+    fn step(&self, lif: &QuantLif<i32>, u: i32, spiked: bool, i: i32) -> (i32, bool) {
+        let theta = lif.theta;
+        match lif.params.timing {
+            ResetTiming::Delayed => {
+                let v = match (lif.params.reset, spiked) {
+                    (ResetMode::Subtract, true) => {
+                        self.decay(lif.beta, u) + i64::from(i) - i64::from(theta)
+                    }
+                    (ResetMode::Zero, true) => i64::from(i),
+                    _ => self.decay(lif.beta, u) + i64::from(i),
+                };
+                let u = Self::saturate(v);
+                (u, u > theta)
+            }
+            ResetTiming::Immediate => {
+                let v = Self::saturate(self.decay(lif.beta, u) + i64::from(i));
+                let spiked = v > theta;
+                let u = match (lif.params.reset, spiked) {
+                    (ResetMode::Subtract, true) => v - theta,
+                    (ResetMode::Zero, true) => 0,
+                    _ => v,
+                };
+                (u, spiked)
+            }
+        }
+    }
+
+    /// Replays the step function `k` times: fixed point has no exact closed form.
+    fn advance(
+        &self,
+        lif: &QuantLif<i32>,
+        _decay: &Decay,
+        u0: i32,
+        spiked0: bool,
+        i: i32,
+        k: u32,
+    ) -> (i32, bool) {
+        let (mut u, mut spiked) = (u0, spiked0);
+        for _ in 0..k {
+            (u, spiked) = self.step(lif, u, spiked, i);
+        }
+        (u, spiked)
+    }
+
+    fn advance_cost(k: u32) -> u64 {
+        u64::from(k)
+    }
+
+    fn next_crossing(
+        &self,
+        lif: &QuantLif<i32>,
+        _decay: &Decay,
+        u0: i32,
+        spiked0: bool,
+        i: i32,
+        max_k: u32,
+    ) -> (Option<u32>, u64) {
+        let (mut u, mut spiked) = (u0, spiked0);
+        for k in 1..=max_k {
+            let prev = u;
+            (u, spiked) = self.step(lif, u, spiked, i);
+            if spiked {
+                return (Some(k), u64::from(k));
+            }
+            // Below θ with I ≤ 0 (β ≤ 1 so round(β u) ≤ max(u, 0)), or at a fixed point: never.
+            if (i <= 0 && u <= lif.theta) || (k > 1 && u == prev) {
+                return (None, u64::from(k));
+            }
+        }
+        (None, u64::from(max_k))
+    }
+}
