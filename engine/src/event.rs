@@ -372,6 +372,15 @@ impl<P: Precision> EventExecutor<P> {
 
     fn finish(&mut self, steps: u32) {
         let c = &self.compiled;
+        for (counts, proj) in self
+            .record
+            .counts
+            .projections
+            .iter_mut()
+            .zip(&c.projections)
+        {
+            counts.dense_synops += (proj.n_in * proj.n_out) as u64 * u64::from(steps);
+        }
         let source = c.readout.source;
         match c.readout.kind {
             ReadoutKind::SpikeRate => {

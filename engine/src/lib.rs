@@ -4,6 +4,7 @@
 mod compiled;
 pub mod counts;
 pub mod dense;
+pub mod energy;
 pub mod error;
 pub mod event;
 pub mod lif;
@@ -15,6 +16,7 @@ pub mod stimulus;
 
 pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
 pub use dense::DenseExecutor;
+pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
 pub use error::{BuildError, PresetError, RunError, StimulusError};
 pub use event::EventExecutor;
 pub use lif::{LifParams, ResetMode, ResetTiming};
