@@ -1,0 +1,254 @@
+//! Operation counts and energies of small networks, worked out by hand.
+
+use spikelane_engine::*;
+
+/// 2 real inputs -> 3 LIF (β = 0.5, θ = 1) -> rate readout 2 x 3, four steps:
+/// x0 = 1 at t = 0, x1 = 0 at t = 0 (no change), x0 = 0 at t = 2.
+/// Currents: n0 = 1.2 x0, n1 = 0, n2 = 0.3 x0 - 0.2 x1.
+/// n0: 1.2 (spike), 0.6 + 1.2 - 1 = 0.8, 0.4, 0.2; n2: 0.3, 0.45, 0.225, 0.1125.
+fn real_input_case() -> (Network, Stimulus) {
+    let mut b = NetworkBuilder::new();
+    let x = b.input("x", 2, InputKind::Real);
+    let h = b.population("h", 3, LifParams::new(0.5, 1.0));
+    b.projection(
+        "fc1",
+        Source::Input(x),
+        h,
+        vec![1.2, 0.0, 0.0, 0.0, 0.3, -0.2],
+        vec![0.0; 3],
+    );
+    b.readout(
+        "fc2",
+        h,
+        ReadoutKind::SpikeRate,
+        vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        vec![0.0, 0.0],
+    );
+    let net = b.build().unwrap();
+    let mut s = Stimulus::new(4);
+    s.set(0, x, 0, 1.0).unwrap();
+    s.set(0, x, 1, 0.0).unwrap();
+    s.set(2, x, 0, 0.0).unwrap();
+    (net, s)
+}
+
+#[test]
+fn real_input_dense_counts() {
+    let (net, stim) = real_input_case();
+    let mut dense = DenseExecutor::new(&net, Float).unwrap();
+    let rec = dense.run(&stim).unwrap();
+    assert_eq!(rec.logits, vec![0.25, 0.0]);
+    let c = &rec.counts;
+    assert_eq!((c.runs, c.steps, c.input_events), (1, 4, 3));
+    let fc1 = &c.projections[0];
+    // 3 x 2 per step; x0 = 1 at t = 0, 1 times 2 non-zero weights in column 0.
+    assert_eq!(
+        (fc1.dense_synops, fc1.effective_macs, fc1.effective_acs),
+        (24, 4, 0)
+    );
+    let h = &c.populations[0];
+    assert_eq!(
+        (h.neuron_steps, h.membrane_updates, h.spikes, h.queue_ops),
+        (12, 12, 1, 0)
+    );
+    // Readout: 2 x 3 once; r = (1/4, 0, 0), one non-zero weight in column 0.
+    assert_eq!((c.readout.dense_synops, c.readout.effective_macs), (6, 1));
+    let m = dense.membranes(0);
+    assert!(
+        (m[0] - 0.2).abs() < 1e-7 && m[1] == 0.0 && (m[2] - 0.1125).abs() < 1e-7,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn real_input_event_counts() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let rec = event.run(&stim).unwrap().clone();
+    assert_eq!(rec.logits, vec![0.25, 0.0]);
+    assert_eq!(rec.spikes[0], vec![Spike { step: 0, neuron: 0 }]);
+    let c = &rec.counts;
+    let fc1 = &c.projections[0];
+    // Two changes of x0 (x1's event does not change it), 2 non-zero weights each.
+    assert_eq!(
+        (
+            fc1.dense_synops,
+            fc1.effective_macs,
+            fc1.effective_acs,
+            fc1.events
+        ),
+        (24, 4, 0, 2)
+    );
+    let h = &c.populations[0];
+    // t0: n0, n2 stepped (2). t2: n0, n2 caught up one step (2) and stepped (2). n1 never.
+    assert_eq!(h.membrane_updates, 6);
+    // n0 after its spike: reset step (1) + one closed-form step finds the crossing at t = 2.
+    assert_eq!(h.prediction_evals, 2);
+    // schedule n0 at t = 2, pop it at t = 2 (it was touched anyway: no crossing event).
+    assert_eq!((h.queue_ops, h.crossing_events, h.spikes), (2, 0, 1));
+    assert_eq!(c.events(), 3 + 1);
+    assert_eq!((c.readout.dense_synops, c.readout.effective_macs), (6, 1));
+    let m = event.membranes(0);
+    assert!(
+        (m[0] - 0.2).abs() < 1e-7 && m[1] == 0.0 && (m[2] - 0.1125).abs() < 1e-7,
+        "{m:?}"
+    );
+}
+
+/// Spike input (2) -> a (2, β = 0, reset to zero) -> b (1, same) -> rate readout, three steps:
+/// spikes s0, s1 at t = 0 and s1 at t = 1. a0 = 1.5 s0, a1 = 0.6 (s0 + s1): both spike at t = 0;
+/// b0 = 2 a0 spikes at t = 0.
+fn spike_input_case() -> (Network, Stimulus) {
+    let lif = LifParams::new(0.0, 1.0).with_reset(ResetMode::Zero);
+    let mut b = NetworkBuilder::new();
+    let s = b.input("s", 2, InputKind::Spike);
+    let a = b.population("a", 2, lif);
+    let out = b.population("b", 1, lif);
+    b.projection(
+        "s_a",
+        Source::Input(s),
+        a,
+        vec![1.5, 0.0, 0.6, 0.6],
+        vec![0.0; 2],
+    );
+    b.projection("a_b", Source::Population(a), out, vec![2.0, 0.0], vec![0.0]);
+    b.readout("readout", out, ReadoutKind::SpikeRate, vec![1.0], vec![0.0]);
+    let net = b.build().unwrap();
+    let mut stim = Stimulus::new(3);
+    stim.spike(0, s, 0).unwrap();
+    stim.spike(0, s, 1).unwrap();
+    stim.spike(1, s, 1).unwrap();
+    (net, stim)
+}
+
+#[test]
+fn spike_input_counts_dense_and_event() {
+    let (net, stim) = spike_input_case();
+    let mut dense = DenseExecutor::new(&net, Float).unwrap();
+    let d = dense.run(&stim).unwrap().clone();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let e = event.run(&stim).unwrap().clone();
+    for rec in [&d, &e] {
+        assert_eq!(
+            rec.spikes[0],
+            vec![Spike { step: 0, neuron: 0 }, Spike { step: 0, neuron: 1 }]
+        );
+        assert_eq!(rec.spikes[1], vec![Spike { step: 0, neuron: 0 }]);
+        assert_eq!(rec.logits, vec![1.0 / 3.0]);
+        let (sa, ab) = (&rec.counts.projections[0], &rec.counts.projections[1]);
+        // s0 at t0: 2 weights; s1 at t0 and t1: 1 weight each.
+        assert_eq!(
+            (sa.dense_synops, sa.effective_macs, sa.effective_acs),
+            (12, 0, 4)
+        );
+        // a0's spike: 1 weight; a1's spike: weight 0.
+        assert_eq!((ab.dense_synops, ab.effective_acs), (6, 1));
+        assert_eq!(
+            (
+                rec.counts.readout.dense_synops,
+                rec.counts.readout.effective_macs
+            ),
+            (1, 1)
+        );
+    }
+    assert_eq!(d.counts.populations[0].membrane_updates, 6);
+    assert_eq!(d.counts.populations[1].membrane_updates, 3);
+    let (a, b) = (&e.counts.populations[0], &e.counts.populations[1]);
+    // a: both stepped at t0, a1 again at t1. b: stepped at t0 only.
+    assert_eq!(
+        (a.membrane_updates, a.prediction_evals, a.queue_ops),
+        (3, 2, 0)
+    );
+    assert_eq!(
+        (b.membrane_updates, b.prediction_evals, b.queue_ops),
+        (1, 1, 0)
+    );
+    assert_eq!(
+        (
+            e.counts.projections[0].events,
+            e.counts.projections[1].events
+        ),
+        (3, 2)
+    );
+}
+
+#[test]
+fn counts_accumulate_over_runs() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let once = event.run(&stim).unwrap().counts.clone();
+    let mut total = OpCounts::default();
+    for _ in 0..3 {
+        total += &event.run(&stim).unwrap().counts;
+    }
+    assert_eq!(total.runs, 3);
+    assert_eq!(
+        total.projections[0].effective_macs,
+        3 * once.projections[0].effective_macs
+    );
+    assert_eq!(
+        total.populations[0].membrane_updates,
+        3 * once.populations[0].membrane_updates
+    );
+    assert_eq!((total.clone() + once.clone()).runs, 4);
+    let json = serde_json_like(&total);
+    assert!(json.contains("effective_macs"));
+}
+
+fn serde_json_like(counts: &OpCounts) -> String {
+    ron::to_string(counts).unwrap()
+}
+
+#[test]
+fn energy_report_by_hand() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let counts = event.run(&stim).unwrap().counts.clone();
+    let fp32 = EnergyPreset::builtin("cmos45-fp32").unwrap();
+    let report = EnergyReport::new(&counts, &fp32);
+    let close = |a: f64, b: f64| assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    // Layer h: 4 MACs x 4.6 + (6 updates + 2 predictions) x 5.5 + 2 queue ops x 0.9.
+    close(report.layers[0].event_pj, 4.0 * 4.6 + 8.0 * 5.5 + 2.0 * 0.9);
+    close(report.layers[0].dense_pj, 24.0 * 4.6 + 12.0 * 5.5);
+    close(report.layers[0].ann_pj, 24.0 * 4.6);
+    // Readout: 1 MAC in the event run, 6 MACs dense and ANN.
+    close(report.layers[1].event_pj, 4.6);
+    close(report.layers[1].dense_pj, 6.0 * 4.6);
+    close(report.total_ann_pj, 30.0 * 4.6);
+    let loihi = EnergyReport::new(&counts, &EnergyPreset::builtin("loihi").unwrap());
+    // 4 synaptic ops, 8 active updates, 12 - 6 idle neuron-steps.
+    close(
+        loihi.layers[0].event_pj,
+        4.0 * 23.6 + 8.0 * 81.0 + 6.0 * 52.0,
+    );
+}
+
+#[test]
+fn presets_load_by_name_and_from_user_ron() {
+    let names: Vec<String> = EnergyPreset::builtins()
+        .into_iter()
+        .map(|p| p.name)
+        .collect();
+    assert_eq!(names, ["cmos45-fp32", "cmos45-int8", "loihi"]);
+    let int8 = EnergyPreset::builtin("cmos45-int8").unwrap();
+    assert!((int8.mac_pj - 0.23).abs() < 1e-12 && (int8.ac_pj - 0.03).abs() < 1e-12);
+    assert!(int8.source.contains("Horowitz"));
+    assert!(
+        EnergyPreset::builtin("loihi")
+            .unwrap()
+            .source
+            .contains("Davies")
+    );
+    let err = EnergyPreset::builtin("tpu").unwrap_err().to_string();
+    assert!(err.contains("tpu") && err.contains("loihi"), "{err}");
+    let user = "(name: \"mine\", source: \"me\", notes: \"\", mac_pj: 1.0, ac_pj: 0.5, neuron_update_pj: 2.0, neuron_idle_pj: 0.0, queue_op_pj: 0.1)";
+    assert_eq!(EnergyPreset::from_ron(user).unwrap().ac_pj, 0.5);
+    let negative = user.replace("ac_pj: 0.5", "ac_pj: -0.5");
+    assert!(
+        EnergyPreset::from_ron(&negative)
+            .unwrap_err()
+            .to_string()
+            .contains("ac_pj")
+    );
+    assert!(EnergyPreset::from_ron("(name: \"x\")").is_err());
+}
