@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod io;
+pub mod synth;
 pub mod window;
 
 pub use error::DataError;

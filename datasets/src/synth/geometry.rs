@@ -1,0 +1,199 @@
+//! Road geometry: the driver-frame coordinates the simulation uses, the image coordinates highD
+//! writes, and highD's lane numbering.
+//!
+//! Driver frame, per driving direction: `u` is the position of the front bumper along the
+//! direction of travel, measured from where the recorded section begins (m); `l` is the lateral
+//! position of the vehicle's centre measured leftwards from the roadway's right edge (m). Lane
+//! `j` (0 = rightmost) spans `l ∈ [j w, (j + 1) w)`.
+//!
+//! Image (highD): x along the road, y pointing down. The upper roadway carries direction 1
+//! (towards −x), the lower one direction 2 (towards +x). Both have their fast lanes next to the
+//! median, so for direction 2 the driver's left is −y and for direction 1 it is +y. Each roadway
+//! of `n` lanes has `n + 1` markings; highD numbers the lanes over both roadways by the index of
+//! their lower marking in the concatenated list (upper markings first, 1-based): with 3 lanes per
+//! direction, the upper lanes are 2, 3, 4 (top to bottom) and the lower lanes 6, 7, 8.
+
+use serde::{Deserialize, Serialize};
+
+/// y of the uppermost marking (m): the image's top margin above the upper roadway.
+const TOP_MARGIN: f64 = 8.5;
+/// The median between the two roadways (m).
+const MEDIAN: f64 = 3.5;
+
+/// highD's `drivingDirection`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum DrivingDirection {
+    /// 1: the upper roadway, travelling towards −x.
+    Upper = 1,
+    /// 2: the lower roadway, travelling towards +x.
+    Lower = 2,
+}
+
+impl DrivingDirection {
+    /// Both directions, in highD order.
+    pub const BOTH: [DrivingDirection; 2] = [DrivingDirection::Upper, DrivingDirection::Lower];
+
+    /// highD's code, 1 or 2.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// dx/du: −1 for direction 1, +1 for direction 2.
+    pub fn x_sign(self) -> f64 {
+        match self {
+            DrivingDirection::Upper => -1.0,
+            DrivingDirection::Lower => 1.0,
+        }
+    }
+
+    /// dy/dl: +1 for direction 1 (left is down the image), −1 for direction 2.
+    pub fn y_sign(self) -> f64 {
+        -self.x_sign()
+    }
+}
+
+/// The two roadways: `lanes` lanes of width `lane_width` each, over a recorded section of
+/// `section_length` metres (x from 0 to `section_length`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Geometry {
+    pub lanes: usize,
+    pub lane_width: f64,
+    pub section_length: f64,
+}
+
+impl Geometry {
+    /// y of the upper roadway's markings, top to bottom.
+    pub fn upper_markings(&self) -> Vec<f64> {
+        (0..=self.lanes)
+            .map(|k| TOP_MARGIN + k as f64 * self.lane_width)
+            .collect()
+    }
+
+    /// y of the lower roadway's markings, top to bottom.
+    pub fn lower_markings(&self) -> Vec<f64> {
+        let top = TOP_MARGIN + self.lanes as f64 * self.lane_width + MEDIAN;
+        (0..=self.lanes)
+            .map(|k| top + k as f64 * self.lane_width)
+            .collect()
+    }
+
+    /// The lane index (0 = rightmost) containing lateral position `l`, clamped to the roadway.
+    pub fn lane_index(&self, l: f64) -> usize {
+        ((l / self.lane_width).floor().max(0.0) as usize).min(self.lanes - 1)
+    }
+
+    /// The lateral position of the centre of lane `j`.
+    pub fn lane_centre(&self, j: usize) -> f64 {
+        (j as f64 + 0.5) * self.lane_width
+    }
+
+    /// highD's `laneId` of driver-frame lane `j` in direction `dir`.
+    pub fn lane_id(&self, dir: DrivingDirection, j: usize) -> u32 {
+        let n = self.lanes as u32;
+        let j = j as u32;
+        match dir {
+            DrivingDirection::Upper => 2 + j,
+            DrivingDirection::Lower => 2 * n + 2 - j,
+        }
+    }
+
+    /// The image y of a vehicle centre at lateral position `l`.
+    pub fn centre_y(&self, dir: DrivingDirection, l: f64) -> f64 {
+        match dir {
+            DrivingDirection::Upper => TOP_MARGIN + l,
+            DrivingDirection::Lower => self.lower_markings()[self.lanes] - l,
+        }
+    }
+
+    /// The image x of the bounding box's left edge, for a vehicle of `length` whose front bumper
+    /// is at `u`.
+    pub fn box_left_x(&self, dir: DrivingDirection, u: f64, length: f64) -> f64 {
+        match dir {
+            DrivingDirection::Upper => self.section_length - u,
+            DrivingDirection::Lower => u - length,
+        }
+    }
+
+    /// highD's `laneId` of an image y (a vehicle's centre), from the markings alone: the 1-based
+    /// index of the first marking below `y` in the concatenated list; `None` off the roadways.
+    pub fn lane_id_of_y(&self, y: f64) -> Option<u32> {
+        let markings: Vec<f64> = self
+            .upper_markings()
+            .into_iter()
+            .chain(self.lower_markings())
+            .collect();
+        let below = markings.iter().position(|&m| m > y)?;
+        let upper = self.lanes;
+        // The gap between the last upper and the first lower marking is the median.
+        (below > 0 && below != upper + 1).then_some(below as u32 + 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn highway() -> Geometry {
+        Geometry {
+            lanes: 3,
+            lane_width: 3.75,
+            section_length: 400.0,
+        }
+    }
+
+    #[test]
+    fn highd_lane_numbering() {
+        let g = highway();
+        let up: Vec<u32> = (0..3)
+            .map(|j| g.lane_id(DrivingDirection::Upper, j))
+            .collect();
+        let low: Vec<u32> = (0..3)
+            .map(|j| g.lane_id(DrivingDirection::Lower, j))
+            .collect();
+        assert_eq!(up, [2, 3, 4]);
+        assert_eq!(low, [8, 7, 6]);
+        assert_eq!(g.upper_markings(), [8.5, 12.25, 16.0, 19.75]);
+        assert_eq!(g.lower_markings(), [23.25, 27.0, 30.75, 34.5]);
+    }
+
+    #[test]
+    fn lane_id_from_markings_agrees_with_driver_frame_lanes() {
+        let g = highway();
+        for dir in DrivingDirection::BOTH {
+            for j in 0..3 {
+                let l = g.lane_centre(j);
+                assert_eq!(
+                    g.lane_id_of_y(g.centre_y(dir, l)),
+                    Some(g.lane_id(dir, j)),
+                    "{dir:?} lane {j}"
+                );
+            }
+        }
+        assert_eq!(g.lane_id_of_y(5.0), None);
+        assert_eq!(g.lane_id_of_y(21.0), None);
+        assert_eq!(g.lane_id_of_y(40.0), None);
+    }
+
+    #[test]
+    fn left_is_towards_the_median() {
+        let g = highway();
+        let median = 21.5;
+        for dir in DrivingDirection::BOTH {
+            let right = (g.centre_y(dir, g.lane_centre(0)) - median).abs();
+            let left = (g.centre_y(dir, g.lane_centre(2)) - median).abs();
+            assert!(left < right, "{dir:?}");
+            // y moves towards the median as l grows: y_sign points from right to left.
+            let dy = g.centre_y(dir, 1.0) - g.centre_y(dir, 0.0);
+            assert_eq!(dy, dir.y_sign());
+        }
+    }
+
+    #[test]
+    fn box_follows_the_direction_of_travel() {
+        let g = highway();
+        // Direction 2 enters at x = 0, its front is the box's right edge.
+        assert_eq!(g.box_left_x(DrivingDirection::Lower, 4.5, 4.5), 0.0);
+        // Direction 1 enters at x = 400, its front is the box's left edge.
+        assert_eq!(g.box_left_x(DrivingDirection::Upper, 4.5, 4.5), 395.5);
+    }
+}

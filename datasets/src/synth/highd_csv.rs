@@ -1,0 +1,198 @@
+//! Writes a [`Recording`] as highD's three CSV files, `NN_tracks.csv`, `NN_tracksMeta.csv` and
+//! `NN_recordingMeta.csv`, each atomically. Numbers carry two decimals as in highD; tracks rows are
+//! sorted by id, then frame; lane markings are `;`-separated.
+
+use super::recording::{Recording, RecordingMeta, Track};
+use crate::DataError;
+use crate::io::write_atomic;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Columns of `NN_tracks.csv`, in order.
+pub const TRACKS_COLUMNS: [&str; 25] = [
+    "frame",
+    "id",
+    "x",
+    "y",
+    "width",
+    "height",
+    "xVelocity",
+    "yVelocity",
+    "xAcceleration",
+    "yAcceleration",
+    "frontSightDistance",
+    "backSightDistance",
+    "dhw",
+    "thw",
+    "ttc",
+    "precedingXVelocity",
+    "precedingId",
+    "followingId",
+    "leftPrecedingId",
+    "leftAlongsideId",
+    "leftFollowingId",
+    "rightPrecedingId",
+    "rightAlongsideId",
+    "rightFollowingId",
+    "laneId",
+];
+
+/// Columns of `NN_tracksMeta.csv`, in order.
+pub const TRACKS_META_COLUMNS: [&str; 16] = [
+    "id",
+    "width",
+    "height",
+    "initialFrame",
+    "finalFrame",
+    "numFrames",
+    "class",
+    "drivingDirection",
+    "traveledDistance",
+    "minXVelocity",
+    "maxXVelocity",
+    "meanXVelocity",
+    "minDHW",
+    "minTHW",
+    "minTTC",
+    "numLaneChanges",
+];
+
+/// Columns of `NN_recordingMeta.csv`, in order.
+pub const RECORDING_META_COLUMNS: [&str; 15] = [
+    "id",
+    "frameRate",
+    "locationId",
+    "speedLimit",
+    "month",
+    "weekDay",
+    "startTime",
+    "duration",
+    "totalDrivenDistance",
+    "totalDrivenTime",
+    "numVehicles",
+    "numCars",
+    "numTrucks",
+    "upperLaneMarkings",
+    "lowerLaneMarkings",
+];
+
+/// The three files of recording `id` in `dir`: tracks, tracks meta, recording meta.
+pub fn highd_paths(dir: &Path, id: u32) -> [PathBuf; 3] {
+    [
+        dir.join(format!("{id:02}_tracks.csv")),
+        dir.join(format!("{id:02}_tracksMeta.csv")),
+        dir.join(format!("{id:02}_recordingMeta.csv")),
+    ]
+}
+
+/// Writes `recording` into `dir` (created if missing) as highD files; returns their paths.
+pub fn write_highd(dir: &Path, recording: &Recording) -> Result<[PathBuf; 3], DataError> {
+    std::fs::create_dir_all(dir).map_err(|e| DataError::io(dir, e))?;
+    let paths = highd_paths(dir, recording.meta.id);
+    let [tracks, tracks_meta, recording_meta] = &paths;
+    write_atomic(tracks, |w| {
+        write_tracks(w, &recording.tracks).map_err(|e| DataError::io(tracks, e))
+    })?;
+    write_atomic(tracks_meta, |w| {
+        write_tracks_meta(w, &recording.tracks).map_err(|e| DataError::io(tracks_meta, e))
+    })?;
+    write_atomic(recording_meta, |w| {
+        write_recording_meta(w, &recording.meta).map_err(|e| DataError::io(recording_meta, e))
+    })?;
+    Ok(paths)
+}
+
+fn write_tracks(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
+    writeln!(w, "{}", TRACKS_COLUMNS.join(","))?;
+    for r in tracks.iter().flat_map(|t| &t.rows) {
+        writeln!(
+            w,
+            "{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{},{},{},{},{},{},{},{},{}",
+            r.frame,
+            r.id,
+            r.x,
+            r.y,
+            r.width,
+            r.height,
+            r.x_velocity,
+            r.y_velocity,
+            r.x_acceleration,
+            r.y_acceleration,
+            r.front_sight_distance,
+            r.back_sight_distance,
+            r.dhw,
+            r.thw,
+            r.ttc,
+            r.preceding_x_velocity,
+            r.preceding_id,
+            r.following_id,
+            r.left_preceding_id,
+            r.left_alongside_id,
+            r.left_following_id,
+            r.right_preceding_id,
+            r.right_alongside_id,
+            r.right_following_id,
+            r.lane_id
+        )?;
+    }
+    Ok(())
+}
+
+fn write_tracks_meta(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
+    writeln!(w, "{}", TRACKS_META_COLUMNS.join(","))?;
+    for t in tracks {
+        let m = &t.meta;
+        writeln!(
+            w,
+            "{},{:.2},{:.2},{},{},{},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{}",
+            m.id,
+            m.width,
+            m.height,
+            m.initial_frame,
+            m.final_frame,
+            m.num_frames,
+            m.class.name(),
+            m.driving_direction.code(),
+            m.traveled_distance,
+            m.min_x_velocity,
+            m.max_x_velocity,
+            m.mean_x_velocity,
+            m.min_dhw,
+            m.min_thw,
+            m.min_ttc,
+            m.num_lane_changes
+        )?;
+    }
+    Ok(())
+}
+
+/// Lane markings as highD writes them: `;`-separated, two decimals.
+fn markings(ys: &[f64]) -> String {
+    ys.iter()
+        .map(|y| format!("{y:.2}"))
+        .collect::<Vec<_>>()
+        .join(";")
+}
+
+fn write_recording_meta(w: &mut dyn Write, m: &RecordingMeta) -> std::io::Result<()> {
+    writeln!(w, "{}", RECORDING_META_COLUMNS.join(","))?;
+    writeln!(
+        w,
+        "{},{},{},{:.2},{},{},{},{:.2},{:.2},{:.2},{},{},{},{},{}",
+        m.id,
+        m.frame_rate,
+        m.location_id,
+        m.speed_limit,
+        m.month,
+        m.week_day,
+        m.start_time,
+        m.duration,
+        m.total_driven_distance,
+        m.total_driven_time,
+        m.num_vehicles,
+        m.num_cars,
+        m.num_trucks,
+        markings(&m.upper_lane_markings),
+        markings(&m.lower_lane_markings)
+    )
+}
