@@ -6,5 +6,13 @@
 //! early stopping, balancing) only ever sees that trait, so all three models train the same way.
 
 pub mod classifier;
+pub mod dataset;
+pub mod metrics;
+pub mod normalise;
+pub mod snn;
 
 pub use classifier::{Batch, Classifier};
+pub use dataset::Dataset;
+pub use metrics::Metrics;
+pub use normalise::Normalisation;
+pub use snn::{Reset, Snn, SnnConfig, SpikeFn};

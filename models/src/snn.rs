@@ -1,0 +1,848 @@
+//! The paper's SNN (DESIGN §3.1): `Linear(5 → 24)`, 24 LIF neurons over 12 steps, spike rate,
+//! `Linear(24 → 3)`, softmax; trained by surrogate-gradient back-propagation through time.
+//!
+//! Forward pass, per window, with snnTorch `Leaky` semantics (delayed reset, `u_0 = 0`):
+//!
+//! ```text
+//! I_t     = W1 x_t + b1                          (5 → 24)
+//! r_t     = S(u_{t-1} − θ)                       reset from the previous step (= s_{t-1})
+//! u_t     = β u_{t-1} + I_t − r_t θ              Reset::Subtract (default)
+//!         = β (1 − r_t) u_{t-1} + I_t            Reset::Zero
+//!         = β u_{t-1} + I_t                      Reset::None
+//! s_t     = S(u_t − θ)                           S = Heaviside, H(x) = 1 if x > 0
+//! rate    = (1/12) Σ_t s_t
+//! z       = W2 rate + b2                         (24 → 3)
+//! p       = softmax(z),  L = Σ_i w_i (−log p_i[y_i]) / Σ_i w_i
+//! ```
+//!
+//! β is `clamp(β, 0, 1)` as in snnTorch; learnable only with [`SnnConfig::learn_beta`].
+//! Backward pass: exact BPTT of the equations above where `dS/du` is replaced by the
+//! [`SpikeFn`]'s derivative (the surrogate). As in snnTorch the reset `r_t` is detached
+//! (treated as a constant) unless [`SnnConfig::detach_reset`] is false, in which case the
+//! gradient also flows through `r_t` with the same derivative.
+//!
+//! The spike function is pluggable: [`SpikeFn::Sigmoid`] replaces the Heaviside by a smooth
+//! `σ(k (u − θ))` in the forward pass *and* uses its true derivative, so that the whole
+//! backward pass can be checked against finite differences; the surrogates only swap that
+//! derivative.
+//!
+//! # Parameter layout (the flat vector of [`Classifier::params`])
+//!
+//! | range     | name | shape   | meaning                                   |
+//! |-----------|------|---------|-------------------------------------------|
+//! | 0..120    | `w1` | [24][5] | row-major, `w1[h][f]` (PyTorch `fc1.weight`) |
+//! | 120..144  | `b1` | [24]    | `fc1.bias`                                |
+//! | 144..216  | `w2` | [3][24] | row-major, `w2[c][h]` (PyTorch `fc2.weight`) |
+//! | 216..219  | `b2` | [3]     | `fc2.bias`                                |
+//! | 219       | `beta` | [1]   | only when `learn_beta` (220 parameters)   |
+//!
+//! Initialisation mirrors PyTorch `nn.Linear`: every weight and bias of a layer with `fan_in`
+//! inputs is drawn from `U(−1/√fan_in, 1/√fan_in)` (seeded ChaCha8).
+//!
+//! # Speed
+//! Each window is processed forward and backward at once (the loss is a sum over windows), with
+//! the neuron dimension (24) innermost and contiguous in fixed-size arrays, so the loops
+//! auto-vectorise on baseline x86-64 (SSE2) and nothing is allocated per batch.
+
+#![allow(
+    clippy::needless_range_loop,
+    reason = "indexed loops over fixed-size [_; 24] arrays are the vectorisable kernel form"
+)]
+
+use crate::classifier::{Batch, Classifier};
+use num_traits::Float;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
+
+/// Hidden LIF neurons (the paper's 24).
+pub const HIDDEN: usize = 24;
+/// Parameters with β fixed: 24·5 + 24 + 3·24 + 3.
+pub const N_PARAMS: usize = HIDDEN * N_FEATURES + HIDDEN + N_CLASSES * HIDDEN + N_CLASSES;
+
+const OFF_W1: usize = 0;
+const OFF_B1: usize = OFF_W1 + HIDDEN * N_FEATURES;
+const OFF_W2: usize = OFF_B1 + HIDDEN;
+const OFF_B2: usize = OFF_W2 + N_CLASSES * HIDDEN;
+const OFF_BETA: usize = OFF_B2 + N_CLASSES;
+const WINDOW_LEN: usize = WINDOW_STEPS * N_FEATURES;
+
+/// How the membrane is reset after a spike (snnTorch `reset_mechanism`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Reset {
+    /// `u_t = β u_{t-1} + I_t − r_t θ` (snnTorch `"subtract"`, the default).
+    Subtract,
+    /// `u_t = β (1 − r_t) u_{t-1} + I_t` (snnTorch `"zero"`).
+    Zero,
+    /// `u_t = β u_{t-1} + I_t` (snnTorch `"none"`).
+    None,
+}
+
+/// The spike non-linearity `S` and the derivative used for it in the backward pass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum SpikeFn {
+    /// Heaviside forward; snnTorch `surrogate.atan(alpha)` backward:
+    /// `dS/du = (α/2) / (1 + (π α (u − θ) / 2)²)`; α = 2 gives `1 / (1 + (π (u − θ))²)`.
+    Atan { alpha: f32 },
+    /// Heaviside forward; snnTorch `surrogate.fast_sigmoid(slope)` backward:
+    /// `dS/du = 1 / (1 + slope |u − θ|)²`.
+    FastSigmoid { slope: f32 },
+    /// Smooth forward `S(x) = σ(k x)` with its true derivative `k σ (1 − σ)`: not a spiking
+    /// model, it exists so that the backward pass can be checked by finite differences.
+    Sigmoid { k: f32 },
+}
+
+impl SpikeFn {
+    /// True when the forward pass emits binary spikes (so the model can run on the engine).
+    pub fn is_binary(self) -> bool {
+        !matches!(self, SpikeFn::Sigmoid { .. })
+    }
+}
+
+/// Hyper-parameters of the SNN.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SnnConfig {
+    /// Membrane decay β (initial value when learnable); clamped to [0, 1] in the forward pass.
+    pub beta: f32,
+    /// Firing threshold θ.
+    pub threshold: f32,
+    pub reset: Reset,
+    pub spike: SpikeFn,
+    /// Train β as the 220th parameter.
+    pub learn_beta: bool,
+    /// Treat the reset `r_t` as a constant in the backward pass (snnTorch's behaviour).
+    pub detach_reset: bool,
+}
+
+impl Default for SnnConfig {
+    /// The paper's / snnTorch's defaults: β = 0.9, θ = 1, subtractive reset, atan(α = 2),
+    /// β fixed, reset detached.
+    fn default() -> Self {
+        SnnConfig {
+            beta: 0.9,
+            threshold: 1.0,
+            reset: Reset::Subtract,
+            spike: SpikeFn::Atan { alpha: 2.0 },
+            learn_beta: false,
+            detach_reset: true,
+        }
+    }
+}
+
+impl SnnConfig {
+    /// Length of the flat parameter vector (219, or 220 with a learnable β).
+    pub fn n_params(&self) -> usize {
+        N_PARAMS + usize::from(self.learn_beta)
+    }
+}
+
+/// The paper's SNN: its configuration and flat parameters (layout in the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snn {
+    config: SnnConfig,
+    params: Vec<f32>,
+}
+
+/// Everything one window does inside the SNN (for inspection and engine comparisons).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SnnTrace {
+    /// Membrane potential `u_t[h]` after each step.
+    pub membrane: [[f32; HIDDEN]; WINDOW_STEPS],
+    /// Spike output `s_t[h]` of each step (0 or 1 for binary spike functions).
+    pub spikes: [[f32; HIDDEN]; WINDOW_STEPS],
+    /// Readout logits `z`.
+    pub logits: [f32; N_CLASSES],
+}
+
+impl Snn {
+    /// A model initialised like PyTorch `nn.Linear` from `seed`.
+    pub fn new(config: SnnConfig, seed: u64) -> Snn {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut params = vec![0f32; config.n_params()];
+        let bound1 = 1.0 / (N_FEATURES as f32).sqrt();
+        let bound2 = 1.0 / (HIDDEN as f32).sqrt();
+        for (i, p) in params[..OFF_BETA].iter_mut().enumerate() {
+            let bound = if i < OFF_W2 { bound1 } else { bound2 };
+            *p = rng.random_range(-bound..bound);
+        }
+        if config.learn_beta {
+            params[OFF_BETA] = config.beta;
+        }
+        Snn { config, params }
+    }
+
+    /// A model with the given flat parameters; `None` when the length does not match.
+    pub fn from_params(config: SnnConfig, params: Vec<f32>) -> Option<Snn> {
+        (params.len() == config.n_params()).then_some(Snn { config, params })
+    }
+
+    /// The hyper-parameters.
+    pub fn config(&self) -> &SnnConfig {
+        &self.config
+    }
+
+    /// The β in use: the learned one when learnable, clamped to [0, 1].
+    pub fn beta(&self) -> f32 {
+        let beta = if self.config.learn_beta {
+            self.params[OFF_BETA]
+        } else {
+            self.config.beta
+        };
+        beta.clamp(0.0, 1.0)
+    }
+
+    /// `w1[h][f]`, row-major [24][5].
+    pub fn w1(&self) -> &[f32] {
+        &self.params[OFF_W1..OFF_B1]
+    }
+    /// `b1[h]`, [24].
+    pub fn b1(&self) -> &[f32] {
+        &self.params[OFF_B1..OFF_W2]
+    }
+    /// `w2[c][h]`, row-major [3][24].
+    pub fn w2(&self) -> &[f32] {
+        &self.params[OFF_W2..OFF_B2]
+    }
+    /// `b2[c]`, [3].
+    pub fn b2(&self) -> &[f32] {
+        &self.params[OFF_B2..OFF_BETA]
+    }
+
+    /// Runs one normalised window (`x[t * 5 + f]`, length 60) and returns its full trace.
+    pub fn trace(&self, x: &[f32]) -> SnnTrace {
+        let k = Kernel::<f32>::new(&self.params, &self.config);
+        let mut u = [[0f32; HIDDEN]; WINDOW_STEPS];
+        let mut s = [[0f32; HIDDEN]; WINDOW_STEPS];
+        let rate = k.forward(x, &mut u, &mut s);
+        SnnTrace {
+            membrane: u,
+            spikes: s,
+            logits: k.logits(&rate),
+        }
+    }
+}
+
+impl Classifier for Snn {
+    fn params(&self) -> &[f32] {
+        &self.params
+    }
+
+    fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.params
+    }
+
+    fn loss_grad(&mut self, batch: &Batch, grad: &mut [f32]) -> f32 {
+        loss_grad_generic(&self.params, &self.config, batch, grad)
+    }
+
+    fn predict_proba(&mut self, x: &[f32], probs: &mut [f32]) {
+        let k = Kernel::<f32>::new(&self.params, &self.config);
+        let mut u = [[0f32; HIDDEN]; WINDOW_STEPS];
+        let mut s = [[0f32; HIDDEN]; WINDOW_STEPS];
+        for (xi, pi) in x
+            .chunks_exact(WINDOW_LEN)
+            .zip(probs.chunks_exact_mut(N_CLASSES))
+        {
+            let rate = k.forward(xi, &mut u, &mut s);
+            let p = softmax(&k.logits(&rate));
+            pi.copy_from_slice(&p);
+        }
+    }
+}
+
+/// A float type the kernel runs in: f32 for training, f64 for gradient checks.
+pub(crate) trait Real: Float + From<f32> {}
+impl<T: Float + From<f32>> Real for T {}
+
+#[inline(always)]
+fn lit<T: Real>(v: f32) -> T {
+    <T as From<f32>>::from(v)
+}
+
+/// Loss and gradient of the SNN with parameters `params` in precision `T` (see
+/// [`Classifier::loss_grad`]). `grad` is overwritten.
+pub(crate) fn loss_grad_generic<T: Real>(
+    params: &[T],
+    config: &SnnConfig,
+    batch: &Batch,
+    grad: &mut [T],
+) -> T {
+    let k = Kernel::new(params, config);
+    let mut acc = Grads::<T>::zero();
+    let total_weight: T = match batch.weight {
+        Some(w) => w.iter().fold(T::zero(), |a, &v| a + lit(v)),
+        None => lit(batch.len() as f32),
+    };
+    let mut loss = T::zero();
+    let mut u = [[T::zero(); HIDDEN]; WINDOW_STEPS];
+    let mut s = [[T::zero(); HIDDEN]; WINDOW_STEPS];
+    if total_weight > T::zero() {
+        let inv_total = T::one() / total_weight;
+        for (i, xi) in batch.x.chunks_exact(WINDOW_LEN).enumerate() {
+            let wi: T = batch.weight.map_or(T::one(), |w| lit(w[i]));
+            let scale = wi * inv_total;
+            let rate = k.forward(xi, &mut u, &mut s);
+            let z = k.logits(&rate);
+            let p = softmax(&z);
+            let y = usize::from(batch.y[i]);
+            loss = loss - scale * p[y].ln();
+            let mut dz = [T::zero(); N_CLASSES];
+            for c in 0..N_CLASSES {
+                let onehot = if c == y { T::one() } else { T::zero() };
+                dz[c] = scale * (p[c] - onehot);
+            }
+            k.backward(xi, &u, &s, &rate, &dz, &mut acc);
+        }
+    }
+    acc.write(config, &k, grad);
+    loss
+}
+
+/// The parameters unpacked into compute-friendly layouts (W1 transposed to `[f][h]`).
+struct Kernel<T> {
+    w1t: [[T; HIDDEN]; N_FEATURES],
+    b1: [T; HIDDEN],
+    w2: [[T; HIDDEN]; N_CLASSES],
+    b2: [T; N_CLASSES],
+    beta: T,
+    /// 1 when `β` lies in [0, 1] (the clamp passes the gradient), else 0.
+    beta_gate: T,
+    theta: T,
+    reset: Reset,
+    spike: SpikeFn,
+    detach_reset: bool,
+}
+
+/// Accumulated gradients in the kernel's layouts.
+struct Grads<T> {
+    w1t: [[T; HIDDEN]; N_FEATURES],
+    b1: [T; HIDDEN],
+    w2: [[T; HIDDEN]; N_CLASSES],
+    b2: [T; N_CLASSES],
+    beta: T,
+}
+
+impl<T: Real> Grads<T> {
+    fn zero() -> Self {
+        Grads {
+            w1t: [[T::zero(); HIDDEN]; N_FEATURES],
+            b1: [T::zero(); HIDDEN],
+            w2: [[T::zero(); HIDDEN]; N_CLASSES],
+            b2: [T::zero(); N_CLASSES],
+            beta: T::zero(),
+        }
+    }
+
+    /// Writes the gradients in the flat parameter layout.
+    fn write(&self, config: &SnnConfig, k: &Kernel<T>, grad: &mut [T]) {
+        for h in 0..HIDDEN {
+            for f in 0..N_FEATURES {
+                grad[OFF_W1 + h * N_FEATURES + f] = self.w1t[f][h];
+            }
+        }
+        grad[OFF_B1..OFF_W2].copy_from_slice(&self.b1);
+        for c in 0..N_CLASSES {
+            grad[OFF_W2 + c * HIDDEN..OFF_W2 + (c + 1) * HIDDEN].copy_from_slice(&self.w2[c]);
+        }
+        grad[OFF_B2..OFF_BETA].copy_from_slice(&self.b2);
+        if config.learn_beta {
+            grad[OFF_BETA] = self.beta * k.beta_gate;
+        }
+    }
+}
+
+impl<T: Real> Kernel<T> {
+    fn new(params: &[T], config: &SnnConfig) -> Self {
+        let mut w1t = [[T::zero(); HIDDEN]; N_FEATURES];
+        for (h, row) in params[OFF_W1..OFF_B1].chunks_exact(N_FEATURES).enumerate() {
+            for (f, &w) in row.iter().enumerate() {
+                w1t[f][h] = w;
+            }
+        }
+        let mut w2 = [[T::zero(); HIDDEN]; N_CLASSES];
+        for (c, row) in params[OFF_W2..OFF_B2].chunks_exact(HIDDEN).enumerate() {
+            w2[c].copy_from_slice(row);
+        }
+        let raw_beta: T = if config.learn_beta {
+            params[OFF_BETA]
+        } else {
+            lit(config.beta)
+        };
+        let inside = raw_beta >= T::zero() && raw_beta <= T::one();
+        Kernel {
+            w1t,
+            b1: params[OFF_B1..OFF_W2]
+                .try_into()
+                .expect("b1 has HIDDEN entries"),
+            w2,
+            b2: params[OFF_B2..OFF_BETA]
+                .try_into()
+                .expect("b2 has N_CLASSES entries"),
+            beta: raw_beta.max(T::zero()).min(T::one()),
+            beta_gate: if inside { T::one() } else { T::zero() },
+            theta: lit(config.threshold),
+            reset: config.reset,
+            spike: config.spike,
+            detach_reset: config.detach_reset,
+        }
+    }
+
+    /// `S(u − θ)`.
+    #[inline(always)]
+    fn spike(&self, u: T) -> T {
+        let x = u - self.theta;
+        match self.spike {
+            SpikeFn::Atan { .. } | SpikeFn::FastSigmoid { .. } => {
+                if x > T::zero() {
+                    T::one()
+                } else {
+                    T::zero()
+                }
+            }
+            SpikeFn::Sigmoid { k } => T::one() / (T::one() + (-(lit::<T>(k) * x)).exp()),
+        }
+    }
+
+    /// `dS/du` at `u` (the surrogate for binary spike functions).
+    #[inline(always)]
+    fn spike_grad(&self, u: T) -> T {
+        let x = u - self.theta;
+        match self.spike {
+            SpikeFn::Atan { alpha } => {
+                let half = lit::<T>(alpha * 0.5);
+                let a = lit::<T>(std::f32::consts::PI) * half * x;
+                half / (T::one() + a * a)
+            }
+            SpikeFn::FastSigmoid { slope } => {
+                let d = T::one() + lit::<T>(slope) * x.abs();
+                T::one() / (d * d)
+            }
+            SpikeFn::Sigmoid { k } => {
+                let k = lit::<T>(k);
+                let sig = T::one() / (T::one() + (-(k * x)).exp());
+                k * sig * (T::one() - sig)
+            }
+        }
+    }
+
+    /// Runs the 12 steps of window `x` (`x[t * 5 + f]`); stores `u_t` and `s_t`, returns the
+    /// spike rate.
+    #[inline]
+    fn forward(
+        &self,
+        x: &[f32],
+        u_hist: &mut [[T; HIDDEN]; WINDOW_STEPS],
+        s_hist: &mut [[T; HIDDEN]; WINDOW_STEPS],
+    ) -> [T; HIDDEN] {
+        let mut u = [T::zero(); HIDDEN];
+        let mut s = [T::zero(); HIDDEN];
+        let mut count = [T::zero(); HIDDEN];
+        for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
+            let mut current = self.b1;
+            for (f, &xf) in xt.iter().enumerate() {
+                let xf: T = lit(xf);
+                for h in 0..HIDDEN {
+                    current[h] = current[h] + self.w1t[f][h] * xf;
+                }
+            }
+            match self.reset {
+                Reset::Subtract => {
+                    for h in 0..HIDDEN {
+                        u[h] = self.beta * u[h] + current[h] - s[h] * self.theta;
+                    }
+                }
+                Reset::Zero => {
+                    for h in 0..HIDDEN {
+                        u[h] = self.beta * (T::one() - s[h]) * u[h] + current[h];
+                    }
+                }
+                Reset::None => {
+                    for h in 0..HIDDEN {
+                        u[h] = self.beta * u[h] + current[h];
+                    }
+                }
+            }
+            for h in 0..HIDDEN {
+                s[h] = self.spike(u[h]);
+                count[h] = count[h] + s[h];
+            }
+            u_hist[t] = u;
+            s_hist[t] = s;
+        }
+        let inv_steps = lit::<T>(1.0 / WINDOW_STEPS as f32);
+        count.map(|c| c * inv_steps)
+    }
+
+    /// `z = W2 rate + b2`.
+    #[inline]
+    fn logits(&self, rate: &[T; HIDDEN]) -> [T; N_CLASSES] {
+        let mut z = self.b2;
+        for c in 0..N_CLASSES {
+            let mut acc = T::zero();
+            for h in 0..HIDDEN {
+                acc = acc + self.w2[c][h] * rate[h];
+            }
+            z[c] = z[c] + acc;
+        }
+        z
+    }
+
+    /// Back-propagates `dL/dz` of one window through time, accumulating into `g`.
+    #[inline]
+    fn backward(
+        &self,
+        x: &[f32],
+        u_hist: &[[T; HIDDEN]; WINDOW_STEPS],
+        s_hist: &[[T; HIDDEN]; WINDOW_STEPS],
+        rate: &[T; HIDDEN],
+        dz: &[T; N_CLASSES],
+        g: &mut Grads<T>,
+    ) {
+        let inv_steps = lit::<T>(1.0 / WINDOW_STEPS as f32);
+        // dL/ds_t = (1/12) W2ᵀ dz, the same at every step.
+        let mut ds = [T::zero(); HIDDEN];
+        for c in 0..N_CLASSES {
+            g.b2[c] = g.b2[c] + dz[c];
+            for h in 0..HIDDEN {
+                g.w2[c][h] = g.w2[c][h] + dz[c] * rate[h];
+                ds[h] = ds[h] + self.w2[c][h] * dz[c];
+            }
+        }
+        for d in ds.iter_mut() {
+            *d = *d * inv_steps;
+        }
+        // carry = dL/du_{t+1} · ∂u_{t+1}/∂u_t, accumulated from the last step backwards.
+        let mut carry = [T::zero(); HIDDEN];
+        let zero_row = [T::zero(); HIDDEN];
+        for t in (0..WINDOW_STEPS).rev() {
+            let u = &u_hist[t];
+            let u_prev = if t > 0 { &u_hist[t - 1] } else { &zero_row };
+            let r = if t > 0 { &s_hist[t - 1] } else { &zero_row };
+            let mut du = [T::zero(); HIDDEN];
+            for h in 0..HIDDEN {
+                du[h] = ds[h] * self.spike_grad(u[h]) + carry[h];
+            }
+            // dL/dβ: ∂u_t/∂β = u_{t-1} (subtract, none) or (1 − r_t) u_{t-1} (zero).
+            let mut dbeta = T::zero();
+            match self.reset {
+                Reset::Subtract | Reset::None => {
+                    for h in 0..HIDDEN {
+                        dbeta = dbeta + du[h] * u_prev[h];
+                    }
+                }
+                Reset::Zero => {
+                    for h in 0..HIDDEN {
+                        dbeta = dbeta + du[h] * (T::one() - r[h]) * u_prev[h];
+                    }
+                }
+            }
+            g.beta = g.beta + dbeta;
+            // I_t = W1 x_t + b1.
+            let xt = &x[t * N_FEATURES..(t + 1) * N_FEATURES];
+            for h in 0..HIDDEN {
+                g.b1[h] = g.b1[h] + du[h];
+            }
+            for (f, &xf) in xt.iter().enumerate() {
+                let xf: T = lit(xf);
+                for h in 0..HIDDEN {
+                    g.w1t[f][h] = g.w1t[f][h] + du[h] * xf;
+                }
+            }
+            // ∂u_t/∂u_{t-1} with r_t = S(u_{t-1} − θ).
+            if t > 0 {
+                self.carry_back(&du, u_prev, r, &mut carry);
+            }
+        }
+    }
+
+    /// `carry[h] = du_t[h] · ∂u_t/∂u_{t-1}`.
+    #[inline(always)]
+    fn carry_back(
+        &self,
+        du: &[T; HIDDEN],
+        u_prev: &[T; HIDDEN],
+        r: &[T; HIDDEN],
+        carry: &mut [T; HIDDEN],
+    ) {
+        let beta = self.beta;
+        match (self.reset, self.detach_reset) {
+            (Reset::None, _) | (Reset::Subtract, true) => {
+                for h in 0..HIDDEN {
+                    carry[h] = du[h] * beta;
+                }
+            }
+            (Reset::Subtract, false) => {
+                for h in 0..HIDDEN {
+                    carry[h] = du[h] * (beta - self.theta * self.spike_grad(u_prev[h]));
+                }
+            }
+            (Reset::Zero, true) => {
+                for h in 0..HIDDEN {
+                    carry[h] = du[h] * beta * (T::one() - r[h]);
+                }
+            }
+            (Reset::Zero, false) => {
+                for h in 0..HIDDEN {
+                    let d =
+                        beta * (T::one() - r[h]) - beta * u_prev[h] * self.spike_grad(u_prev[h]);
+                    carry[h] = du[h] * d;
+                }
+            }
+        }
+    }
+}
+
+/// `softmax(z)`, shifted by `max z` for stability.
+#[inline]
+fn softmax<T: Real>(z: &[T; N_CLASSES]) -> [T; N_CLASSES] {
+    let m = z.iter().fold(T::neg_infinity(), |a, &b| a.max(b));
+    let e = z.map(|v| (v - m).exp());
+    let sum = e.iter().fold(T::zero(), |a, &b| a + b);
+    e.map(|v| v / sum)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_batch(n: usize, seed: u64) -> (Vec<f32>, Vec<u8>, Vec<f32>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let x = (0..n * WINDOW_LEN)
+            .map(|_| rng.random_range(-1.5f32..1.5))
+            .collect();
+        let y = (0..n).map(|_| rng.random_range(0..3u8)).collect();
+        let w = (0..n).map(|_| rng.random_range(0.5f32..2.0)).collect();
+        (x, y, w)
+    }
+
+    /// Parameters scaled so that neurons cross threshold often (a real test of the reset paths).
+    fn active_params(config: &SnnConfig, seed: u64) -> Vec<f64> {
+        let snn = Snn::new(*config, seed);
+        snn.params()
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let p = f64::from(p);
+                if i < OFF_W2 { p * 3.0 + 0.2 } else { p }
+            })
+            .collect()
+    }
+
+    fn loss64(params: &[f64], config: &SnnConfig, batch: &Batch) -> f64 {
+        let mut g = vec![0f64; params.len()];
+        loss_grad_generic(params, config, batch, &mut g)
+    }
+
+    /// Central finite differences in f64 against the analytic gradient, for every parameter.
+    fn check_gradient(config: SnnConfig) {
+        let (x, y, w) = random_batch(6, 11);
+        let batch = Batch {
+            x: &x,
+            y: &y,
+            weight: Some(&w),
+        };
+        let params = active_params(&config, 3);
+        let mut grad = vec![0f64; params.len()];
+        loss_grad_generic(&params, &config, &batch, &mut grad);
+        // Check the model actually spikes and is not saturated.
+        let snn = Snn::from_params(config, params.iter().map(|&p| p as f32).collect()).unwrap();
+        let tr = snn.trace(&x[..WINDOW_LEN]);
+        let active: f32 = tr.spikes.iter().flatten().filter(|&&s| s > 0.5).count() as f32;
+        assert!(active > 10.0 && active < 280.0, "spikes {active}");
+        let h = 1e-5;
+        let mut worst = 0f64;
+        for i in 0..params.len() {
+            let mut p = params.clone();
+            p[i] = params[i] + h;
+            let lp = loss64(&p, &config, &batch);
+            p[i] = params[i] - h;
+            let lm = loss64(&p, &config, &batch);
+            let fd = (lp - lm) / (2.0 * h);
+            // Relative error, with a floor far below typical gradients (~1e-2) so that tiny
+            // gradients are judged by the finite differences' own round-off (~1e-10).
+            let err = (fd - grad[i]).abs() / (fd.abs() + grad[i].abs()).max(1e-4);
+            worst = worst.max(err);
+            assert!(
+                err < 1e-5,
+                "{config:?}: param {i}: analytic {} vs finite difference {fd} (rel {err})",
+                grad[i]
+            );
+        }
+        assert!(worst.is_finite());
+    }
+
+    fn smooth(reset: Reset, learn_beta: bool) -> SnnConfig {
+        SnnConfig {
+            beta: 0.8,
+            spike: SpikeFn::Sigmoid { k: 3.0 },
+            reset,
+            learn_beta,
+            detach_reset: false,
+            ..SnnConfig::default()
+        }
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences_subtract() {
+        check_gradient(smooth(Reset::Subtract, true));
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences_zero() {
+        check_gradient(smooth(Reset::Zero, true));
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences_none() {
+        check_gradient(smooth(Reset::None, true));
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences_fixed_beta() {
+        check_gradient(smooth(Reset::Subtract, false));
+    }
+
+    #[test]
+    fn detached_reset_equals_attached_without_reset() {
+        // With no reset there is no reset path: detaching must not change anything.
+        let (x, y, _) = random_batch(5, 2);
+        let batch = Batch {
+            x: &x,
+            y: &y,
+            weight: None,
+        };
+        let mut a = smooth(Reset::None, true);
+        let params = active_params(&a, 1);
+        let mut ga = vec![0f64; params.len()];
+        loss_grad_generic(&params, &a, &batch, &mut ga);
+        a.detach_reset = true;
+        let mut gb = vec![0f64; params.len()];
+        loss_grad_generic(&params, &a, &batch, &mut gb);
+        assert_eq!(ga, gb);
+    }
+
+    #[test]
+    fn detached_reset_drops_exactly_the_reset_term() {
+        // Hand-derived single-neuron check of the carry: du_{t-1} gets β·du_t when detached and
+        // (β − θ S'(u_{t-1}))·du_t when not.
+        let mut cfg = smooth(Reset::Subtract, false);
+        let params = active_params(&cfg, 5);
+        let k = Kernel::<f64>::new(&params, &cfg);
+        let du = [1.0; HIDDEN];
+        let u_prev = [0.7; HIDDEN];
+        let r = [k.spike(0.7); HIDDEN];
+        let mut carry = [0.0; HIDDEN];
+        k.carry_back(&du, &u_prev, &r, &mut carry);
+        let beta = f64::from(0.8f32);
+        let want = beta - k.spike_grad(0.7);
+        assert!((carry[0] - want).abs() < 1e-12, "{} vs {want}", carry[0]);
+        cfg.detach_reset = true;
+        let k = Kernel::<f64>::new(&params, &cfg);
+        k.carry_back(&du, &u_prev, &r, &mut carry);
+        assert!((carry[0] - beta).abs() < 1e-12);
+    }
+
+    #[test]
+    fn surrogates_match_snntorch_formulas() {
+        let cfg = SnnConfig::default();
+        let k = Kernel::<f64>::new(&active_params(&cfg, 0), &cfg);
+        // atan, α = 2: 1 / (1 + (π (u − θ))²).
+        let u = 1.3f64;
+        let want = 1.0 / (1.0 + (std::f64::consts::PI * 0.3).powi(2));
+        assert!((k.spike_grad(u) - want).abs() < 1e-6);
+        assert_eq!(k.spike(1.0), 0.0, "H(0) = 0");
+        assert_eq!(k.spike(1.0 + 1e-9), 1.0);
+        let cfg = SnnConfig {
+            spike: SpikeFn::FastSigmoid { slope: 25.0 },
+            ..cfg
+        };
+        let k = Kernel::<f64>::new(&active_params(&cfg, 0), &cfg);
+        let want = 1.0 / (1.0 + 25.0 * 0.3f64).powi(2);
+        assert!((k.spike_grad(0.7) - want).abs() < 1e-6);
+    }
+
+    #[test]
+    fn f32_and_f64_agree() {
+        let cfg = SnnConfig::default();
+        let (x, y, _) = random_batch(32, 4);
+        let batch = Batch {
+            x: &x,
+            y: &y,
+            weight: None,
+        };
+        let mut snn = Snn::new(cfg, 9);
+        let mut g32 = vec![0f32; N_PARAMS];
+        let l32 = snn.loss_grad(&batch, &mut g32);
+        let p64: Vec<f64> = snn.params().iter().map(|&p| f64::from(p)).collect();
+        let mut g64 = vec![0f64; N_PARAMS];
+        let l64 = loss_grad_generic(&p64, &cfg, &batch, &mut g64);
+        assert!((f64::from(l32) - l64).abs() < 1e-5);
+        for (a, b) in g32.iter().zip(&g64) {
+            assert!(
+                (f64::from(*a) - b).abs() < 1e-4 * (1.0 + b.abs()),
+                "{a} vs {b}"
+            );
+        }
+    }
+
+    #[test]
+    fn hand_computed_single_neuron_dynamics() {
+        // One input feature drives neuron 0 with I = 0.6 per step, β = 0.9, θ = 1, subtract:
+        // u1 = 0.6, u2 = 1.14 (spike), u3 = 0.9·1.14 + 0.6 − 1 = 0.626, u4 = 1.1634 (spike).
+        let cfg = SnnConfig::default();
+        let mut params = vec![0f32; N_PARAMS];
+        params[OFF_W1] = 0.6; // w1[0][0]
+        let snn = Snn::from_params(cfg, params).unwrap();
+        let mut x = vec![0f32; WINDOW_LEN];
+        for t in 0..WINDOW_STEPS {
+            x[t * N_FEATURES] = 1.0;
+        }
+        let tr = snn.trace(&x);
+        let u: Vec<f32> = tr.membrane.iter().take(4).map(|r| r[0]).collect();
+        let want = [0.6, 1.14, 0.626, 1.1634];
+        for (a, b) in u.iter().zip(want) {
+            assert!((a - b).abs() < 1e-5, "{u:?}");
+        }
+        let s: Vec<f32> = tr.spikes.iter().take(4).map(|r| r[0]).collect();
+        assert_eq!(s, [0.0, 1.0, 0.0, 1.0]);
+        assert!(tr.membrane.iter().all(|r| r[1..].iter().all(|&v| v == 0.0)));
+    }
+
+    #[test]
+    fn probabilities_sum_to_one_and_loss_matches() {
+        let (x, y, _) = random_batch(10, 8);
+        let mut snn = Snn::new(SnnConfig::default(), 1);
+        let mut p = vec![0f32; 30];
+        snn.predict_proba(&x, &mut p);
+        let mut nll = 0f32;
+        for (i, row) in p.chunks(3).enumerate() {
+            assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            nll -= row[usize::from(y[i])].ln();
+        }
+        let mut g = vec![0f32; N_PARAMS];
+        let loss = snn.loss_grad(
+            &Batch {
+                x: &x,
+                y: &y,
+                weight: None,
+            },
+            &mut g,
+        );
+        assert!((loss - nll / 10.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn init_mirrors_pytorch_linear_bounds_and_is_seeded() {
+        let a = Snn::new(SnnConfig::default(), 42);
+        let b = Snn::new(SnnConfig::default(), 42);
+        assert_eq!(a, b);
+        assert_ne!(a, Snn::new(SnnConfig::default(), 43));
+        assert_eq!(a.params().len(), 219);
+        let b1 = 1.0 / 5f32.sqrt();
+        let b2 = 1.0 / 24f32.sqrt();
+        assert!(a.w1().iter().chain(a.b1()).all(|v| v.abs() <= b1));
+        assert!(a.w2().iter().chain(a.b2()).all(|v| v.abs() <= b2));
+        assert!(a.w1().iter().any(|v| v.abs() > b2));
+    }
+}
