@@ -8,11 +8,15 @@
 pub mod classifier;
 pub mod dataset;
 pub mod metrics;
+pub mod model_file;
 pub mod normalise;
 pub mod snn;
+pub mod trainer;
 
 pub use classifier::{Batch, Classifier};
 pub use dataset::Dataset;
 pub use metrics::Metrics;
+pub use model_file::{ModelError, ModelFile, Storable};
 pub use normalise::Normalisation;
 pub use snn::{Reset, Snn, SnnConfig, SpikeFn};
+pub use trainer::{Balance, TrainConfig, TrainReport, train};

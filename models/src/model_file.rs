@@ -1,0 +1,513 @@
+//! Model files (DESIGN §3.4): pretty RON, versioned, self-describing, written atomically.
+//!
+//! A file holds everything needed to reproduce the model's predictions in another tool:
+//!
+//! ```text
+//! (
+//!     version: 1,                       // FORMAT_VERSION; other versions are refused
+//!     kind: "snn",                      // "snn" (ESN / LSTM to come)
+//!     architecture: Snn((               // one variant per kind
+//!         inputs: 5, hidden: 24, outputs: 3, steps: 12,
+//!         neuron: (beta: 0.9, threshold: 1.0, reset: Subtract, spike: Atan(alpha: 2.0),
+//!                  learn_beta: false, detach_reset: true),
+//!     )),
+//!     weights: [                        // named arrays, row-major, `data.len() = Π shape`
+//!         (name: "w1", shape: [24, 5], data: [...]),   // PyTorch fc1.weight
+//!         (name: "b1", shape: [24], data: [...]),      // fc1.bias
+//!         (name: "w2", shape: [3, 24], data: [...]),   // fc2.weight
+//!         (name: "b2", shape: [3], data: [...]),       // fc2.bias
+//!         // (name: "beta", shape: [1], data: [β]) only with learn_beta: the learned β
+//!         // (the forward pass uses clamp(β, 0, 1)); without it β is neuron.beta.
+//!     ],
+//!     normalisation: (mean: [5 values], std: [5 values]),   // x' = (x − mean) / std
+//!     step_seconds: 0.1,                // the windows' step
+//!     labels: ["keep", "left", "right"],// class index order of the outputs
+//!     provenance: (...),                // see Provenance
+//! )
+//! ```
+//!
+//! To reproduce the SNN's prediction for a window `x[t][f]` (raw CSV features, t = 0..11, f in
+//! `dy, vx, ax, vy, ay` order): normalise, then for t in 0..12:
+//! `I = w1 · x'_t + b1`, `u = β u + I − s θ` (subtract; `β (1 − s) u + I` for Zero,
+//! `β u + I` for None), `s = (u > θ)`, `count += s`; finally `p = softmax(w2 · count/12 + b2)`
+//! (`u` and `s` start at 0). This is snnTorch `Leaky(beta, threshold, reset_mechanism)` fed with
+//! `fc1(x'_t)`, with `fc2` applied to the mean spike count.
+
+use crate::classifier::Classifier;
+use crate::normalise::Normalisation;
+use crate::snn::{HIDDEN, Snn, SnnConfig};
+use crate::trainer::{EpochRecord, StopReason, TrainConfig};
+use serde::{Deserialize, Serialize};
+use spikelane_datasets::{DataError, Label, N_CLASSES, N_FEATURES, WINDOW_STEPS};
+use std::path::{Path, PathBuf};
+
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A named, row-major array of weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedArray {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub data: Vec<f32>,
+}
+
+/// The SNN's architecture and neuron hyper-parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SnnArchitecture {
+    pub inputs: usize,
+    pub hidden: usize,
+    pub outputs: usize,
+    pub steps: usize,
+    pub neuron: SnnConfig,
+}
+
+/// Architecture and hyper-parameters, one variant per model kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Architecture {
+    Snn(SnnArchitecture),
+}
+
+impl Architecture {
+    /// The `kind` string that goes with this architecture.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Architecture::Snn(_) => "snn",
+        }
+    }
+}
+
+/// Windows per class (keep, left, right) in each split of the training data.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SplitCounts {
+    pub train: [usize; N_CLASSES],
+    pub val: [usize; N_CLASSES],
+    pub test: [usize; N_CLASSES],
+}
+
+/// Where a model comes from and what its training cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The program that wrote the file, e.g. `spikelane 0.1.0`.
+    pub created_by: String,
+    /// The windows CSV as given on the command line.
+    pub windows_file: String,
+    /// Its data rows.
+    pub windows_rows: usize,
+    /// FNV-1a 64-bit hash of its bytes, 16 hex digits (a fingerprint, not a security hash).
+    pub windows_fnv1a64: String,
+    pub split_counts: SplitCounts,
+    /// Seed of the weight initialisation.
+    pub init_seed: u64,
+    /// Trainer settings (its `seed` drives shuffling and undersampling).
+    pub train: TrainConfig,
+    /// Every completed epoch: losses, validation accuracy, seconds.
+    pub epochs: Vec<EpochRecord>,
+    /// The epoch whose weights are stored (0 = initial weights).
+    pub best_epoch: usize,
+    pub stop: StopReason,
+    /// Wall-clock seconds of training.
+    pub training_seconds: f64,
+    /// Peak resident memory of the training process (`VmHWM`, Linux), bytes.
+    pub peak_rss_bytes: Option<u64>,
+}
+
+/// A whole model file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelFile {
+    pub version: u32,
+    pub kind: String,
+    pub architecture: Architecture,
+    pub weights: Vec<NamedArray>,
+    pub normalisation: Normalisation,
+    pub step_seconds: f32,
+    pub labels: Vec<String>,
+    pub provenance: Provenance,
+}
+
+/// Everything that can go wrong reading or writing a model file; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// Not RON, or not a model file.
+    #[error("{path}: not a spikelane model file: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path}: model file version {found}, this build reads version {FORMAT_VERSION} only")]
+    Version { path: PathBuf, found: u32 },
+    /// Well-formed but inconsistent: wrong shapes, missing arrays, bad normalisation, ...
+    #[error("{path}: {message}")]
+    Invalid { path: PathBuf, message: String },
+}
+
+/// A classifier that can be stored in a model file.
+pub trait Storable: Classifier {
+    /// Its architecture and hyper-parameters.
+    fn architecture(&self) -> Architecture;
+    /// Its weights as named arrays.
+    fn weights(&self) -> Vec<NamedArray>;
+}
+
+impl Storable for Snn {
+    fn architecture(&self) -> Architecture {
+        Architecture::Snn(SnnArchitecture {
+            inputs: N_FEATURES,
+            hidden: HIDDEN,
+            outputs: N_CLASSES,
+            steps: WINDOW_STEPS,
+            neuron: *self.config(),
+        })
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        let array = |name: &str, shape: &[usize], data: &[f32]| NamedArray {
+            name: name.into(),
+            shape: shape.to_vec(),
+            data: data.to_vec(),
+        };
+        let mut out = vec![
+            array("w1", &[HIDDEN, N_FEATURES], self.w1()),
+            array("b1", &[HIDDEN], self.b1()),
+            array("w2", &[N_CLASSES, HIDDEN], self.w2()),
+            array("b2", &[N_CLASSES], self.b2()),
+        ];
+        if self.config().learn_beta {
+            out.push(array("beta", &[1], &self.params()[crate::snn::N_PARAMS..]));
+        }
+        out
+    }
+}
+
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: u32,
+}
+
+impl ModelFile {
+    /// A file for `model` with the given normalisation, step and provenance.
+    pub fn new(
+        model: &dyn Storable,
+        normalisation: Normalisation,
+        step_seconds: f32,
+        provenance: Provenance,
+    ) -> ModelFile {
+        let architecture = model.architecture();
+        ModelFile {
+            version: FORMAT_VERSION,
+            kind: architecture.kind().into(),
+            architecture,
+            weights: model.weights(),
+            normalisation,
+            step_seconds,
+            labels: Label::NAMES.iter().map(|s| s.to_string()).collect(),
+            provenance,
+        }
+    }
+
+    /// The file's text (pretty RON).
+    pub fn to_ron(&self) -> String {
+        let pretty = ron::ser::PrettyConfig::new()
+            .compact_arrays(true)
+            .struct_names(false);
+        ron::ser::to_string_pretty(self, pretty).expect("a model file always serialises to RON")
+    }
+
+    /// Writes the file atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let text = self.to_ron();
+        spikelane_datasets::io::write_atomic(path, |out| {
+            out.write_all(text.as_bytes())
+                .map_err(|e| ModelError::Data(DataError::io(path, e)))
+        })
+    }
+
+    /// Reads and checks a model file (version, labels, normalisation, step, kind).
+    pub fn load(path: &Path) -> Result<ModelFile, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+        ModelFile::parse(path, &text)
+    }
+
+    /// Parses and checks the text of a model file; `path` is only used in messages.
+    pub fn parse(path: &Path, text: &str) -> Result<ModelFile, ModelError> {
+        let parse_err = |e: ron::error::SpannedError| ModelError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let probe: VersionProbe = ron::from_str(text).map_err(parse_err)?;
+        if probe.version != FORMAT_VERSION {
+            return Err(ModelError::Version {
+                path: path.to_path_buf(),
+                found: probe.version,
+            });
+        }
+        let file: ModelFile = ron::from_str(text).map_err(parse_err)?;
+        let invalid = |message: String| ModelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        if file.kind != file.architecture.kind() {
+            return Err(invalid(format!(
+                "kind is {:?} but the architecture is {:?}",
+                file.kind,
+                file.architecture.kind()
+            )));
+        }
+        if file.labels != Label::NAMES {
+            return Err(invalid(format!(
+                "labels are {:?}, expected {:?}",
+                file.labels,
+                Label::NAMES
+            )));
+        }
+        if !(file.step_seconds.is_finite() && file.step_seconds > 0.0) {
+            return Err(invalid(format!(
+                "step_seconds is {}, expected a positive number",
+                file.step_seconds
+            )));
+        }
+        file.normalisation.check().map_err(invalid)?;
+        Ok(file)
+    }
+
+    /// The weight array `name`, checked against `shape`.
+    fn array(&self, path: &Path, name: &str, shape: &[usize]) -> Result<&[f32], ModelError> {
+        let invalid = |message: String| ModelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        let a = self
+            .weights
+            .iter()
+            .find(|a| a.name == name)
+            .ok_or_else(|| invalid(format!("weights.{name} is missing")))?;
+        if a.shape.len() != shape.len() {
+            return Err(invalid(format!(
+                "weights.{name} has shape {:?}, expected {shape:?}",
+                a.shape
+            )));
+        }
+        for (axis, (&got, &want)) in a.shape.iter().zip(shape).enumerate() {
+            if got != want {
+                let what = match (shape.len(), axis) {
+                    (2, 0) => "rows",
+                    (2, 1) => "columns",
+                    _ => "entries",
+                };
+                return Err(invalid(format!(
+                    "weights.{name} has {got} {what}, expected {want}"
+                )));
+            }
+        }
+        let n: usize = shape.iter().product();
+        if a.data.len() != n {
+            return Err(invalid(format!(
+                "weights.{name} holds {} values, its shape {shape:?} needs {n}",
+                a.data.len()
+            )));
+        }
+        if let Some(i) = a.data.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(format!(
+                "weights.{name}[{i}] is {}, not a finite number",
+                a.data[i]
+            )));
+        }
+        Ok(&a.data)
+    }
+
+    /// The model the file describes; `path` is only used in messages.
+    pub fn model(&self, path: &Path) -> Result<Box<dyn Storable>, ModelError> {
+        let invalid = |message: String| ModelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        match &self.architecture {
+            Architecture::Snn(arch) => {
+                let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
+                let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
+                if got != want {
+                    return Err(invalid(format!(
+                        "architecture (inputs, hidden, outputs, steps) is {got:?}, \
+                         this build runs {want:?}"
+                    )));
+                }
+                if !arch.neuron.spike.is_binary() {
+                    return Err(invalid(
+                        "architecture.neuron.spike is Sigmoid, a gradient-check device, \
+                         not a spiking model"
+                            .into(),
+                    ));
+                }
+                let mut known = vec!["w1", "b1", "w2", "b2"];
+                let mut params = Vec::with_capacity(arch.neuron.n_params());
+                params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
+                params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
+                params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
+                params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
+                if arch.neuron.learn_beta {
+                    known.push("beta");
+                    params.extend_from_slice(self.array(path, "beta", &[1])?);
+                }
+                if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
+                    return Err(invalid(format!(
+                        "weights.{} is not a weight of this model (expected {known:?})",
+                        extra.name
+                    )));
+                }
+                let snn = Snn::from_params(arch.neuron, params)
+                    .ok_or_else(|| invalid("parameter count does not match".into()))?;
+                Ok(Box::new(snn))
+            }
+        }
+    }
+}
+
+/// FNV-1a 64-bit hash of `bytes` as 16 hex digits.
+pub fn fnv1a64_hex(bytes: &[u8]) -> String {
+    use std::hash::Hasher;
+    let mut h = fnv::FnvHasher::default();
+    h.write(bytes);
+    format!("{:016x}", h.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trainer::Balance;
+
+    fn provenance() -> Provenance {
+        Provenance {
+            created_by: "test".into(),
+            windows_file: "w.csv".into(),
+            windows_rows: 10,
+            windows_fnv1a64: fnv1a64_hex(b"abc"),
+            split_counts: SplitCounts::default(),
+            init_seed: 1,
+            train: TrainConfig {
+                balance: Balance::Weights,
+                ..TrainConfig::default()
+            },
+            epochs: vec![EpochRecord {
+                epoch: 1,
+                train_loss: 1.0,
+                val_loss: 0.9,
+                val_accuracy: 0.5,
+                seconds: 0.01,
+            }],
+            best_epoch: 1,
+            stop: StopReason::NonFinite {
+                epoch: 2,
+                what: "training loss is NaN".into(),
+            },
+            training_seconds: 0.02,
+            peak_rss_bytes: Some(1 << 20),
+        }
+    }
+
+    fn file(learn_beta: bool) -> (Snn, ModelFile) {
+        let cfg = SnnConfig {
+            learn_beta,
+            ..SnnConfig::default()
+        };
+        let snn = Snn::new(cfg, 4);
+        let norm = Normalisation {
+            mean: [0.1, 20.0, 0.0, 0.0, 0.0],
+            std: [0.5, 5.0, 1.0, 0.3, 0.7],
+        };
+        let f = ModelFile::new(&snn, norm, 0.1, provenance());
+        (snn, f)
+    }
+
+    fn reload(text: &str) -> Result<Box<dyn Storable>, ModelError> {
+        let path = Path::new("snn.ron");
+        ModelFile::parse(path, text)?.model(path)
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        for learn_beta in [false, true] {
+            let (snn, f) = file(learn_beta);
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("snn.ron");
+            f.save(&path).unwrap();
+            let back = ModelFile::load(&path).unwrap();
+            assert_eq!(back, f);
+            let model = back.model(&path).unwrap();
+            assert_eq!(model.params(), snn.params());
+        }
+        assert_eq!(fnv1a64_hex(b""), "cbf29ce484222325");
+    }
+
+    #[test]
+    fn wrong_version_is_named() {
+        let (_, f) = file(false);
+        let text = f.to_ron().replacen("version: 1", "version: 7", 1);
+        let err = reload(&text).err().unwrap().to_string();
+        assert!(err.contains("snn.ron: model file version 7"), "{err}");
+    }
+
+    #[test]
+    fn wrong_shapes_are_named() {
+        let (_, mut f) = file(false);
+        f.weights[0].shape = vec![23, 5];
+        f.weights[0].data.truncate(115);
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert_eq!(err, "snn.ron: weights.w1 has 23 rows, expected 24");
+        let (_, mut f) = file(false);
+        f.weights[2].data.pop();
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("weights.w2 holds 71 values"), "{err}");
+        let (_, mut f) = file(false);
+        f.weights.remove(3);
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("weights.b2 is missing"), "{err}");
+        let (_, mut f) = file(false);
+        f.weights[1].name = "bias".into();
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("weights.b1 is missing"), "{err}");
+    }
+
+    #[test]
+    fn garbage_and_inconsistencies_are_named() {
+        let err = reload("hello, world").err().unwrap().to_string();
+        assert!(
+            err.starts_with("snn.ron: not a spikelane model file"),
+            "{err}"
+        );
+        let (_, f) = file(false);
+        let text = f.to_ron();
+        let cut = &text[..text.len() / 2];
+        assert!(
+            reload(cut)
+                .err()
+                .unwrap()
+                .to_string()
+                .contains("not a spikelane model file")
+        );
+        let (_, mut f) = file(false);
+        f.normalisation.std[2] = 0.0;
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("normalisation.std[2]"), "{err}");
+        let (_, mut f) = file(false);
+        f.labels.swap(1, 2);
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("labels are"), "{err}");
+        let (_, mut f) = file(false);
+        f.kind = "lstm".into();
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("kind is \"lstm\""), "{err}");
+        let (_, mut f) = file(false);
+        f.weights[3].data[1] = f32::NAN;
+        let err = reload(&f.to_ron()).err().unwrap().to_string();
+        assert!(err.contains("weights.b2[1]"), "{err}");
+    }
+
+    #[test]
+    fn file_is_human_readable() {
+        let (_, f) = file(false);
+        let text = f.to_ron();
+        assert!(text.contains("kind: \"snn\""), "{text}");
+        assert!(text.contains("name: \"w1\""));
+        assert!(text.contains("reset: Subtract"));
+        assert!(text.contains("spike: Atan("));
+    }
+}
