@@ -1,11 +1,12 @@
-//! Windows → the flat, normalised arrays the models consume ([`crate::Batch`] layout), and a
-//! seeded synthetic window generator for tests and benchmarks.
+//! Windows → the flat, normalised arrays the models consume ([`crate::Batch`] layout), model
+//! outputs → a predictions CSV, and a seeded synthetic window generator for tests and benchmarks.
 
 use crate::normalise::Normalisation;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use spikelane_datasets::{Label, N_CLASSES, N_FEATURES, Split, WINDOW_STEPS, Window};
+use spikelane_datasets::{DataError, Label, N_CLASSES, N_FEATURES, Split, WINDOW_STEPS, Window};
+use std::path::Path;
 
 /// Values per window in the flat layout (12 steps × 5 features).
 pub const WINDOW_LEN: usize = WINDOW_STEPS * N_FEATURES;
@@ -67,6 +68,49 @@ impl Dataset {
         }
         counts
     }
+}
+
+/// The header of the predictions CSV: one row per window, the window's identity and label
+/// (0 keep, 1 left, 2 right) and the model's three class probabilities.
+pub const PREDICTIONS_HEADER: [&str; 8] = [
+    "split",
+    "source",
+    "vehicle",
+    "end_frame",
+    "label",
+    "p_keep",
+    "p_left",
+    "p_right",
+];
+
+/// Writes `probs[k * 3 + c]` of the windows `windows[ds.index[k]]` as a predictions CSV
+/// ([`PREDICTIONS_HEADER`]), atomically.
+pub fn write_predictions_csv(
+    path: &Path,
+    windows: &[Window],
+    ds: &Dataset,
+    probs: &[f32],
+) -> Result<(), DataError> {
+    let csv_err = |e: csv::Error| DataError::io(path, std::io::Error::other(e));
+    spikelane_datasets::io::write_atomic(path, |out| {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(PREDICTIONS_HEADER).map_err(csv_err)?;
+        for (&i, p) in ds.index.iter().zip(probs.chunks_exact(N_CLASSES)) {
+            let win = &windows[i];
+            w.write_record([
+                win.split.name().to_string(),
+                win.source.clone(),
+                win.vehicle.clone(),
+                win.end_frame.to_string(),
+                win.label.index().to_string(),
+                p[0].to_string(),
+                p[1].to_string(),
+                p[2].to_string(),
+            ])
+            .map_err(csv_err)?;
+        }
+        w.flush().map_err(|e| DataError::io(path, e))
+    })
 }
 
 /// `n` seeded synthetic windows that look like highway traffic: keep windows wander around the
@@ -146,6 +190,24 @@ mod tests {
             .sum();
         assert_eq!(total, 50);
         assert_eq!(ds.class_counts().iter().sum::<usize>(), ds.len());
+    }
+
+    #[test]
+    fn predictions_csv_has_one_row_per_window() {
+        let mut windows = synthetic_windows(4, 2);
+        windows[1].vehicle = "7,b".into();
+        let ds = Dataset::select(&windows, &Normalisation::identity(), |_| true);
+        let probs: Vec<f32> = (0..12).map(|i| i as f32 / 12.0).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        write_predictions_csv(&path, &windows, &ds, &probs).unwrap();
+        let mut rdr = csv::Reader::from_path(&path).unwrap();
+        assert_eq!(rdr.headers().unwrap(), PREDICTIONS_HEADER.as_slice());
+        let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+        assert_eq!(rows.len(), 4);
+        assert_eq!(&rows[1][2], "7,b");
+        assert_eq!(&rows[1][4], windows[1].label.index().to_string());
+        assert_eq!(rows[2][6].parse::<f32>().unwrap(), 7.0 / 12.0);
     }
 
     #[test]

@@ -16,7 +16,7 @@ pub mod trainer;
 pub use classifier::{Batch, Classifier};
 pub use dataset::Dataset;
 pub use metrics::Metrics;
-pub use model_file::{ModelError, ModelFile, Storable};
+pub use model_file::{ModelError, ModelFile, ModelSummary, Storable};
 pub use normalise::Normalisation;
 pub use snn::{Reset, Snn, SnnConfig, SpikeFn};
 pub use trainer::{Balance, TrainConfig, TrainReport, train};

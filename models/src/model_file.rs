@@ -361,6 +361,46 @@ impl ModelFile {
     }
 }
 
+/// The size and training cost of a stored model (DESIGN §3.3), with stable JSON keys.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelSummary {
+    pub kind: String,
+    /// Trainable parameters.
+    pub n_params: usize,
+    /// Bytes of the parameters as f32 (`4 · n_params`).
+    pub weight_bytes: usize,
+    /// Bytes of the RON model file, when known.
+    pub file_bytes: Option<u64>,
+    pub training_seconds: f64,
+    /// Mean wall-clock seconds per epoch (`null` when no epoch completed).
+    pub seconds_per_epoch: Option<f64>,
+    pub epochs_run: usize,
+    /// The best epoch, whose weights are stored.
+    pub epochs_to_converge: usize,
+    pub peak_training_rss_bytes: Option<u64>,
+}
+
+impl ModelFile {
+    /// The summary of this file; `file_bytes` is its size on disk when known.
+    pub fn summary(&self, file_bytes: Option<u64>) -> ModelSummary {
+        let n_params: usize = self.weights.iter().map(|a| a.data.len()).sum();
+        let p = &self.provenance;
+        let epoch_seconds: f64 = p.epochs.iter().map(|e| e.seconds).sum();
+        ModelSummary {
+            kind: self.kind.clone(),
+            n_params,
+            weight_bytes: n_params * std::mem::size_of::<f32>(),
+            file_bytes,
+            training_seconds: p.training_seconds,
+            seconds_per_epoch: (!p.epochs.is_empty())
+                .then(|| epoch_seconds / p.epochs.len() as f64),
+            epochs_run: p.epochs.len(),
+            epochs_to_converge: p.best_epoch,
+            peak_training_rss_bytes: p.peak_rss_bytes,
+        }
+    }
+}
+
 /// FNV-1a 64-bit hash of `bytes` as 16 hex digits.
 pub fn fnv1a64_hex(bytes: &[u8]) -> String {
     use std::hash::Hasher;
@@ -433,6 +473,12 @@ mod tests {
             assert_eq!(back, f);
             let model = back.model(&path).unwrap();
             assert_eq!(model.params(), snn.params());
+            let size = std::fs::metadata(&path).unwrap().len();
+            let summary = back.summary(Some(size));
+            assert_eq!(summary.n_params, 219 + usize::from(learn_beta));
+            assert_eq!(summary.weight_bytes, 4 * summary.n_params);
+            assert_eq!(summary.epochs_to_converge, 1);
+            assert_eq!(summary.seconds_per_epoch, Some(0.01));
         }
         assert_eq!(fnv1a64_hex(b""), "cbf29ce484222325");
     }

@@ -1,17 +1,143 @@
-//! `spikelane eval`: not built yet (issue: Train and evaluate the paper SNN).
+//! `spikelane eval`: evaluates a model file on one split of a windows CSV (default `test`),
+//! normalising with the statistics stored in the model file.
+//!
+//! The metrics are those of [`spikelane_models::metrics`], on the natural distribution of the
+//! split; balanced accuracy and macro F1 / AUC are the class-balanced figures. With `--json`
+//! stdout gets one JSON object with the keys `model_file`, `kind`, `windows_file`, `split`,
+//! `metrics` ([`spikelane_models::Metrics`]) and `model` ([`spikelane_models::ModelSummary`]);
+//! a split without windows is an error. `--predictions` writes one
+//! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
+
+use anyhow::{Context, bail};
+use serde::Serialize;
+use spikelane_datasets::{Split, read_windows_csv};
+use spikelane_models::dataset::{Dataset, write_predictions_csv};
+use spikelane_models::{Metrics, ModelFile, ModelSummary};
+use std::path::PathBuf;
 
 /// Flags of `spikelane eval`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model file (RON).
     #[arg(long)]
-    pub model: std::path::PathBuf,
+    pub model: PathBuf,
     /// Windows CSV.
     #[arg(long)]
-    pub windows: std::path::PathBuf,
+    pub windows: PathBuf,
+    /// Which windows to evaluate.
+    #[arg(long, value_parser = ["train", "val", "test", "all"], default_value = "test")]
+    pub split: String,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write per-window probabilities to this CSV.
+    #[arg(long)]
+    pub predictions: Option<PathBuf>,
+}
+
+/// The JSON summary of `spikelane eval`.
+#[derive(Debug, Serialize)]
+struct EvalSummary {
+    model_file: String,
+    kind: String,
+    windows_file: String,
+    split: String,
+    metrics: Metrics,
+    model: ModelSummary,
 }
 
 /// Runs `spikelane eval`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    Err(super::not_built("eval", "Train and evaluate the paper SNN"))
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let file = ModelFile::load(&args.model)?;
+    let mut model = file.model(&args.model)?;
+    let windows = read_windows_csv(&args.windows)?;
+    let split: Option<Split> = match args.split.as_str() {
+        "all" => None,
+        s => Some(
+            s.parse()
+                .map_err(|e: String| anyhow::anyhow!("--split: {e}"))?,
+        ),
+    };
+    let ds = Dataset::select(&windows, &file.normalisation, |w| {
+        split.is_none_or(|s| w.split == s)
+    });
+    if ds.is_empty() {
+        bail!(
+            "{}: no window in split {} (windows extracted with --split none are all in test)",
+            args.windows.display(),
+            args.split
+        );
+    }
+    tracing::info!(
+        "evaluating {} on {} windows",
+        args.model.display(),
+        ds.len()
+    );
+    let mut probs = vec![0f32; ds.len() * 3];
+    model.predict_proba(&ds.x, &mut probs);
+    if let Some(path) = &args.predictions {
+        write_predictions_csv(path, &windows, &ds, &probs)
+            .with_context(|| format!("writing predictions to {}", path.display()))?;
+        tracing::info!("wrote {} predictions to {}", ds.len(), path.display());
+    }
+    let file_bytes = std::fs::metadata(&args.model).ok().map(|m| m.len());
+    let summary = EvalSummary {
+        model_file: args.model.display().to_string(),
+        kind: file.kind.clone(),
+        windows_file: args.windows.display().to_string(),
+        split: args.split.clone(),
+        metrics: Metrics::compute(&ds.y, &probs).context("no windows")?,
+        model: file.summary(file_bytes),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_summary(&summary);
+    }
+    Ok(())
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or("-".into(), |v| format!("{v:.4}"))
+}
+
+fn print_summary(s: &EvalSummary) {
+    let m = &s.metrics;
+    println!(
+        "{} ({}) on {} [{}]: {} windows",
+        s.model_file, s.kind, s.windows_file, s.split, m.n
+    );
+    println!(
+        "accuracy {:.4}  balanced accuracy {:.4}  macro F1 {:.4}  macro AUC {}",
+        m.accuracy,
+        m.balanced_accuracy,
+        m.macro_f1,
+        fmt_opt(m.macro_auc)
+    );
+    println!("class   support  precision  recall  F1      AUC");
+    for c in &m.per_class {
+        println!(
+            "{:<7} {:>7}  {:<9}  {:<6}  {:<6}  {}",
+            c.label,
+            c.support,
+            fmt_opt(c.precision),
+            fmt_opt(c.recall),
+            fmt_opt(c.f1),
+            fmt_opt(c.auc)
+        );
+    }
+    println!("confusion (rows true keep/left/right, columns predicted):");
+    for row in &m.confusion {
+        println!("  {row:?}");
+    }
+    let x = &s.model;
+    println!(
+        "model: {} parameters, {} bytes of weights, {} bytes on disk; trained {:.1} s, {} epochs, best {}",
+        x.n_params,
+        x.weight_bytes,
+        x.file_bytes.map_or("?".into(), |b| b.to_string()),
+        x.training_seconds,
+        x.epochs_run,
+        x.epochs_to_converge
+    );
 }

@@ -1,0 +1,129 @@
+//! End-to-end: `spikelane train` then `spikelane eval` on a small synthetic windows CSV.
+
+use spikelane_datasets::write_windows_csv;
+use spikelane_models::dataset::synthetic_windows;
+use std::process::Command;
+
+fn spikelane(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run spikelane")
+}
+
+#[test]
+fn train_then_eval_writes_model_metrics_and_predictions() {
+    let dir = tempfile::tempdir().unwrap();
+    let windows_path = dir.path().join("w.csv");
+    let windows = synthetic_windows(1200, 5);
+    write_windows_csv(&windows_path, &windows).unwrap();
+    let w = windows_path.to_str().unwrap();
+    let model = dir.path().join("snn.ron");
+    let m = model.to_str().unwrap();
+    let out = spikelane(&[
+        "train",
+        "--model",
+        "snn",
+        "--windows",
+        w,
+        "--out",
+        m,
+        "--epochs",
+        "8",
+        "--patience",
+        "3",
+        "--seed",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["kind"], "snn");
+    assert_eq!(summary["summary"]["n_params"], 219);
+    assert!(summary["summary"]["epochs_run"].as_u64().unwrap() >= 1);
+    assert!(summary["val"]["accuracy"].as_f64().unwrap() > 0.5);
+
+    // Same seed, same model file weights.
+    let model2 = dir.path().join("snn2.ron");
+    let out = spikelane(&[
+        "train",
+        "--model",
+        "snn",
+        "--windows",
+        w,
+        "--out",
+        model2.to_str().unwrap(),
+        "--epochs",
+        "8",
+        "--patience",
+        "3",
+        "--seed",
+        "2",
+    ]);
+    assert!(out.status.success());
+    let weights = |p: &std::path::Path| {
+        let text = std::fs::read_to_string(p).unwrap();
+        let start = text.find("weights:").unwrap();
+        let end = text.find("normalisation:").unwrap();
+        text[start..end].to_string()
+    };
+    assert_eq!(weights(&model), weights(&model2));
+
+    let preds = dir.path().join("p.csv");
+    let out = spikelane(&[
+        "eval",
+        "--model",
+        m,
+        "--windows",
+        w,
+        "--json",
+        "--predictions",
+        preds.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let eval: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let n_test = windows
+        .iter()
+        .filter(|w| w.split == spikelane_datasets::Split::Test)
+        .count();
+    assert_eq!(eval["split"], "test");
+    assert_eq!(eval["metrics"]["n"], n_test);
+    for key in ["accuracy", "balanced_accuracy", "macro_f1", "macro_auc"] {
+        assert!(eval["metrics"][key].as_f64().is_some(), "{key}");
+    }
+    assert_eq!(eval["metrics"]["per_class"].as_array().unwrap().len(), 3);
+    let text = std::fs::read_to_string(&preds).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "split,source,vehicle,end_frame,label,p_keep,p_left,p_right"
+    );
+    assert_eq!(lines.count(), n_test);
+}
+
+#[test]
+fn bad_inputs_fail_with_clear_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let windows_path = dir.path().join("w.csv");
+    write_windows_csv(&windows_path, &synthetic_windows(200, 1)).unwrap();
+    let w = windows_path.to_str().unwrap();
+    let out = spikelane(&["train", "--model", "lstm", "--windows", w, "--out", "x.ron"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not built yet"));
+
+    let bad = dir.path().join("bad.ron");
+    std::fs::write(&bad, "(version: 9)").unwrap();
+    let out = spikelane(&["eval", "--model", bad.to_str().unwrap(), "--windows", w]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.ron: model file version 9"), "{err}");
+}
