@@ -6,5 +6,17 @@
 //! early stopping, balancing) only ever sees that trait, so all three models train the same way.
 
 pub mod classifier;
+pub mod dataset;
+pub mod metrics;
+pub mod model_file;
+pub mod normalise;
+pub mod snn;
+pub mod trainer;
 
 pub use classifier::{Batch, Classifier};
+pub use dataset::Dataset;
+pub use metrics::Metrics;
+pub use model_file::{ModelError, ModelFile, ModelSummary, Storable};
+pub use normalise::Normalisation;
+pub use snn::{Reset, Snn, SnnConfig, SpikeFn};
+pub use trainer::{Balance, TrainConfig, TrainReport, train};
