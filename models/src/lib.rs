@@ -8,3 +8,10 @@
 pub mod classifier;
 
 pub use classifier::{Batch, Classifier};
+
+pub mod lstm;
+pub mod numeric;
+
+pub mod softmax_readout;
+
+pub use lstm::{Lstm, LstmConfig};
