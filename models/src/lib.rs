@@ -9,9 +9,11 @@ pub mod classifier;
 
 pub use classifier::{Batch, Classifier};
 
+pub mod esn;
 pub mod lstm;
 pub mod numeric;
-
+pub mod ridge;
 pub mod softmax_readout;
 
+pub use esn::{Esn, EsnConfig};
 pub use lstm::{Lstm, LstmConfig};
