@@ -27,7 +27,8 @@
 //! Batches are processed in chunks of at most [`CHUNK`] windows (so memory stays bounded when a
 //! caller passes a whole validation set); gradients accumulate across chunks, so the result is
 //! the gradient of the whole batch's weighted mean loss. Scratch buffers live in the model and
-//! only grow.
+//! only grow. The cell updates run in the CPU's widest vector unit
+//! ([`crate::numeric::with_widest_simd`]).
 //!
 //! The model is generic over [`Real`]: `Lstm<f32>` (the default) is what trains and implements
 //! [`Classifier`]; `Lstm<f64>` runs the same code for gradient checks against finite differences.
@@ -40,7 +41,7 @@ mod scratch;
 pub use layout::LstmLayout;
 
 use crate::classifier::{Batch, Classifier};
-use crate::numeric::{MatMut, MatRef, Real, gemm};
+use crate::numeric::{MatMut, MatRef, Real, gemm, with_widest_simd};
 use crate::softmax_readout;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -181,8 +182,14 @@ impl<T: Real> Lstm<T> {
         for start in (0..n).step_by(CHUNK) {
             let end = (start + CHUNK).min(n);
             let xs = &x[start * WINDOW_STEPS * N_FEATURES..end * WINDOW_STEPS * N_FEATURES];
-            self.forward(xs, end - start);
-            loss += self.backward(&y[start..end], weight.map(|w| &w[start..end]), total, grad);
+            let (y, w) = (&y[start..end], weight.map(|w| &w[start..end]));
+            loss += with_widest_simd(
+                #[inline(always)]
+                || {
+                    self.forward(xs, end - start);
+                    self.backward(y, w, total, grad)
+                },
+            );
         }
         loss
     }
@@ -200,7 +207,10 @@ impl<T: Real> Lstm<T> {
         for start in (0..n).step_by(CHUNK) {
             let end = (start + CHUNK).min(n);
             let xs = &x[start * WINDOW_STEPS * N_FEATURES..end * WINDOW_STEPS * N_FEATURES];
-            self.forward(xs, end - start);
+            with_widest_simd(
+                #[inline(always)]
+                || self.forward(xs, end - start),
+            );
             let out = &mut probs[start * N_CLASSES..end * N_CLASSES];
             out.copy_from_slice(&self.scratch.z);
             softmax_readout::softmax_in_place(out);
@@ -209,6 +219,7 @@ impl<T: Real> Lstm<T> {
 
     /// Runs the `n` windows `x` forward, keeping every step's gates and states for
     /// [`Lstm::backward`], and the logits in `scratch.z`.
+    #[inline(always)]
     fn forward(&mut self, x: &[T], n: usize) {
         let h = self.layout.hidden;
         let g = 4 * h;
@@ -272,6 +283,7 @@ impl<T: Real> Lstm<T> {
 
     /// Back-propagates the loss of the chunk just run forward (weights summing to `total` over
     /// the whole batch), adding its gradient to `grad`; returns its share of the loss.
+    #[inline(always)]
     fn backward(&mut self, y: &[u8], weight: Option<&[f32]>, total: f64, grad: &mut [T]) -> f64 {
         let n = y.len();
         let h = self.layout.hidden;

@@ -255,6 +255,45 @@ impl Real for f64 {
     gemm_impl!(dgemm);
 }
 
+/// Runs `f` compiled for the widest vector unit this CPU has (AVX-512F, else AVX2 + FMA, else
+/// the x86-64 baseline SSE2), chosen at run time.
+///
+/// The crate is built for the portable baseline, so the elementwise loops of the reservoir and
+/// the LSTM cells otherwise run 4 lanes wide. Code that `f` inlines (mark the hot loops
+/// `#[inline(always)]`) is compiled again inside functions with the wider target features
+/// enabled. Calling such a function is `unsafe` only because the CPU must support the features,
+/// which `is_x86_feature_detected!` checks first. On the reservoir it cut the time by about a
+/// fifth to a third (`benches/esn_ridge.rs`). Results are the same bit for bit on every path:
+/// Rust never fuses `a * b + c` into an FMA on its own, so each lane does the same operations.
+#[inline(always)]
+pub fn with_widest_simd<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            return unsafe { simd_avx512(f) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            return unsafe { simd_avx2(f) };
+        }
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn simd_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn simd_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 /// `tanh(x)` for `f32` as the odd rational function `x P(x²) / Q(x²)` (degrees 13 / 6) on
 /// `x ∈ [−7.905, 7.905]`, clamped outside (where `|tanh x| > 1 − 3e-7`). The coefficients are
 /// those of Eigen's `generic_fast_tanh_float`. Branch-free, so loops over slices vectorise; the

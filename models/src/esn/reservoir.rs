@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use spikelane_datasets::window::{N_FEATURES, WINDOW_STEPS};
 
 /// Windows processed together by [`Reservoir::final_states`].
-pub const LANES: usize = 64;
+pub const LANES: usize = 32;
 
 /// A reservoir: input weights, bias, sparse recurrent weights and leak rate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -153,6 +153,14 @@ impl Reservoir {
     /// The final states `h_12` of the `n` windows `x` (layout as [`crate::Batch::x`]), written
     /// row-major to `out` (`n × N`).
     pub fn final_states(&self, x: &[f32], out: &mut [f32]) {
+        crate::numeric::with_widest_simd(
+            #[inline(always)]
+            || self.final_states_kernel(x, out),
+        );
+    }
+
+    #[inline(always)]
+    fn final_states_kernel(&self, x: &[f32], out: &mut [f32]) {
         let n_units = self.units;
         let n = out.len() / n_units.max(1);
         assert_eq!(out.len(), n * n_units, "reservoir: output length");
@@ -176,19 +184,21 @@ impl Reservoir {
                     }
                 }
                 for (u, p) in pre.iter_mut().enumerate() {
-                    *p = [self.bias[u]; LANES];
+                    // A local accumulator, so that it stays in registers across the synapses.
+                    let mut acc = [self.bias[u]; LANES];
                     for (xf, &w) in xin
                         .iter()
                         .zip(&self.w_in[u * N_FEATURES..(u + 1) * N_FEATURES])
                     {
-                        axpy(p, w, xf);
+                        axpy(&mut acc, w, xf);
                     }
                     if t > 0 {
                         let (s, e) = (self.row_ptr[u] as usize, self.row_ptr[u + 1] as usize);
                         for (&c, &w) in self.col[s..e].iter().zip(&self.val[s..e]) {
-                            axpy(p, w, &h[c as usize]);
+                            axpy(&mut acc, w, &h[c as usize]);
                         }
                     }
+                    *p = acc;
                 }
                 for (hu, pu) in h.iter_mut().zip(&pre) {
                     for (hv, &pv) in hu.iter_mut().zip(pu) {
@@ -211,5 +221,31 @@ impl Reservoir {
 fn axpy(y: &mut [f32; LANES], w: f32, x: &[f32; LANES]) {
     for (yv, &xv) in y.iter_mut().zip(x) {
         *yv += w * xv;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn widest_simd_path_is_bit_identical_to_the_baseline_path() {
+        let config = EsnConfig {
+            units: 80,
+            connectivity: 0.1,
+            ..EsnConfig::default()
+        };
+        let r = Reservoir::generate(&config, &mut rand::SeedableRng::seed_from_u64(4)).unwrap();
+        let x: Vec<f32> = (0..45 * WINDOW_STEPS * N_FEATURES)
+            .map(|i| ((i * 7919) % 1000) as f32 / 300.0 - 1.6)
+            .collect();
+        let (mut wide, mut base) = (vec![0.0; 45 * 80], vec![0.0; 45 * 80]);
+        r.final_states(&x, &mut wide);
+        r.final_states_kernel(&x, &mut base);
+        assert!(
+            wide.iter()
+                .zip(&base)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
     }
 }

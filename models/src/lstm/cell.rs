@@ -3,6 +3,7 @@
 use crate::numeric::Real;
 
 /// Splits a gate row `[i | f | g | o]` into its four `H`-long parts.
+#[inline(always)]
 fn split4<T>(row: &mut [T]) -> (&mut [T], &mut [T], &mut [T], &mut [T]) {
     let h = row.len() / 4;
     let (i, rest) = row.split_at_mut(h);
@@ -12,7 +13,7 @@ fn split4<T>(row: &mut [T]) -> (&mut [T], &mut [T], &mut [T], &mut [T]) {
 }
 
 /// `v ← σ(v)` elementwise (a separate loop per slice, so that it vectorises).
-#[inline]
+#[inline(always)]
 fn sigmoid_in_place<T: Real>(v: &mut [T]) {
     for a in v.iter_mut() {
         *a = a.sigmoid();
@@ -22,7 +23,7 @@ fn sigmoid_in_place<T: Real>(v: &mut [T]) {
 /// Turns pre-activations `a` into gates `i = σ(a_i), f = σ(a_f), g = tanh(a_g), o = σ(a_o)` in
 /// place, then `c = f ⊙ c_prev + i ⊙ g` (`c_prev = 0` at the first step), `tanh_c = tanh(c)`,
 /// `h = o ⊙ tanh_c`.
-#[inline]
+#[inline(always)]
 pub(super) fn forward<T: Real>(
     gates: &mut [T],
     c_prev: Option<&[T]>,
@@ -66,7 +67,7 @@ pub(super) fn forward<T: Real>(
 /// ∂a_i = ∂c ⊙ g ⊙ i (1 − i)             ∂a_f = ∂c ⊙ c_{t−1} ⊙ f (1 − f)
 /// ∂a_g = ∂c ⊙ i ⊙ (1 − g²)              ∂c_{t−1} = ∂c ⊙ f
 /// ```
-#[inline]
+#[inline(always)]
 pub(super) fn backward<T: Real>(
     gates: &mut [T],
     c_prev: Option<&[T]>,
