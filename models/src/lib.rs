@@ -7,14 +7,21 @@
 
 pub mod classifier;
 pub mod dataset;
+pub mod esn;
+pub mod lstm;
 pub mod metrics;
 pub mod model_file;
 pub mod normalise;
+pub mod numeric;
+pub mod ridge;
 pub mod snn;
+pub mod softmax_readout;
 pub mod trainer;
 
 pub use classifier::{Batch, Classifier};
 pub use dataset::Dataset;
+pub use esn::{Esn, EsnConfig};
+pub use lstm::{Lstm, LstmConfig};
 pub use metrics::Metrics;
 pub use model_file::{ModelError, ModelFile, ModelSummary, Storable};
 pub use normalise::Normalisation;
