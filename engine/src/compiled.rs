@@ -17,6 +17,9 @@ pub(crate) struct CompiledProjection<P: Precision> {
     pub w_col: Vec<P::Value>,
     /// Non-zero weights per column.
     pub nnz_col: Vec<u64>,
+    /// Per column, a bit set of the targets with a non-zero weight (`words` u64 per column).
+    pub masks: Vec<u64>,
+    pub words: usize,
 }
 
 pub(crate) struct CompiledPopulation<P: Precision> {
@@ -95,6 +98,13 @@ impl<P: Precision> Compiled<P> {
             }
             let w_col = column_major(&spec.weights, n_out, n_in, |w| precision.value(w));
             let nnz_col = nnz_columns(&w_col, n_out, P::is_zero);
+            let words = n_out.div_ceil(64);
+            let mut masks = vec![0u64; n_in * words];
+            for j in 0..n_in {
+                for i in (0..n_out).filter(|&i| !P::is_zero(w_col[j * n_out + i])) {
+                    masks[j * words + i / 64] |= 1 << (i % 64);
+                }
+            }
             projections.push(CompiledProjection {
                 source: spec.source,
                 target: spec.target.0,
@@ -103,6 +113,8 @@ impl<P: Precision> Compiled<P> {
                 real_valued,
                 w_col,
                 nnz_col,
+                masks,
+                words,
             });
         }
         let mut populations = Vec::new();

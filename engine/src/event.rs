@@ -31,12 +31,16 @@ struct PopulationState<P: Precision> {
     u0: Vec<P::Value>,
     spiked0: Vec<bool>,
     done: Vec<u32>,
+    /// The current of the neuron's present segment (constant since step `done`).
+    segment_current: Vec<P::Value>,
+    /// Running sum `b + Σ_j W[:, j] x_j` over held real inputs; changes take effect this step.
     held: Vec<P::Acc>,
+    /// Spike currents of this step.
     pulse: Vec<P::Acc>,
-    /// `t + 1` when the neuron was touched (caught up) during step `t`.
-    touched: Vec<u32>,
-    /// Neurons to step at the current step.
-    active: Vec<u64>,
+    /// Neurons whose current changes this step (bit set).
+    touched: Vec<u64>,
+    /// Neurons whose predicted crossing is due this step (bit set).
+    due: Vec<u64>,
     /// Neurons that spiked at the current step, ascending.
     step_spikes: Vec<u32>,
     scheduler: Scheduler,
@@ -81,10 +85,11 @@ impl<P: Precision> EventExecutor<P> {
                     u0: vec![P::Value::default(); n],
                     spiked0: vec![false; n],
                     done: vec![0; n],
+                    segment_current: vec![P::Value::default(); n],
                     held: pop.bias.clone(),
                     pulse: vec![P::Acc::default(); n],
-                    touched: vec![0; n],
-                    active: vec![0; n.div_ceil(64)],
+                    touched: vec![0; n.div_ceil(64)],
+                    due: vec![0; n.div_ceil(64)],
                     step_spikes: Vec::with_capacity(n),
                     scheduler: Scheduler::new(kind, n),
                     initial: Vec::new(),
@@ -157,12 +162,12 @@ impl<P: Precision> EventExecutor<P> {
         for t in 0..steps {
             while let Some(event) = events.next_if(|e| e.step == t) {
                 match event.kind {
-                    EventKind::Set(v) => self.input_change(t, event.group.0, event.index, v),
+                    EventKind::Set(v) => self.input_change(event.group.0, event.index, v),
                     EventKind::Spike => self.input_spikes[event.group.0].push(event.index as u32),
                 }
             }
             for p in 0..self.pops.len() {
-                self.deliver_spikes(t, p);
+                self.deliver_spikes(p);
                 self.step_population(t, steps, p);
             }
             for spikes in &mut self.input_spikes {
@@ -185,15 +190,18 @@ impl<P: Precision> EventExecutor<P> {
             state.spiked0.fill(false);
             state.done.fill(0);
             state.held.copy_from_slice(&pop.bias);
+            for (current, &b) in state.segment_current.iter_mut().zip(&pop.bias) {
+                *current = c.precision.current(b);
+            }
             state.pulse.fill(P::Acc::default());
             state.touched.fill(0);
+            state.due.fill(0);
             state.scheduler.reset(steps);
             let counts = &mut self.record.counts.populations[p];
             // Crossings from rest under the bias alone; the same for every run of this length.
             if state.initial_steps != steps || state.initial.len() != pop.size {
                 state.initial.clear();
-                for &b in &pop.bias {
-                    let current = c.precision.current(b);
+                for &current in &state.segment_current {
                     let (k, evals) = c.precision.next_crossing(
                         &pop.lif,
                         &pop.decay,
@@ -215,41 +223,8 @@ impl<P: Precision> EventExecutor<P> {
         }
     }
 
-    /// Catches neuron `i` of population `p` up to the start of step `t` and marks it active.
-    fn touch(
-        c: &Compiled<P>,
-        state: &mut PopulationState<P>,
-        updates: &mut u64,
-        p: usize,
-        i: usize,
-        t: u32,
-    ) {
-        if state.touched[i] == t + 1 {
-            return;
-        }
-        state.touched[i] = t + 1;
-        state.active[i / 64] |= 1 << (i % 64);
-        let k = t - state.done[i];
-        if k > 0 {
-            let pop = &c.populations[p];
-            let current = c.precision.current(state.held[i]);
-            let (u, s) = c.precision.advance(
-                &pop.lif,
-                &pop.decay,
-                state.u0[i],
-                state.spiked0[i],
-                current,
-                k,
-            );
-            state.u0[i] = u;
-            state.spiked0[i] = s;
-            state.done[i] = t;
-            *updates += P::advance_cost(k);
-        }
-    }
-
     /// Applies `x_{group,j} = value` at step `t`: `held += W[:, j] Δx_j` for every target.
-    fn input_change(&mut self, t: u32, group: usize, j: usize, value: f32) {
+    fn input_change(&mut self, group: usize, j: usize, value: f32) {
         let c = &self.compiled;
         let new = c.precision.value(value);
         let old = self.held_inputs[group][j];
@@ -257,30 +232,29 @@ impl<P: Precision> EventExecutor<P> {
             return;
         }
         self.held_inputs[group][j] = new;
+        let delta = c.precision.delta(new, old);
         for &k in &c.real_fanout[group] {
             let proj = &c.projections[k];
             let state = &mut self.pops[proj.target];
-            let mut updates = 0;
             let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
-            for (i, &w) in column.iter().enumerate() {
-                if !P::is_zero(w) {
-                    Self::touch(c, state, &mut updates, proj.target, i, t);
-                    state.held[i] = c.precision.mac_delta(state.held[i], w, new, old);
-                }
+            for (h, &w) in state.held.iter_mut().zip(column) {
+                *h = c.precision.mac_delta(*h, w, delta);
             }
-            let counts = &mut self.record.counts;
-            counts.populations[proj.target].membrane_updates += updates;
-            counts.projections[k].effective_macs += proj.nnz_col[j];
-            counts.projections[k].events += 1;
+            mark(
+                &mut state.touched,
+                &proj.masks[j * proj.words..(j + 1) * proj.words],
+            );
+            let counts = &mut self.record.counts.projections[k];
+            counts.effective_macs += proj.nnz_col[j];
+            counts.events += 1;
         }
     }
 
     /// Adds the pulses of this step's source spikes to population `p`'s targets.
-    fn deliver_spikes(&mut self, t: u32, p: usize) {
+    fn deliver_spikes(&mut self, p: usize) {
         let c = &self.compiled;
         let (earlier, rest) = self.pops.split_at_mut(p);
         let state = &mut rest[0];
-        let mut updates = 0;
         for &k in &c.populations[p].incoming {
             let proj = &c.projections[k];
             let spikes: &[u32] = match proj.source {
@@ -294,58 +268,62 @@ impl<P: Precision> EventExecutor<P> {
             for &j in spikes {
                 let j = j as usize;
                 let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
-                for (i, &w) in column.iter().enumerate() {
-                    if !P::is_zero(w) {
-                        Self::touch(c, state, &mut updates, p, i, t);
-                        state.pulse[i] = c.precision.accumulate(state.pulse[i], w);
-                    }
+                for (pulse, &w) in state.pulse.iter_mut().zip(column) {
+                    *pulse = c.precision.accumulate(*pulse, w);
                 }
+                mark(
+                    &mut state.touched,
+                    &proj.masks[j * proj.words..(j + 1) * proj.words],
+                );
                 counts.effective_acs += proj.nnz_col[j];
                 counts.events += 1;
             }
         }
-        self.record.counts.populations[p].membrane_updates += updates;
     }
 
-    /// Steps every touched or due neuron of population `p` at step `t`, ascending.
+    /// Steps every touched or due neuron of population `p` at step `t`, in ascending order.
+    ///
+    /// A touched neuron is caught up to the start of `t` under its segment current, then takes
+    /// one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
     fn step_population(&mut self, t: u32, steps: u32, p: usize) {
         let c = &self.compiled;
         let pop = &c.populations[p];
         let state = &mut self.pops[p];
         let counts = &mut self.record.counts.populations[p];
-        let active = &mut state.active;
+        let due = &mut state.due;
         counts.queue_ops += state
             .scheduler
-            .pop_due(t, |n| active[n as usize / 64] |= 1 << (n % 64));
+            .pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
         state.step_spikes.clear();
         let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
-        for word in 0..state.active.len() {
-            let mut bits = std::mem::take(&mut state.active[word]);
+        for word in 0..state.touched.len() {
+            let touched = std::mem::take(&mut state.touched[word]);
+            let mut bits = touched | std::mem::take(&mut state.due[word]);
             while bits != 0 {
-                let i = word * 64 + bits.trailing_zeros() as usize;
+                let bit = bits.trailing_zeros();
                 bits &= bits - 1;
-                let held = c.precision.current(state.held[i]);
-                let (u, s) = if state.touched[i] == t + 1 {
+                let i = word * 64 + bit as usize;
+                let (mut u, mut s) = (state.u0[i], state.spiked0[i]);
+                let segment = state.segment_current[i];
+                if touched & (1 << bit) != 0 {
+                    let k = t - state.done[i];
+                    if k > 0 {
+                        (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
+                        counts.membrane_updates += P::advance_cost(k);
+                    }
                     let current = c
                         .precision
                         .current(c.precision.add(state.held[i], state.pulse[i]));
                     state.pulse[i] = P::Acc::default();
+                    (u, s) = c.precision.step(&pop.lif, u, s, current);
                     counts.membrane_updates += 1;
-                    c.precision
-                        .step(&pop.lif, state.u0[i], state.spiked0[i], current)
+                    state.segment_current[i] = c.precision.current(state.held[i]);
                 } else {
                     let k = t + 1 - state.done[i];
+                    (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
                     counts.membrane_updates += P::advance_cost(k);
                     counts.crossing_events += 1;
-                    c.precision.advance(
-                        &pop.lif,
-                        &pop.decay,
-                        state.u0[i],
-                        state.spiked0[i],
-                        held,
-                        k,
-                    )
-                };
+                }
                 state.u0[i] = u;
                 state.spiked0[i] = s;
                 state.done[i] = t + 1;
@@ -358,9 +336,10 @@ impl<P: Precision> EventExecutor<P> {
                     spike_counts[i] += 1;
                     counts.spikes += 1;
                 }
+                let current = state.segment_current[i];
                 let (next, evals) =
                     c.precision
-                        .next_crossing(&pop.lif, &pop.decay, u, s, held, steps - (t + 1));
+                        .next_crossing(&pop.lif, &pop.decay, u, s, current, steps - (t + 1));
                 counts.prediction_evals += evals;
                 counts.queue_ops += match next {
                     Some(k) => state.scheduler.schedule(i as u32, t + k),
@@ -418,5 +397,12 @@ impl<P: Precision> EventExecutor<P> {
             &mut self.record.logits,
             &mut self.record.counts.readout,
         );
+    }
+}
+
+/// `bits |= mask`, word by word.
+fn mark(bits: &mut [u64], mask: &[u64]) {
+    for (b, m) in bits.iter_mut().zip(mask) {
+        *b |= m;
     }
 }

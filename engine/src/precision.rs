@@ -68,6 +68,8 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     type Value: Copy + PartialOrd + Default + Debug + Send + Sync + 'static;
     /// Current accumulators.
     type Acc: Copy + Default + Debug + Send + Sync + 'static;
+    /// Input changes `Δx`.
+    type Delta: Copy + Debug + Send + Sync + 'static;
     /// Whether event and dense executors agree bit for bit in this precision.
     const EXACT: bool;
 
@@ -85,14 +87,10 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     fn add(&self, a: Self::Acc, b: Self::Acc) -> Self::Acc;
     /// `acc + w x`.
     fn mac(&self, acc: Self::Acc, w: Self::Value, x: Self::Value) -> Self::Acc;
-    /// `acc + w (new - old)`, the event update of a held input that changed.
-    fn mac_delta(
-        &self,
-        acc: Self::Acc,
-        w: Self::Value,
-        new: Self::Value,
-        old: Self::Value,
-    ) -> Self::Acc;
+    /// `new - old` of a held input that changed.
+    fn delta(&self, new: Self::Value, old: Self::Value) -> Self::Delta;
+    /// `acc + w Δx`, the event update of a held input that changed.
+    fn mac_delta(&self, acc: Self::Acc, w: Self::Value, delta: Self::Delta) -> Self::Acc;
     /// `acc + w`, the accumulate of one spike.
     fn accumulate(&self, acc: Self::Acc, w: Self::Value) -> Self::Acc;
     /// The current that enters the membrane.
@@ -180,6 +178,7 @@ impl Float {
 impl Precision for Float {
     type Value = f32;
     type Acc = f32;
+    type Delta = f32;
     const EXACT: bool = false;
 
     fn value(&self, x: f32) -> f32 {
@@ -204,9 +203,14 @@ impl Precision for Float {
     fn mac(&self, acc: f32, w: f32, x: f32) -> f32 {
         acc + w * x
     }
-    fn mac_delta(&self, acc: f32, w: f32, new: f32, old: f32) -> f32 {
-        acc + w * (new - old)
+    fn delta(&self, new: f32, old: f32) -> f32 {
+        new - old
     }
+    #[inline(always)]
+    fn mac_delta(&self, acc: f32, w: f32, delta: f32) -> f32 {
+        acc + w * delta
+    }
+    #[inline(always)]
     fn accumulate(&self, acc: f32, w: f32) -> f32 {
         acc + w
     }
@@ -333,6 +337,7 @@ impl Fixed {
 impl Precision for Fixed {
     type Value = i32;
     type Acc = i64;
+    type Delta = i64;
     const EXACT: bool = true;
 
     fn value(&self, x: f32) -> i32 {
@@ -358,9 +363,14 @@ impl Precision for Fixed {
     fn mac(&self, acc: i64, w: i32, x: i32) -> i64 {
         acc + i64::from(w) * i64::from(x)
     }
-    fn mac_delta(&self, acc: i64, w: i32, new: i32, old: i32) -> i64 {
-        acc + i64::from(w) * (i64::from(new) - i64::from(old))
+    fn delta(&self, new: i32, old: i32) -> i64 {
+        i64::from(new) - i64::from(old)
     }
+    #[inline(always)]
+    fn mac_delta(&self, acc: i64, w: i32, delta: i64) -> i64 {
+        acc + i64::from(w) * delta
+    }
+    #[inline(always)]
     fn accumulate(&self, acc: i64, w: i32) -> i64 {
         acc + (i64::from(w) << self.frac_bits)
     }
