@@ -7,7 +7,7 @@ mod workload;
 use spikelane_engine::*;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use workload::{STEPS, layer, stimuli};
+use workload::{layer, paper, stimuli};
 
 /// Median time per run over batches filling about `budget`.
 fn time_per_run(budget: Duration, mut run: impl FnMut(usize)) -> Duration {
@@ -43,7 +43,11 @@ fn main() {
         "inputs x neurons, p(change), dense us, event us, dense/event, dense spikes/run, effective MACs event/dense"
     );
     for &(inputs, neurons) in sizes {
-        let net = layer(inputs, neurons, 7);
+        let net = if (inputs, neurons) == (5, 24) {
+            paper(7)
+        } else {
+            layer(inputs, neurons, 7)
+        };
         let mut dense = DenseExecutor::new(&net, Float).expect("compiles");
         let mut event = EventExecutor::new(&net, Float).expect("compiles");
         let mut break_even = None;
@@ -89,5 +93,4 @@ fn main() {
             ),
         }
     }
-    let _ = STEPS;
 }
