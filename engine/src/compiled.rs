@@ -37,7 +37,8 @@ pub(crate) struct CompiledReadout {
     pub kind: ReadoutKind,
     pub outputs: usize,
     pub n_in: usize,
-    pub w_col: Vec<f32>,
+    /// Row-major `[outputs][n_in]`.
+    pub w_row: Vec<f32>,
     pub bias: Vec<f32>,
     pub nnz_col: Vec<u64>,
 }
@@ -152,7 +153,7 @@ impl<P: Precision> Compiled<P> {
             kind: spec.kind,
             outputs: spec.outputs,
             n_in,
-            w_col,
+            w_row: spec.weights.clone(),
             bias: spec.bias.clone(),
             nnz_col,
         };
@@ -281,19 +282,22 @@ impl<P: Precision> Compiled<P> {
         }
     }
 
-    /// `z = b + Σ_j W[:, j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
+    /// `z_k = b_k + Σ_j W[k][j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
     pub fn readout_logits(&self, r: &[f32], logits: &mut [f32], counts: &mut ProjectionCounts) {
         let ro = &self.readout;
-        logits.copy_from_slice(&ro.bias);
-        for (j, &x) in r.iter().enumerate() {
-            let column = &ro.w_col[j * ro.outputs..(j + 1) * ro.outputs];
-            for (z, &w) in logits.iter_mut().zip(column) {
-                *z += w * x;
-            }
-            if x != 0.0 {
-                counts.effective_macs += ro.nnz_col[j];
-            }
+        for ((z, &b), row) in logits
+            .iter_mut()
+            .zip(&ro.bias)
+            .zip(ro.w_row.chunks_exact(ro.n_in))
+        {
+            *z = row.iter().zip(r).fold(b, |acc, (&w, &x)| acc + w * x);
         }
+        counts.effective_macs += r
+            .iter()
+            .zip(&ro.nnz_col)
+            .filter(|(x, _)| **x != 0.0)
+            .map(|(_, &n)| n)
+            .sum::<u64>();
         counts.dense_synops += (ro.outputs * ro.n_in) as u64;
     }
 }

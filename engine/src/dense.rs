@@ -7,7 +7,7 @@
 
 use crate::compiled::Compiled;
 use crate::error::{BuildError, RunError};
-use crate::network::{InputKind, Network, ReadoutKind, Source};
+use crate::network::{InputKind, Network, PopulationId, ReadoutKind, Source};
 use crate::precision::{Float, Precision};
 use crate::record::{RunRecord, Spike};
 use crate::stimulus::{EventKind, Stimulus};
@@ -24,6 +24,8 @@ pub struct DenseExecutor<P: Precision = Float> {
     spiked: Vec<Vec<bool>>,
     acc: Vec<Vec<P::Acc>>,
     spiking_inputs: Vec<(usize, usize)>,
+    /// Whether a projection takes population `p`'s spikes as input.
+    feeds_forward: Vec<bool>,
     rates: Vec<f32>,
     trace: bool,
     membrane_trace: Vec<Vec<f32>>,
@@ -44,6 +46,15 @@ impl<P: Precision> DenseExecutor<P> {
             spiked: sizes.iter().map(|&n| vec![false; n]).collect(),
             acc: sizes.iter().map(|&n| vec![P::Acc::default(); n]).collect(),
             spiking_inputs: Vec::new(),
+            feeds_forward: (0..sizes.len())
+                .map(|p| {
+                    let source = Source::Population(PopulationId(p));
+                    compiled
+                        .projections
+                        .iter()
+                        .any(|proj| proj.source == source)
+                })
+                .collect(),
             rates: vec![0.0; compiled.readout.n_in],
             trace: false,
             membrane_trace: sizes.iter().map(|_| Vec::new()).collect(),
@@ -124,15 +135,18 @@ impl<P: Precision> DenseExecutor<P> {
             let frame = &frames[t * width..(t + 1) * width];
             for (g, group) in self.compiled.network.inputs().iter().enumerate() {
                 let offset = self.compiled.input_offsets[g];
-                for (j, &x) in frame[offset..offset + group.size].iter().enumerate() {
-                    if group.kind == InputKind::Spike && x != 0.0 && x != 1.0 {
+                let values = &frame[offset..offset + group.size];
+                if group.kind == InputKind::Spike {
+                    if let Some(j) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
                         return Err(RunError::NotASpike {
                             step: t,
                             input: offset + j,
-                            value: x,
+                            value: values[j],
                         });
                     }
-                    self.inputs[g][j] = self.compiled.precision.value(x);
+                }
+                for (slot, &x) in self.inputs[g].iter_mut().zip(values) {
+                    *slot = self.compiled.precision.value(x);
                 }
             }
             self.record.counts.input_events += width as u64;
@@ -173,39 +187,37 @@ impl<P: Precision> DenseExecutor<P> {
                     Source::Population(q) => &self.spike_values[q.0],
                 };
                 let counts = &mut self.record.counts.projections[k];
-                for (j, &x) in source.iter().enumerate() {
-                    let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
-                    for (a, &w) in acc.iter_mut().zip(column) {
-                        *a = p_.mac(*a, w, x);
-                    }
+                accumulate_columns(p_, acc, &proj.w_col, source);
+                let mut effective = 0;
+                for (&x, &nnz) in source.iter().zip(&proj.nnz_col) {
                     if !P::is_zero(x) {
-                        if proj.real_valued {
-                            counts.effective_macs += proj.nnz_col[j];
-                        } else {
-                            counts.effective_acs += proj.nnz_col[j];
-                        }
+                        effective += nnz;
                     }
+                }
+                if proj.real_valued {
+                    counts.effective_macs += effective;
+                } else {
+                    counts.effective_acs += effective;
                 }
                 counts.dense_synops += (proj.n_in * proj.n_out) as u64;
             }
-            let (membrane, spiked, values) = (
-                &mut self.membrane[p],
-                &mut self.spiked[p],
-                &mut self.spike_values[p],
-            );
+            let (membrane, spiked) = (&mut self.membrane[p], &mut self.spiked[p]);
+            p_.step_all(&pop.lif, membrane, spiked, acc);
             let (spikes, spike_counts) =
                 (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
-            for i in 0..pop.size {
-                let (u, s) = p_.step(&pop.lif, membrane[i], spiked[i], p_.current(acc[i]));
-                membrane[i] = u;
-                spiked[i] = s;
-                values[i] = if s { p_.one() } else { P::Value::default() };
+            let before = spikes.len();
+            for (i, (&s, count)) in spiked.iter().zip(spike_counts.iter_mut()).enumerate() {
                 if s {
                     spikes.push(Spike {
                         step: t,
                         neuron: i as u32,
                     });
-                    spike_counts[i] += 1;
+                    *count += 1;
+                }
+            }
+            if self.feeds_forward[p] {
+                for (v, &s) in self.spike_values[p].iter_mut().zip(spiked.iter()) {
+                    *v = if s { p_.one() } else { P::Value::default() };
                 }
             }
             if self.trace {
@@ -213,7 +225,7 @@ impl<P: Precision> DenseExecutor<P> {
             }
             let counts = &mut self.record.counts.populations[p];
             counts.membrane_updates += pop.size as u64;
-            counts.spikes += spike_counts_delta(spikes, t);
+            counts.spikes += (spikes.len() - before) as u64;
         }
         for (g, j) in self.spiking_inputs.drain(..) {
             self.inputs[g][j] = P::Value::default();
@@ -237,7 +249,36 @@ impl<P: Precision> DenseExecutor<P> {
     }
 }
 
-/// Spikes at step `t` at the end of a `(step, neuron)`-ordered list.
-fn spike_counts_delta(spikes: &[Spike], t: u32) -> u64 {
-    spikes.iter().rev().take_while(|s| s.step == t).count() as u64
+/// Targets per register block in [`accumulate_columns`].
+const BLOCK: usize = 8;
+
+/// `acc_i += Σ_j W[i][j] x_j`, each `acc_i` accumulated in ascending `j` (the trainer's order).
+/// Small layers keep blocks of [`BLOCK`] accumulators in registers across all columns; large
+/// layers stream each column `W[:, j]` through memory once.
+fn accumulate_columns<P: Precision>(p: &P, acc: &mut [P::Acc], w_col: &[P::Value], x: &[P::Value]) {
+    let n = acc.len();
+    if n > 8 * BLOCK {
+        for (&xj, column) in x.iter().zip(w_col.chunks_exact(n)) {
+            for (a, &w) in acc.iter_mut().zip(column) {
+                *a = p.mac(*a, w, xj);
+            }
+        }
+        return;
+    }
+    let full = n - n % BLOCK;
+    for start in (0..full).step_by(BLOCK) {
+        let mut block: [P::Acc; BLOCK] = [P::Acc::default(); BLOCK];
+        block.copy_from_slice(&acc[start..start + BLOCK]);
+        for (&xj, column) in x.iter().zip(w_col.chunks_exact(n)) {
+            for (a, &w) in block.iter_mut().zip(&column[start..start + BLOCK]) {
+                *a = p.mac(*a, w, xj);
+            }
+        }
+        acc[start..start + BLOCK].copy_from_slice(&block);
+    }
+    for (&xj, column) in x.iter().zip(w_col.chunks_exact(n)) {
+        for (a, &w) in acc[full..].iter_mut().zip(&column[full..]) {
+            *a = p.mac(*a, w, xj);
+        }
+    }
 }

@@ -112,6 +112,18 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
         spiked: bool,
         i: Self::Value,
     ) -> (Self::Value, bool);
+    /// [`step`](Self::step) for a whole population: `(u_i, s_i) <- step(u_i, s_i, current(acc_i))`.
+    fn step_all(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        u: &mut [Self::Value],
+        spiked: &mut [bool],
+        acc: &[Self::Acc],
+    ) {
+        for ((u, s), &a) in u.iter_mut().zip(spiked.iter_mut()).zip(acc) {
+            (*u, *s) = self.step(lif, *u, *s, self.current(a));
+        }
+    }
     /// The state `k ≥ 1` steps after `(u0, spiked0)` under the constant current `i`, assuming
     /// no spike before step `k` (guaranteed by [`next_crossing`](Self::next_crossing)).
     fn advance(
@@ -230,6 +242,32 @@ impl Precision for Float {
     #[inline(always)]
     fn step(&self, lif: &QuantLif<f32>, u: f32, spiked: bool, i: f32) -> (f32, bool) {
         lif.params.step(u, spiked, i)
+    }
+
+    /// The same arithmetic as [`LifParams::step`], with the reset mode chosen once per call.
+    fn step_all(&self, lif: &QuantLif<f32>, u: &mut [f32], spiked: &mut [bool], acc: &[f32]) {
+        let (beta, theta) = (lif.beta, lif.theta);
+        let cells = u.iter_mut().zip(spiked.iter_mut()).zip(acc);
+        match (lif.params.timing, lif.params.reset) {
+            (ResetTiming::Delayed, ResetMode::Subtract) => {
+                for ((u, s), &i) in cells {
+                    let v = beta * *u + i;
+                    *u = if *s { v - theta } else { v };
+                    *s = *u > theta;
+                }
+            }
+            (ResetTiming::Delayed, ResetMode::None) => {
+                for ((u, s), &i) in cells {
+                    *u = beta * *u + i;
+                    *s = *u > theta;
+                }
+            }
+            _ => {
+                for ((u, s), &i) in cells {
+                    (*u, *s) = lif.params.step(*u, *s, i);
+                }
+            }
+        }
     }
 
     fn advance(
