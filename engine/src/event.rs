@@ -41,6 +41,10 @@ struct PopulationState<P: Precision> {
     touched: Vec<u64>,
     /// Neurons whose predicted crossing is due this step (bit set).
     due: Vec<u64>,
+    /// Neurons stepped at the previous step whose next crossing is not predicted yet.
+    pending: Vec<u32>,
+    /// Neurons stepped at the current step (the next step's `pending`).
+    stepped: Vec<u32>,
     /// Neurons that spiked at the current step, ascending.
     step_spikes: Vec<u32>,
     scheduler: Scheduler,
@@ -90,6 +94,8 @@ impl<P: Precision> EventExecutor<P> {
                     pulse: vec![P::Acc::default(); n],
                     touched: vec![0; n.div_ceil(64)],
                     due: vec![0; n.div_ceil(64)],
+                    pending: Vec::with_capacity(n),
+                    stepped: Vec::with_capacity(n),
                     step_spikes: Vec::with_capacity(n),
                     scheduler: Scheduler::new(kind, n),
                     initial: Vec::new(),
@@ -197,6 +203,8 @@ impl<P: Precision> EventExecutor<P> {
             state.touched.fill(0);
             state.due.fill(0);
             state.scheduler.reset(steps);
+            state.pending.clear();
+            state.stepped.clear();
             let counts = &mut self.record.counts.populations[p];
             // Crossings from rest under the bias alone; the same for every run of this length.
             if state.initial_steps != steps || state.initial.len() != pop.size {
@@ -283,8 +291,11 @@ impl<P: Precision> EventExecutor<P> {
 
     /// Steps every touched or due neuron of population `p` at step `t`, in ascending order.
     ///
-    /// A touched neuron is caught up to the start of `t` under its segment current, then takes
-    /// one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
+    /// First the neurons stepped at `t - 1` and not touched now get their next crossing
+    /// predicted (deferred by one step, so a neuron touched at every step never pays for a
+    /// prediction); a crossing at `t` itself makes the neuron due now, a later one is scheduled.
+    /// Then a touched neuron is caught up to the start of `t` under its segment current and
+    /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
     fn step_population(&mut self, t: u32, steps: u32, p: usize) {
         let c = &self.compiled;
         let pop = &c.populations[p];
@@ -294,6 +305,23 @@ impl<P: Precision> EventExecutor<P> {
         counts.queue_ops += state
             .scheduler
             .pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
+        for &n in &state.pending {
+            let i = n as usize;
+            if state.touched[i / 64] & (1 << (i % 64)) != 0 {
+                continue;
+            }
+            let (u, s, current) = (state.u0[i], state.spiked0[i], state.segment_current[i]);
+            let (next, evals) =
+                c.precision
+                    .next_crossing(&pop.lif, &pop.decay, u, s, current, steps - t);
+            counts.prediction_evals += evals;
+            match next {
+                Some(1) => state.due[i / 64] |= 1 << (i % 64),
+                Some(k) => counts.queue_ops += state.scheduler.schedule(n, t + k - 1),
+                None => {}
+            }
+        }
+        state.pending.clear();
         state.step_spikes.clear();
         let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
         for word in 0..state.touched.len() {
@@ -318,6 +346,7 @@ impl<P: Precision> EventExecutor<P> {
                     (u, s) = c.precision.step(&pop.lif, u, s, current);
                     counts.membrane_updates += 1;
                     state.segment_current[i] = c.precision.current(state.held[i]);
+                    counts.queue_ops += state.scheduler.cancel(i as u32);
                 } else {
                     let k = t + 1 - state.done[i];
                     (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
@@ -327,6 +356,7 @@ impl<P: Precision> EventExecutor<P> {
                 state.u0[i] = u;
                 state.spiked0[i] = s;
                 state.done[i] = t + 1;
+                state.stepped.push(i as u32);
                 if s {
                     state.step_spikes.push(i as u32);
                     spikes.push(Spike {
@@ -336,17 +366,9 @@ impl<P: Precision> EventExecutor<P> {
                     spike_counts[i] += 1;
                     counts.spikes += 1;
                 }
-                let current = state.segment_current[i];
-                let (next, evals) =
-                    c.precision
-                        .next_crossing(&pop.lif, &pop.decay, u, s, current, steps - (t + 1));
-                counts.prediction_evals += evals;
-                counts.queue_ops += match next {
-                    Some(k) => state.scheduler.schedule(i as u32, t + k),
-                    None => state.scheduler.cancel(i as u32),
-                };
             }
         }
+        std::mem::swap(&mut state.pending, &mut state.stepped);
     }
 
     fn finish(&mut self, steps: u32) {

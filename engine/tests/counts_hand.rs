@@ -154,10 +154,11 @@ fn spike_input_counts_dense_and_event() {
     assert_eq!(d.counts.populations[0].membrane_updates, 6);
     assert_eq!(d.counts.populations[1].membrane_updates, 3);
     let (a, b) = (&e.counts.populations[0], &e.counts.populations[1]);
-    // a: both stepped at t0, a1 again at t1. b: stepped at t0 only.
+    // a: both stepped at t0, a1 again at t1. b: stepped at t0 only. Predictions are deferred
+    // one step: a1 is touched again at t1, so only a0's (its reset step) is made after t0.
     assert_eq!(
         (a.membrane_updates, a.prediction_evals, a.queue_ops),
-        (3, 2, 0)
+        (3, 1, 0)
     );
     assert_eq!(
         (b.membrane_updates, b.prediction_evals, b.queue_ops),
