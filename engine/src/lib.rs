@@ -1,4 +1,120 @@
-//! spikelane-engine: event-driven and dense LIF executors with operation counting and energy.
+//! spikelane-engine: event-driven and dense (clock-driven) LIF executors with
+//! NeuroBench-compatible operation counting and energy estimates (DESIGN §4).
+//!
+//! # Model
+//!
+//! Discrete time `t = 0..T`. A [`Network`] has input groups, LIF populations, feed-forward
+//! projections and one readout, wired once with [`NetworkBuilder`] and validated by
+//! [`NetworkBuilder::build`] (shapes, ids, non-finite weights, `0 ≤ β ≤ 1`, `θ > 0`: each error
+//! names the element and says what is wrong). A population's current is the sum over its
+//! incoming projections of `b + W x` (weights row-major `[out][in]`, as `nn.Linear.weight`):
+//!
+//! ```text
+//! I_t      = Σ_p (b_p + W_p x_{p,t})        x = held real inputs, or spikes (1 this step, else 0)
+//! reset_t  = H(u_{t-1} - θ)                  H(x) = 1 if x > 0, u_{-1} = 0
+//! u_t      = β u_{t-1} + I_t - reset_t θ     (snnTorch `Leaky`, delayed subtractive reset: default)
+//! s_t      = H(u_t - θ)
+//! r_j      = (1/T) Σ_t s_{t,j}               (ReadoutKind::SpikeRate; MembraneFinal: r_j = u_{T-1,j})
+//! z        = W_out r + b_out                 logits; softmax is left to the caller ([`softmax`])
+//! ```
+//!
+//! Reset to zero, no reset and snnTorch's immediate reset (`reset_delay=False`) are options
+//! ([`ResetMode`], [`ResetTiming`], equations in [`lif`]). The bias is a constant current every
+//! step. Spikes of a population feed later populations in the same step (no synaptic delay).
+//!
+//! # Inputs
+//!
+//! A [`Stimulus`] is the list of input events of one run, in strictly increasing
+//! `(step, group, index)` order: `Set(value)` on a real-valued input (it *holds* that value until
+//! the next `Set`; `x_{-1} = 0`) and `Spike` on a spike input (1 in that step only). Encoders
+//! emit these: direct encoding = every value every step ([`FrameEvents::EveryStep`]),
+//! send-on-delta = a `Set` only when the value moved, rate/latency/population = `Spike`s.
+//! [`DenseExecutor::run_frames`] takes step-major dense frames directly (the fast path).
+//!
+//! # Executors
+//!
+//! [`DenseExecutor`] steps every neuron and multiplies every weight every step, accumulating
+//! `acc_i = Σ_p b_p[i]`, then `acc_i += W[i][j] x_j` for `j` ascending, then one LIF step `(β u
+//! + I) - θ` without fused multiply-add: with one projection this is exactly the trainer's f32
+//! forward pass, bit for bit (tested against a straightforward implementation).
+//!
+//! [`EventExecutor`] does work only where events are. A changed real input `j` adds
+//! `W[:, j] Δx_j` to its targets' held currents; a spike adds `W[:, j]` to a one-step pulse
+//! current. Each neuron keeps a segment (state after `done` steps and the current held since)
+//! and is advanced lazily: only when an event touches it, or when its predicted threshold
+//! crossing is due. The crossings sit in a per-population scheduler keyed by neuron whose step is
+//! changed in place ([`SchedulerKind`]: a calendar of per-step buckets with lazy deletion, the
+//! default because it measured about 3x faster than the `priority-queue` crate's
+//! `PriorityQueue` on the paper's network; both give identical results). A neuron with no input
+//! and a decaying membrane has no crossing and costs nothing.
+//!
+//! **Same-step order** (deterministic): at step `t`, (1) input events in `(group, index)` order;
+//! (2) populations in build order; for each, (a) this step's spikes (spike inputs, earlier
+//! populations) are delivered, (b) neurons stepped at `t - 1` and not touched now get their next
+//! crossing predicted (deferred one step so that a neuron touched every step never pays for a
+//! prediction), (c) due crossings are popped, (d) touched and due neurons are stepped in
+//! ascending index, and their spikes (ascending) go to later populations. Spike lists in a
+//! [`RunRecord`] are in `(step, neuron)` order in both executors.
+//!
+//! Both executors are reusable: build once, then `run` any number of times; scratch state is
+//! allocated up front and reset per run (no allocation per run once warmed up).
+//!
+//! # Exactness
+//!
+//! Executors are generic over a [`Precision`]:
+//! - [`Fixed`] (`i32` values with `F` fractional bits, exact `i64` current accumulators,
+//!   round-to-nearest, saturation to `i32`; details in [`precision`]): the event executor
+//!   replays the step function between events, so event and dense executors agree **bit for
+//!   bit** (spikes, membranes, logits; property-tested over random networks).
+//! - [`Float`] (f32): the event executor's running-sum currents and its closed-form advance
+//!   `u_{t+k} = β^k u_t + I Σ_{m<k} β^m` differ from the dense values by rounding only.
+//!   **Tolerance**: membranes agree within `1e-4 · max(1, θ, max_t |u_t|)` (measured worst
+//!   `4.7e-6` relative over 3,000 random networks of up to 64 inputs x 64 + 16 neurons and 50
+//!   steps, all with identical spikes); spikes agree unless a membrane lies within that
+//!   tolerance of θ, and identical spikes give bit-identical rate readouts.
+//!
+//! # Operation counts
+//!
+//! [`OpCounts`] (per projection, per population and for the readout; `+=` over runs; serde):
+//! dense synaptic ops (`in x out` per projection call), effective MACs (real-valued input:
+//! NeuroBench's `x ≠ 0 ∧ w ≠ 0` in the dense executor, the performed `w Δx` updates with
+//! `Δx ≠ 0 ∧ w ≠ 0` in the event executor), effective ACs (spike `∧ w ≠ 0`), membrane updates,
+//! prediction evaluations, events and queue operations. Membrane updates in the event executor:
+//! one per stepped neuron plus one per closed-form catch-up of `k` skipped steps (f32); in fixed
+//! point a catch-up replays and costs `k`. Definitions in [`counts`].
+//!
+//! # Energy
+//!
+//! [`EnergyPreset`] (RON, embedded: `cmos45-fp32`, `cmos45-int8` (Horowitz, ISSCC 2014),
+//! `loihi` (Davies et al. 2018); user presets via [`EnergyPreset::from_ron`]) and
+//! [`EnergyReport`]: per layer, the event-driven run, the dense run of the same SNN and the
+//! ANN-equivalent of the same topology. Formulas in [`energy`].
+//!
+//! # Example: the paper's 5-24-3 network
+//!
+//! ```
+//! use spikelane_engine::*;
+//!
+//! let mut b = NetworkBuilder::new();
+//! let x = b.input("x", 5, InputKind::Real);
+//! let h = b.population("lif", 24, LifParams::default()); // β = 0.9, θ = 1, delayed subtract
+//! b.projection("fc1", Source::Input(x), h, vec![0.3; 24 * 5], vec![0.05; 24]);
+//! b.readout("fc2", h, ReadoutKind::SpikeRate, vec![0.1; 3 * 24], vec![0.0; 3]);
+//! let net = b.build()?;
+//!
+//! let window = vec![0.5f32; 12 * 5]; // 12 steps x 5 features, step-major
+//! let mut dense = DenseExecutor::new(&net, Float)?;
+//! let dense_logits = dense.run_frames(12, &window)?.logits.clone();
+//!
+//! let mut stimulus = Stimulus::new(12);
+//! stimulus.push_frames(x, 5, &window, FrameEvents::OnChange)?; // send-on-change: 5 events
+//! let mut event = EventExecutor::new(&net, Float)?;
+//! let record = event.run(&stimulus)?;
+//! assert_eq!(record.logits, dense_logits); // same spikes, so the same rate readout
+//! let energy = EnergyReport::new(&record.counts, &EnergyPreset::builtin("cmos45-fp32")?);
+//! assert!(energy.total_event_pj < energy.total_dense_pj);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![forbid(unsafe_code)]
 
 mod compiled;

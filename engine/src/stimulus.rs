@@ -103,7 +103,9 @@ impl Stimulus {
     }
 
     /// Appends the events of step-major frames `values[t * width + j]` for real-valued group
-    /// `group` of `width` inputs over all steps of the stimulus.
+    /// `group` of `width` inputs over all steps of the stimulus. Because events stay in
+    /// `(step, group, index)` order, a network with several input groups builds its stimulus
+    /// step by step with [`set`](Self::set) / [`spike`](Self::spike) instead.
     pub fn push_frames(
         &mut self,
         group: InputId,
