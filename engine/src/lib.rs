@@ -34,9 +34,9 @@
 //! # Executors
 //!
 //! [`DenseExecutor`] steps every neuron and multiplies every weight every step, accumulating
-//! `acc_i = Σ_p b_p[i]`, then `acc_i += W[i][j] x_j` for `j` ascending, then one LIF step `(β u
-//! + I) - θ` without fused multiply-add: with one projection this is exactly the trainer's f32
-//! forward pass, bit for bit (tested against a straightforward implementation).
+//! `acc_i = Σ_p b_p[i]`, then `acc_i += W[i][j] x_j` for `j` ascending, then one LIF step
+//! `(β u + I) - θ` without fused multiply-add: with one projection this is exactly the trainer's
+//! f32 forward pass, bit for bit (tested against a straightforward implementation).
 //!
 //! [`EventExecutor`] does work only where events are. A changed real input `j` adds
 //! `W[:, j] Δx_j` to its targets' held currents; a spike adds `W[:, j]` to a one-step pulse
