@@ -48,9 +48,12 @@ struct PopulationState<P: Precision> {
     /// Neurons that spiked at the current step, ascending.
     step_spikes: Vec<u32>,
     scheduler: Scheduler,
-    /// Crossings predicted from the resting state for a run of `initial_steps` steps.
+    /// Crossings predicted from the resting state for a run of `initial_steps` steps, and the
+    /// evaluations that took (computed once, counted in every run so counts do not depend on
+    /// what ran before).
     initial: Vec<Option<u32>>,
     initial_steps: u32,
+    initial_evals: u64,
 }
 
 /// Event-driven executor over precision `P`; reusable, with all scratch state allocated up front.
@@ -100,6 +103,7 @@ impl<P: Precision> EventExecutor<P> {
                     scheduler: Scheduler::new(kind, n),
                     initial: Vec::new(),
                     initial_steps: 0,
+                    initial_evals: 0,
                 }
             })
             .collect();
@@ -209,6 +213,7 @@ impl<P: Precision> EventExecutor<P> {
             // Crossings from rest under the bias alone; the same for every run of this length.
             if state.initial_steps != steps || state.initial.len() != pop.size {
                 state.initial.clear();
+                state.initial_evals = 0;
                 for &current in &state.segment_current {
                     let (k, evals) = c.precision.next_crossing(
                         &pop.lif,
@@ -219,10 +224,11 @@ impl<P: Precision> EventExecutor<P> {
                         steps,
                     );
                     state.initial.push(k);
-                    counts.prediction_evals += evals;
+                    state.initial_evals += evals;
                 }
                 state.initial_steps = steps;
             }
+            counts.prediction_evals += state.initial_evals;
             for (n, k) in state.initial.iter().enumerate() {
                 if let Some(k) = k {
                     counts.queue_ops += state.scheduler.schedule(n as u32, k - 1);

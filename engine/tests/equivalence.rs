@@ -228,3 +228,23 @@ proptest! {
         prop_assert_eq!(event.run(&stim).unwrap().predicted_class(), argmax(&want));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// A reused executor gives exactly what a fresh one gives, whatever ran before.
+    #[test]
+    fn executors_are_reusable(a in case(timing().boxed()), seed_b in any::<u64>()) {
+        let net = network(&a);
+        let b = Case { seed: seed_b, ..a.clone() };
+        let (first, second) = (stimulus(&a), stimulus(&b));
+        let mut event = EventExecutor::new(&net, Float).unwrap();
+        let mut dense = DenseExecutor::new(&net, Float).unwrap();
+        let fresh_event = event.run(&first).unwrap().clone();
+        let fresh_dense = dense.run(&first).unwrap().clone();
+        event.run(&second).unwrap();
+        dense.run(&second).unwrap();
+        prop_assert_eq!(event.run(&first).unwrap(), &fresh_event);
+        prop_assert_eq!(dense.run(&first).unwrap(), &fresh_dense);
+    }
+}
