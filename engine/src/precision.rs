@@ -250,9 +250,10 @@ impl Precision for Float {
         let cells = u.iter_mut().zip(spiked.iter_mut()).zip(acc);
         match (lif.params.timing, lif.params.reset) {
             (ResetTiming::Delayed, ResetMode::Subtract) => {
+                // `v - θ·r` with `r ∈ {0, 1}` is bit-identical to `if r { v - θ } else { v }`.
                 for ((u, s), &i) in cells {
                     let v = beta * *u + i;
-                    *u = if *s { v - theta } else { v };
+                    *u = v - theta * f32::from(u8::from(*s));
                     *s = *u > theta;
                 }
             }
