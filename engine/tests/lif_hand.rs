@@ -149,3 +149,12 @@ fn fixed_point_matches_hand_rounding() {
         );
     }
 }
+
+#[test]
+fn beta_one_integrates_without_leak() {
+    // β = 1, I = 0.25 (exact in binary): 0.25, 0.5, 0.75, 1.0 (= θ, no spike), 1.25 (spike),
+    // 1.25 + 0.25 - 1 = 0.5, 0.75.
+    let (u, s) = single_neuron(LifParams::new(1.0, 1.0), &[0.25; 7]);
+    assert_close(&u, &[0.25, 0.5, 0.75, 1.0, 1.25, 0.5, 0.75]);
+    assert_eq!(s, [false, false, false, false, true, false, false]);
+}
