@@ -246,6 +246,11 @@ impl<P: Precision> Compiled<P> {
         Ok(())
     }
 
+    /// Zeroed counts shaped like this network, before any run.
+    pub fn idle_counts(&self) -> OpCounts {
+        OpCounts { runs: 0, ..self.empty_counts(0) }
+    }
+
     /// Zeroed counts shaped like this network, for one run of `steps` steps.
     pub fn empty_counts(&self, steps: u32) -> OpCounts {
         let net = &self.network;

@@ -38,7 +38,7 @@ impl<P: Precision> DenseExecutor<P> {
         let compiled = Compiled::new(network, precision)?;
         let sizes: Vec<usize> = network.populations().iter().map(|p| p.size).collect();
         let zeros = |n: usize| vec![P::Value::default(); n];
-        let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.empty_counts(1));
+        let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
         Ok(Self {
             inputs: network.inputs().iter().map(|g| zeros(g.size)).collect(),
             spike_values: sizes.iter().map(|&n| zeros(n)).collect(),

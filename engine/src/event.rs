@@ -107,7 +107,7 @@ impl<P: Precision> EventExecutor<P> {
                 }
             })
             .collect();
-        let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.empty_counts(1));
+        let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
         Ok(Self {
             held_inputs: network
                 .inputs()
