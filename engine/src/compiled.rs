@@ -17,6 +17,9 @@ pub(crate) struct CompiledProjection<P: Precision> {
     pub w_col: Vec<P::Value>,
     /// Non-zero weights per column.
     pub nnz_col: Vec<u64>,
+    /// Per column, a bit set of the targets with a non-zero weight (`words` u64 per column).
+    pub masks: Vec<u64>,
+    pub words: usize,
 }
 
 pub(crate) struct CompiledPopulation<P: Precision> {
@@ -34,7 +37,8 @@ pub(crate) struct CompiledReadout {
     pub kind: ReadoutKind,
     pub outputs: usize,
     pub n_in: usize,
-    pub w_col: Vec<f32>,
+    /// Row-major `[outputs][n_in]`.
+    pub w_row: Vec<f32>,
     pub bias: Vec<f32>,
     pub nnz_col: Vec<u64>,
 }
@@ -95,6 +99,13 @@ impl<P: Precision> Compiled<P> {
             }
             let w_col = column_major(&spec.weights, n_out, n_in, |w| precision.value(w));
             let nnz_col = nnz_columns(&w_col, n_out, P::is_zero);
+            let words = n_out.div_ceil(64);
+            let mut masks = vec![0u64; n_in * words];
+            for j in 0..n_in {
+                for i in (0..n_out).filter(|&i| !P::is_zero(w_col[j * n_out + i])) {
+                    masks[j * words + i / 64] |= 1 << (i % 64);
+                }
+            }
             projections.push(CompiledProjection {
                 source: spec.source,
                 target: spec.target.0,
@@ -103,6 +114,8 @@ impl<P: Precision> Compiled<P> {
                 real_valued,
                 w_col,
                 nnz_col,
+                masks,
+                words,
             });
         }
         let mut populations = Vec::new();
@@ -140,7 +153,7 @@ impl<P: Precision> Compiled<P> {
             kind: spec.kind,
             outputs: spec.outputs,
             n_in,
-            w_col,
+            w_row: spec.weights.clone(),
             bias: spec.bias.clone(),
             nnz_col,
         };
@@ -233,6 +246,11 @@ impl<P: Precision> Compiled<P> {
         Ok(())
     }
 
+    /// Zeroed counts shaped like this network, before any run.
+    pub fn idle_counts(&self) -> OpCounts {
+        OpCounts { runs: 0, ..self.empty_counts(0) }
+    }
+
     /// Zeroed counts shaped like this network, for one run of `steps` steps.
     pub fn empty_counts(&self, steps: u32) -> OpCounts {
         let net = &self.network;
@@ -269,19 +287,22 @@ impl<P: Precision> Compiled<P> {
         }
     }
 
-    /// `z = b + Σ_j W[:, j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
+    /// `z_k = b_k + Σ_j W[k][j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
     pub fn readout_logits(&self, r: &[f32], logits: &mut [f32], counts: &mut ProjectionCounts) {
         let ro = &self.readout;
-        logits.copy_from_slice(&ro.bias);
-        for (j, &x) in r.iter().enumerate() {
-            let column = &ro.w_col[j * ro.outputs..(j + 1) * ro.outputs];
-            for (z, &w) in logits.iter_mut().zip(column) {
-                *z += w * x;
-            }
-            if x != 0.0 {
-                counts.effective_macs += ro.nnz_col[j];
-            }
+        for ((z, &b), row) in logits
+            .iter_mut()
+            .zip(&ro.bias)
+            .zip(ro.w_row.chunks_exact(ro.n_in))
+        {
+            *z = row.iter().zip(r).fold(b, |acc, (&w, &x)| acc + w * x);
         }
+        counts.effective_macs += r
+            .iter()
+            .zip(&ro.nnz_col)
+            .filter(|(x, _)| **x != 0.0)
+            .map(|(_, &n)| n)
+            .sum::<u64>();
         counts.dense_synops += (ro.outputs * ro.n_in) as u64;
     }
 }
