@@ -31,6 +31,9 @@ pub enum DataError {
     /// The file is well-formed but its content is inconsistent (with itself or a sibling file).
     #[error("{path}: {message}")]
     Inconsistent { path: PathBuf, message: String },
+    /// A parameter of the extraction is out of range.
+    #[error("invalid parameter `{name}`: {message}")]
+    InvalidParameter { name: String, message: String },
     /// A malformed CSV record (wrong number of fields, bad quoting, bad UTF-8).
     #[error("{path}:{line}: {message}")]
     Record {

@@ -1,4 +1,13 @@
-//! `spikelane extract`: not built yet (issue: Workspace, data pipeline and the embedded synthetic highway).
+//! `spikelane extract`: labelled 12-step windows from highD or NGSIM recordings into a CSV
+//! (DESIGN §2.4), with every parameter recorded in the sidecar `<out>.meta.ron`.
+
+use anyhow::Context;
+use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
+use spikelane_datasets::lanechange::LaneChangeParams;
+use spikelane_datasets::split::{SplitConfig, SplitKind};
+use spikelane_datasets::windowing::WindowParams;
+use spikelane_datasets::{Label, Split};
+use std::path::PathBuf;
 
 /// Flags of `spikelane extract`.
 #[derive(Debug, clap::Args)]
@@ -6,18 +15,171 @@ pub struct Args {
     /// Input format.
     #[arg(long, value_parser = ["highd", "ngsim"])]
     pub format: String,
-    /// Input recordings.
+    /// Input recordings: NGSIM files; highD directories, `NN_tracks.csv` (or any of the three
+    /// files of a recording) or recording prefixes `DIR/NN`.
     #[arg(long, num_args = 1.., required = true)]
-    pub input: Vec<std::path::PathBuf>,
-    /// Output windows CSV.
+    pub input: Vec<PathBuf>,
+    /// Output windows CSV (the parameters go to `<out>.meta.ron`).
     #[arg(long)]
-    pub out: std::path::PathBuf,
+    pub out: PathBuf,
+    /// Intention horizon H (s): windows ending in [t_s − H, t_c) get the change's direction.
+    #[arg(long, default_value_t = 3.0)]
+    pub horizon: f64,
+    /// Time between window steps (s).
+    #[arg(long, default_value_t = 0.1)]
+    pub step: f64,
+    /// A window ends at every STRIDE-th step.
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// Keep windows need no lane crossing within this margin (s) before and after;
+    /// default: horizon + 3.
+    #[arg(long)]
+    pub margin: Option<f64>,
+    /// Lateral speed towards the new lane that marks a manoeuvre's initiation (m/s).
+    #[arg(long, default_value_t = 0.2)]
+    pub threshold: f64,
+    /// Minimum time in the new lane for a lane change (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub persist: f64,
+    /// How far back from t_c the initiation may lie (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub max_initiation: f64,
+    /// Split: vehicle, recording (highD), time, random (the paper's protocol), none (all test).
+    #[arg(long, default_value = "vehicle", value_parser = SplitKind::NAMES)]
+    pub split: String,
+    /// Fractions train,val,test.
+    #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [0.7, 0.15, 0.15])]
+    pub fractions: Vec<f64>,
+    /// Seed of the split.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+    /// Window of the causal differentiator for lateral speed/acceleration (NGSIM), seconds.
+    #[arg(long, default_value_t = 0.6)]
+    pub slope_window: f64,
+    /// NGSIM frame rate (Hz).
+    #[arg(long, default_value_t = 10.0)]
+    pub frame_rate: f64,
+    /// NGSIM lane centres in Local_X feet (comma-separated), instead of Lane_ID or inference.
+    #[arg(long, value_delimiter = ',')]
+    pub lane_centres: Option<Vec<f64>>,
+}
+
+impl Args {
+    /// The extraction parameters given by the flags.
+    pub fn config(&self) -> anyhow::Result<ExtractConfig> {
+        let kind: SplitKind = self.split.parse().map_err(anyhow::Error::msg)?;
+        let fractions: [f64; 3] = self
+            .fractions
+            .clone()
+            .try_into()
+            .map_err(|_| anyhow::anyhow!("--fractions takes three numbers"))?;
+        Ok(ExtractConfig {
+            window: WindowParams {
+                step_s: self.step,
+                horizon_s: self.horizon,
+                margin_s: self.margin.unwrap_or(self.horizon + 3.0),
+                stride: self.stride,
+            },
+            lane_change: LaneChangeParams {
+                persist_s: self.persist,
+                threshold: self.threshold,
+                max_initiation_s: self.max_initiation,
+            },
+            split: SplitConfig {
+                kind,
+                fractions,
+                seed: self.seed,
+            },
+            slope_window_s: self.slope_window,
+            ngsim_frame_rate: self.frame_rate,
+            lane_centres_ft: self.lane_centres.clone(),
+        })
+    }
 }
 
 /// Runs `spikelane extract`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    Err(super::not_built(
-        "extract",
-        "Workspace, data pipeline and the embedded synthetic highway",
-    ))
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = args.config()?;
+    if cfg.split.kind == SplitKind::RandomWindowsPaperProtocol {
+        tracing::warn!(
+            "random window split (the paper's protocol): windows of one vehicle land in \
+             different splits, so scores are optimistic"
+        );
+    }
+    let x = extract_with_progress(&args.format, &args.input, &cfg)?;
+    let meta = ExtractMeta::new(&args.format, &args.input, &cfg, &x);
+    extract::write_outputs(&args.out, &x, &meta)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    tracing::info!(
+        "wrote {} windows to {} and parameters to {}",
+        x.windows.len(),
+        args.out.display(),
+        extract::meta_path(&args.out).display()
+    );
+    print!("{}", report(&x));
+    Ok(())
+}
+
+/// Runs the extraction of `format` with a progress bar over the inputs.
+pub fn extract_with_progress(
+    format: &str,
+    inputs: &[PathBuf],
+    cfg: &ExtractConfig,
+) -> anyhow::Result<Extraction> {
+    let bar = crate::progress::bar(inputs.len() as u64, "extract");
+    let mut tick = |_: &std::path::Path| bar.inc(1);
+    let x = match format {
+        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick)?,
+        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick)?,
+        other => anyhow::bail!("unknown format `{other}` (expected highd or ngsim)"),
+    };
+    bar.finish_and_clear();
+    Ok(x)
+}
+
+/// The text printed on stdout: lanes, then per split the windows per class and the lane
+/// changes per direction.
+pub fn report(x: &Extraction) -> String {
+    let mut out = String::new();
+    for l in &x.lanes {
+        let dir = l
+            .direction
+            .map_or(String::new(), |d| format!(" direction {d}"));
+        let centres: Vec<String> = l.centres_m.iter().map(|c| format!("{c:.2}")).collect();
+        out += &format!(
+            "lanes {}{dir} ({}): centres {} m\n",
+            l.source,
+            l.method,
+            centres.join(", ")
+        );
+    }
+    let s = x.summary();
+    out += &format!(
+        "{:<6} {:>8} {:>8} {:>8} {:>10} {:>10}\n",
+        "split",
+        Label::Keep.name(),
+        Label::Left.name(),
+        Label::Right.name(),
+        "lc_left",
+        "lc_right"
+    );
+    for split in Split::ALL {
+        let t = s.of(split);
+        out += &format!(
+            "{:<6} {:>8} {:>8} {:>8} {:>10} {:>10}\n",
+            split.name(),
+            t.windows[0],
+            t.windows[1],
+            t.windows[2],
+            t.lane_changes_left,
+            t.lane_changes_right
+        );
+    }
+    if s.unsplit_lane_changes != [0, 0] {
+        out += &format!(
+            "lane changes (random split, in no split): left {}, right {}\n",
+            s.unsplit_lane_changes[0], s.unsplit_lane_changes[1]
+        );
+    }
+    out
 }

@@ -1,0 +1,262 @@
+//! Sampling a trajectory into labelled 12-step windows (DESIGN §2.2–2.3).
+//!
+//! Time is the recording clock `t = frame / rate`. Window steps lie at multiples of the step `s`
+//! of that clock (the same grid for every vehicle, as a streaming predictor ticking every `s`
+//! would see them); a window ends at every `stride`-th grid point whose 12 steps lie within the
+//! trajectory's *warm* frames (all estimators filled, see [`crate::features`]). A state at time
+//! `t` is the linear interpolation of the two frames around it (plain decimation when `s` is a
+//! multiple of the frame period); `dy` is the interpolated lateral position minus the centre of the
+//! lane of the nearer frame, so it is never averaged across a lane boundary. `end_frame` is the
+//! newest frame the window uses (`⌈t_e × rate⌉`), the frame at which a streaming predictor could
+//! emit it.
+//!
+//! Labels, with the window's last step at `t_e` and first at `t_0 = t_e − 11 s`:
+//! - left/right: `t_e ∈ [t_s − H, t_c)` of a lane change (the one with the earliest `t_c` when
+//!   several qualify);
+//! - keep: no lane crossing (see [`crate::lanechange`]) within `[t_0 − M, t_e + M]`, `M` the
+//!   margin; nothing is known beyond the trajectory's ends, and nothing there is assumed;
+//! - otherwise the window is dropped (counted).
+
+use crate::lanechange::LaneEvents;
+use crate::track::Trajectory;
+use crate::{Label, N_FEATURES, Split, WINDOW_STEPS, Window};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of sampling and labelling.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WindowParams {
+    /// Time between steps (s). Default 0.1.
+    pub step_s: f64,
+    /// Intention horizon `H` (s). Default 3; 0 labels only windows ending within `[t_s, t_c)`.
+    pub horizon_s: f64,
+    /// Margin `M` around keep windows free of lane crossings (s). Default `H + 3`.
+    pub margin_s: f64,
+    /// A window ends at every `stride`-th step of the grid. Default 1.
+    pub stride: usize,
+}
+
+impl Default for WindowParams {
+    fn default() -> Self {
+        WindowParams {
+            step_s: 0.1,
+            horizon_s: 3.0,
+            margin_s: 6.0,
+            stride: 1,
+        }
+    }
+}
+
+/// Counts of the windows considered.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct WindowStats {
+    /// Grid points with 12 warm steps.
+    pub candidates: u64,
+    /// Dropped: neither within an intention interval nor clear of crossings by the margin.
+    pub dropped_ambiguous: u64,
+}
+
+const EPS: f64 = 1e-9;
+
+/// Frames per step, rounded to 1e-9 so that `0.1 × 25` is exactly 2.5.
+fn frames_per_step(step_s: f64, rate: f64) -> f64 {
+    (step_s * rate * 1e9).round() / 1e9
+}
+
+/// The state at fractional frame `p` (inside the trajectory): the five features.
+fn sample(traj: &Trajectory, p: f64) -> [f32; N_FEATURES] {
+    let first = traj.first_frame();
+    let f0 = (p + EPS).floor();
+    let i0 = (f0 as i64 - first) as usize;
+    let frac = (p - f0).max(0.0);
+    let a = &traj.frames[i0];
+    if frac < EPS || i0 + 1 >= traj.frames.len() {
+        return a.features().map(|v| v as f32);
+    }
+    let b = &traj.frames[i0 + 1];
+    let lerp = |x: f64, y: f64| x + frac * (y - x);
+    let centre = if frac < 0.5 {
+        a.lane_centre
+    } else {
+        b.lane_centre
+    };
+    [
+        lerp(a.lat, b.lat) - centre,
+        lerp(a.vx, b.vx),
+        lerp(a.ax, b.ax),
+        lerp(a.vy, b.vy),
+        lerp(a.ay, b.ay),
+    ]
+    .map(|v| v as f32)
+}
+
+/// The label of a window spanning fractional frames `[p0, pe]`, or `None` if it is dropped.
+fn label(
+    events: &LaneEvents,
+    p0: f64,
+    pe: f64,
+    horizon_frames: f64,
+    margin_frames: f64,
+) -> Option<Label> {
+    let intention = events
+        .changes
+        .iter()
+        .filter(|c| {
+            pe >= c.start_frame as f64 - horizon_frames - EPS && pe < c.cross_frame as f64 - EPS
+        })
+        .min_by_key(|c| c.cross_frame);
+    if let Some(c) = intention {
+        return Some(c.direction);
+    }
+    let clear = events.crossings.iter().all(|&x| {
+        let x = x as f64;
+        x < p0 - margin_frames - EPS || x > pe + margin_frames + EPS
+    });
+    clear.then_some(Label::Keep)
+}
+
+/// The labelled windows of one trajectory (split set to `Train`; the splitter assigns it).
+pub fn windows(
+    traj: &Trajectory,
+    events: &LaneEvents,
+    p: &WindowParams,
+    stats: &mut WindowStats,
+) -> Vec<Window> {
+    let mut out = Vec::new();
+    let Some(warm) = traj.frames.iter().position(|f| f.warm) else {
+        return out;
+    };
+    let fps = frames_per_step(p.step_s, traj.frame_rate);
+    let span = (WINDOW_STEPS - 1) as i64;
+    let first_warm = traj.frames[warm].frame as f64;
+    let last = traj.last_frame() as f64;
+    let k_min = (first_warm / fps - EPS).ceil() as i64 + span;
+    let k_max = (last / fps + EPS).floor() as i64;
+    let stride = p.stride.max(1) as i64;
+    let horizon = p.horizon_s * traj.frame_rate;
+    let margin = p.margin_s * traj.frame_rate;
+    for k in k_min..=k_max {
+        if k.rem_euclid(stride) != 0 {
+            continue;
+        }
+        stats.candidates += 1;
+        let p0 = (k - span) as f64 * fps;
+        let pe = k as f64 * fps;
+        let Some(label) = label(events, p0, pe, horizon, margin) else {
+            stats.dropped_ambiguous += 1;
+            continue;
+        };
+        let mut x = [[0f32; N_FEATURES]; WINDOW_STEPS];
+        for (j, step) in x.iter_mut().enumerate() {
+            *step = sample(traj, (k - span + j as i64) as f64 * fps);
+        }
+        out.push(Window {
+            split: Split::Train,
+            source: traj.source.clone(),
+            vehicle: traj.vehicle.clone(),
+            end_frame: (pe - EPS).ceil() as i64,
+            label,
+            x,
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::FrameState;
+    use crate::lanechange::{LaneChangeParams, detect};
+
+    /// A trajectory at `rate` Hz from frame `first`: lat = 0.01·frame, lane 1 then lane 0 from
+    /// frame `cross`, vy = 0.3 everywhere.
+    fn traj(rate: f64, first: i64, n: usize, cross: i64) -> Trajectory {
+        let frames = (0..n)
+            .map(|i| {
+                let frame = first + i as i64;
+                let lane = if frame >= cross { 0 } else { 1 };
+                FrameState {
+                    frame,
+                    lat: 0.01 * frame as f64,
+                    lane,
+                    lane_centre: if lane == 0 { 3.5 } else { 0.0 },
+                    vx: frame as f64,
+                    ax: 0.0,
+                    vy: 0.3,
+                    ay: 0.0,
+                    warm: i >= 2,
+                }
+            })
+            .collect();
+        Trajectory {
+            source: "s".into(),
+            vehicle_id: 1,
+            vehicle: "1".into(),
+            frame_rate: rate,
+            frames,
+        }
+    }
+
+    #[test]
+    fn decimation_at_ten_hz_and_interpolation_at_25_hz() {
+        let t = traj(10.0, 0, 40, 1000);
+        let mut s = WindowStats::default();
+        let e = detect(&t, &LaneChangeParams::default());
+        let w = windows(&t, &e, &WindowParams::default(), &mut s);
+        // Warm from frame 2: ends at frames 13..=39.
+        assert_eq!(w.len(), 27);
+        assert_eq!(w[0].end_frame, 13);
+        assert_eq!(w[0].x[0][1], 2.0);
+        assert_eq!(w[0].x[11][1], 13.0);
+
+        let t = traj(25.0, 0, 60, 1000);
+        let w = windows(&t, &e, &WindowParams::default(), &mut s);
+        // Steps every 2.5 frames; first window's first step at frame 2.5 (grid point 1).
+        assert_eq!(w[0].x[0][1], 2.5);
+        assert_eq!(w[0].x[11][1], 30.0);
+        assert_eq!(w[0].end_frame, 30);
+        assert_eq!(w[1].x[11][1], 32.5);
+        assert_eq!(w[1].end_frame, 33);
+        assert!((w[1].x[11][0] - 0.325).abs() < 1e-6);
+    }
+
+    #[test]
+    fn dy_is_not_averaged_across_the_lane_boundary() {
+        let t = traj(25.0, 0, 80, 40);
+        let mut s = WindowStats::default();
+        let w = windows(&t, &LaneEvents::default(), &WindowParams::default(), &mut s);
+        // Step at frame 37.5: nearer frame 38 is lane 1 (centre 0) -> dy = 0.375;
+        // step at 40: lane 0 -> 0.40 − 3.5.
+        let win = w.iter().find(|w| w.end_frame == 40).unwrap();
+        assert!((win.x[10][0] - 0.375).abs() < 1e-6);
+        assert!((win.x[11][0] - (0.40 - 3.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn labels_follow_horizon_and_margin() {
+        // Lane change at frame 100 (10 Hz), vy = 0.3 towards the left since the start:
+        // t_s = 100 − 50 = 50, intention from 50 − 30 = 20.
+        let t = traj(10.0, 0, 200, 100);
+        let e = detect(&t, &LaneChangeParams::default());
+        assert_eq!(e.changes[0].start_frame, 50);
+        let mut s = WindowStats::default();
+        let w = windows(&t, &e, &WindowParams::default(), &mut s);
+        for win in &w {
+            let end = win.end_frame;
+            let expect = if (20..100).contains(&end) {
+                Some(Label::Left)
+            } else if end + 60 < 100 || end - 11 - 60 > 100 {
+                Some(Label::Keep)
+            } else {
+                None
+            };
+            assert_eq!(Some(win.label), expect, "end {end}");
+        }
+        assert_eq!(w.iter().filter(|w| w.label == Label::Left).count(), 80);
+        assert_eq!(
+            w.iter().filter(|w| w.label == Label::Keep).count(),
+            200 - 171 - 1 + 7
+        );
+        assert_eq!(s.candidates, 187);
+        assert_eq!(s.dropped_ambiguous, 187 - w.len() as u64);
+    }
+}
