@@ -24,7 +24,10 @@ fn ngsim_opts() -> NgsimOptions {
 }
 
 /// Rows `id,frame,x,y,vel,acc` -> trajectories (vehicle, first, last) and the read counts.
-fn read_ngsim(text: &str) -> Result<(Vec<(String, i64, i64)>, ngsim::ReadStats), DataError> {
+/// (vehicle, first frame, last frame) of each trajectory.
+type Spans = Vec<(String, i64, i64)>;
+
+fn read_ngsim(text: &str) -> Result<(Spans, ngsim::ReadStats), DataError> {
     let dir = tempfile::tempdir().unwrap();
     let p = write(dir.path(), "n.csv", text);
     let opts = ngsim_opts();
