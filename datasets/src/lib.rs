@@ -24,6 +24,7 @@ pub mod lanechange;
 pub mod lanes;
 pub mod ngsim;
 pub mod split;
+pub mod synth;
 pub mod text;
 pub mod track;
 pub mod window;
