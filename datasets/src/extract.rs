@@ -238,12 +238,13 @@ impl Collector {
     pub fn take(&mut self, traj: &Trajectory, cfg: &ExtractConfig) {
         let events = lanechange::detect(traj, &cfg.lane_change);
         self.crossings += events.crossings.len() as u64;
-        self.windows.extend(windowing::windows(
+        windowing::windows_into(
             traj,
             &events,
             &cfg.window,
             &mut self.window_stats,
-        ));
+            &mut self.windows,
+        );
         self.lane_changes.extend(events.changes);
         self.trajectories.push(TrajectoryInfo::from(traj));
     }

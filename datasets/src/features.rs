@@ -75,9 +75,9 @@ impl FrameState {
 /// Causal least-squares slope over the last `window` samples at a fixed period.
 #[derive(Debug, Clone)]
 pub struct CausalSlope {
-    ring: Vec<f64>,
-    next: usize,
-    len: usize,
+    /// The samples held, oldest first (at most `window`).
+    samples: Vec<f64>,
+    window: usize,
     /// `weights[n - 2]`: the `n` weights of the slope over `n` samples (oldest first), `n ≥ 2`.
     weights: Vec<Vec<f64>>,
 }
@@ -94,38 +94,38 @@ impl CausalSlope {
             })
             .collect();
         CausalSlope {
-            ring: vec![0.0; window],
-            next: 0,
-            len: 0,
+            samples: Vec::with_capacity(window),
+            window,
             weights,
         }
     }
 
     /// Adds a sample and returns the slope over the samples held (0 after the first one).
     pub fn push(&mut self, x: f64) -> f64 {
-        let cap = self.ring.len();
-        self.ring[self.next] = x;
-        self.next = (self.next + 1) % cap;
-        self.len = (self.len + 1).min(cap);
-        if self.len < 2 {
+        if self.samples.len() == self.window {
+            self.samples.copy_within(1.., 0);
+            self.samples.pop();
+        }
+        self.samples.push(x);
+        let n = self.samples.len();
+        if n < 2 {
             return 0.0;
         }
-        let w = &self.weights[self.len - 2];
-        let oldest = (self.next + cap - self.len) % cap;
-        w.iter()
-            .enumerate()
-            .map(|(i, wi)| wi * self.ring[(oldest + i) % cap])
+        self.weights[n - 2]
+            .iter()
+            .zip(&self.samples)
+            .map(|(w, x)| w * x)
             .sum()
     }
 
     /// True when the window is full.
     pub fn is_full(&self) -> bool {
-        self.len == self.ring.len()
+        self.samples.len() == self.window
     }
 
     /// The delay of the estimate (s): half the window span.
     pub fn delay(&self, dt: f64) -> f64 {
-        (self.ring.len() as f64 - 1.0) / 2.0 * dt
+        (self.window as f64 - 1.0) / 2.0 * dt
     }
 }
 

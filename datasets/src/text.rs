@@ -80,7 +80,6 @@ fn open_with(path: &Path, skip_first: bool) -> Result<(Rows, Vec<String>), DataE
         Separator::Comma => {
             let mut reader = csv::ReaderBuilder::new()
                 .has_headers(false)
-                .trim(csv::Trim::All)
                 .from_reader(BufReader::with_capacity(1 << 16, file));
             let mut record = csv::ByteRecord::new();
             if skip_first {
@@ -215,10 +214,10 @@ impl Rows {
         }
     }
 
-    /// Field `i` of the current row.
+    /// Field `i` of the current row, without surrounding whitespace.
     pub fn field(&self, i: usize) -> &[u8] {
         match &self.source {
-            Source::Csv { record, .. } => record.get(i).unwrap_or(b""),
+            Source::Csv { record, .. } => record.get(i).unwrap_or(b"").trim_ascii(),
             Source::Whitespace { line, fields, .. } => {
                 fields.get(i).map_or(&b""[..], |&(s, e)| &line[s..e])
             }

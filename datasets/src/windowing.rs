@@ -122,8 +122,20 @@ pub fn windows(
     stats: &mut WindowStats,
 ) -> Vec<Window> {
     let mut out = Vec::new();
+    windows_into(traj, events, p, stats, &mut out);
+    out
+}
+
+/// [`windows`], appended to `out`.
+pub fn windows_into(
+    traj: &Trajectory,
+    events: &LaneEvents,
+    p: &WindowParams,
+    stats: &mut WindowStats,
+    out: &mut Vec<Window>,
+) {
     let Some(warm) = traj.frames.iter().position(|f| f.warm) else {
-        return out;
+        return;
     };
     let fps = frames_per_step(p.step_s, traj.frame_rate);
     let span = (WINDOW_STEPS - 1) as i64;
@@ -158,7 +170,6 @@ pub fn windows(
             x,
         });
     }
-    out
 }
 
 #[cfg(test)]
