@@ -100,7 +100,8 @@ impl ExtractConfig {
         Ok(())
     }
 
-    fn ngsim_options(&self) -> NgsimOptions {
+    /// The NGSIM reading options these parameters imply.
+    pub fn ngsim_options(&self) -> NgsimOptions {
         NgsimOptions {
             frame_rate: self.ngsim_frame_rate,
             lane_centres_ft: self.lane_centres_ft.clone(),

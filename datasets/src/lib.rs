@@ -11,7 +11,8 @@
 //! [`track::Trajectory`]s, computing each frame's [`features::FrameState`] with the causal
 //! per-trajectory [`features::FeatureTracker`] (the same one a streaming predictor uses);
 //! [`lanechange`] finds lane changes, [`windowing`] samples and labels windows, [`split`]
-//! assigns splits, and [`extract`] wires it all and writes the outputs.
+//! assigns splits, and [`extract`] wires it all and writes the outputs. [`replay`] gives the
+//! same per-frame states in frame order, for streaming.
 
 #![forbid(unsafe_code)]
 
@@ -23,6 +24,7 @@ pub mod io;
 pub mod lanechange;
 pub mod lanes;
 pub mod ngsim;
+pub mod replay;
 pub mod split;
 pub mod synth;
 pub mod text;

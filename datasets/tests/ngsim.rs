@@ -200,3 +200,24 @@ fn full_us101_file_when_present() {
         assert!((got - want).abs() < 0.1, "{:?}", lanes.centres_ft);
     }
 }
+
+#[test]
+fn headerless_standard_ngsim_text_is_read() {
+    // NGSIM's own text files: no header, 18 whitespace-separated columns.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(fixture()).unwrap();
+    let mut out = String::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        out += &format!(
+            "{:>5} {:>6} {:>4} {} {:>8} {:>9} 0 0 15.0 6.0 2 {:>6} {:>6} 0 0 0 {} {}\n",
+            f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9]
+        );
+    }
+    let path = dir.path().join("trajectories-0750am-0805am.txt");
+    std::fs::write(&path, out).unwrap();
+    // Lane_ID is 0 everywhere here, so give the centres; the columns are found by position.
+    let x = extract_ngsim(&[path], &config()).unwrap();
+    assert_eq!(changes(&x), expected_changes());
+    assert_eq!(x.stats.read.rows, 3475);
+}
