@@ -131,3 +131,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    #[test]
+    fn flags_default_to_the_library_defaults() {
+        let cli = Cli::parse_from(["synth", "--out", "x"]);
+        assert_eq!(cli.args.config(), SynthConfig::default());
+        let cli = Cli::parse_from(["synth", "--out", "x", "--minutes", "2", "--seed", "9"]);
+        let cfg = cli.args.config();
+        assert_eq!((cfg.minutes, cfg.seed), (2.0, 9));
+    }
+
+    #[test]
+    fn writes_every_recording_and_refuses_bad_flags() {
+        let dir = tempfile::tempdir().unwrap();
+        let args = |truck_share: f64| Args {
+            out: dir.path().to_path_buf(),
+            recordings: Some(2),
+            minutes: Some(0.1),
+            seed: None,
+            flow: None,
+            truck_share: Some(truck_share),
+            json: true,
+        };
+        run(args(0.2)).unwrap();
+        for id in [1, 2] {
+            for p in synth::highd_paths(dir.path(), id) {
+                assert!(p.is_file(), "{}", p.display());
+            }
+        }
+        let err = run(args(2.0)).unwrap_err().to_string();
+        assert!(err.contains("truck_share"), "{err}");
+    }
+}

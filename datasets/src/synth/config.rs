@@ -1,5 +1,6 @@
 //! The synthetic highway's configuration, its defaults and their validation.
 
+use super::geometry::Geometry;
 use super::lateral::MIN_JERK_PEAK_FACTOR;
 use serde::{Deserialize, Serialize};
 
@@ -85,6 +86,15 @@ pub const FRAME_RATE: u32 = 25;
 pub const FRAME_PERIOD: f64 = 1.0 / FRAME_RATE as f64;
 
 impl SynthConfig {
+    /// The road geometry it describes.
+    pub fn geometry(&self) -> Geometry {
+        Geometry {
+            lanes: self.lanes_per_direction,
+            lane_width: self.lane_width,
+            section_length: self.section_length,
+        }
+    }
+
     /// Recorded frames per recording.
     pub fn frames(&self) -> u32 {
         (self.minutes * 60.0 * FRAME_RATE as f64).round() as u32

@@ -16,9 +16,21 @@
 //!   then `downstream_length` so that leaving vehicles still have traffic ahead. Recording starts
 //!   after `warm_up_seconds`; a track is the span during which a vehicle's bounding box lies
 //!   wholly inside the section.
-//! - **Noise and derived columns**: see [`record`]'s documentation: a few centimetres of i.i.d.
-//!   noise on positions, small noise on velocities and accelerations, derived columns from the
-//!   noise-free state.
+//! - **Tracking noise**: x and y get i.i.d. Gaussian noise (σ = 3 cm by default); the velocity
+//!   and acceleration columns are the true values plus i.i.d. Gaussian noise (σ = 0.02 m/s and
+//!   0.05 m/s²), as highD's come from a smoother rather than from differencing raw positions.
+//!   Every derived column (`laneId`, neighbour ids, `dhw`, `thw`, `ttc`, sight distances) comes
+//!   from the noise-free state, like a tracker's smoothed estimate, so `laneId` can disagree with
+//!   the noisy `y` only within a few centimetres of a marking. `dhw` is the net gap (front bumper
+//!   to the preceding vehicle's rear bumper), `thw = dhw / v`, `ttc = dhw / (v − v_preceding)`
+//!   when closing in and 0 otherwise; sight distances run from the vehicle's centre to the
+//!   section's ends. tracksMeta speeds are magnitudes; `minDHW`, `minTHW`, `minTTC` are −1 when
+//!   never defined. recordingMeta: `locationId` 0 (synthetic), `speedLimit` −1 (none), recordings
+//!   start at 08:00 and follow each other.
+//! - **Neighbours**: among vehicles inside the section at that frame; in an adjacent lane a
+//!   vehicle whose extent along the road overlaps the ego's is alongside (the nearest centre if
+//!   several), otherwise the nearest wholly ahead is preceding and the nearest wholly behind is
+//!   following.
 //! - **Coordinates and lane numbers**: see [`geometry`]. `drivingDirection` 1 = upper roadway
 //!   towards −x, 2 = lower roadway towards +x; with three lanes the `laneId`s are 2, 3, 4 (upper,
 //!   top to bottom) and 6, 7, 8 (lower); the leftmost lane of each direction is the one next to
@@ -62,15 +74,6 @@ pub fn generate(cfg: &SynthConfig) -> Result<Vec<Recording>, ConfigError> {
     Ok((1..=cfg.recordings)
         .map(|id| generate_recording(cfg, id))
         .collect())
-}
-
-/// The geometry `cfg` describes.
-pub fn geometry(cfg: &SynthConfig) -> Geometry {
-    Geometry {
-        lanes: cfg.lanes_per_direction,
-        lane_width: cfg.lane_width,
-        section_length: cfg.section_length,
-    }
 }
 
 fn stream(cfg: &SynthConfig, recording: u32, k: u64) -> ChaCha8Rng {

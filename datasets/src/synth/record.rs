@@ -1,16 +1,7 @@
-//! From simulated vehicles to a highD recording: ids, image coordinates, tracking noise,
-//! per-vehicle and per-recording meta, and the ground-truth lane changes.
-//!
-//! Ids are given in order of first appearance (then by simulation key), 1-based, as in highD.
-//! Tracking noise: x and y get i.i.d. Gaussian noise of `position_noise`; the velocity and
-//! acceleration columns are the true values plus i.i.d. Gaussian noise of `velocity_noise` and
-//! `acceleration_noise` (highD's own velocities come from a smoother, not from differencing the
-//! raw positions). Everything derived (`laneId`, neighbours, `dhw`, `thw`, `ttc`, sight distances)
-//! comes from the noise-free state, like a tracker's smoothed estimate, so `laneId` can disagree
-//! with the noisy `y` only within a few noise deviations of a marking.
-//! `dhw` is the net gap from the front bumper to the preceding vehicle's rear bumper, `thw = dhw / v`,
-//! `ttc = dhw / (v − v_preceding)` when closing in (0 otherwise). Sight distances are measured
-//! from the vehicle's centre to the section's ends.
+//! From simulated vehicles to a highD recording: ids (1-based, in order of first appearance, then
+//! by simulation key, as in highD), image coordinates, tracking noise, per-vehicle and
+//! per-recording meta, and the ground-truth lane changes. The conventions (noise, derived columns,
+//! meta values) are listed in the documentation of the `synth` module.
 
 use super::config::{FRAME_PERIOD, FRAME_RATE, SynthConfig};
 use super::geometry::{DrivingDirection, Geometry};
@@ -62,11 +53,7 @@ pub(crate) fn build(
     mut vehicles: Vec<Sampled>,
     noise_rng: ChaCha8Rng,
 ) -> Recording {
-    let g = Geometry {
-        lanes: cfg.lanes_per_direction,
-        lane_width: cfg.lane_width,
-        section_length: cfg.section_length,
-    };
+    let g = cfg.geometry();
     vehicles.sort_by_key(|s| (s.vehicle.samples[0].frame, s.vehicle.key));
     let max_key = vehicles.iter().map(|s| s.vehicle.key).max().unwrap_or(0);
     let mut id_of_key = vec![0u32; max_key as usize + 1];

@@ -211,11 +211,7 @@ impl Carriageway {
         let next_arrival = arrivals.sample(&mut rng);
         Carriageway {
             dir,
-            geometry: Geometry {
-                lanes,
-                lane_width: cfg.lane_width,
-                section_length: cfg.section_length,
-            },
+            geometry: cfg.geometry(),
             section_start: cfg.upstream_length,
             road_end: cfg.upstream_length + cfg.section_length + cfg.downstream_length,
             truck_share: cfg.truck_share,
