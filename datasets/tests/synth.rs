@@ -332,6 +332,7 @@ fn neighbours_exist_and_sit_where_highd_puts_them() {
             if r.neighbours[0] != 0 {
                 let o = at[&r.neighbours[0]];
                 let gap = rear(o) - front(r);
+                assert_eq!(o.neighbours[1], r.id, "preceding and following pair up");
                 assert!(r.dhw > 0.0, "no collision: dhw {}", r.dhw);
                 assert!((gap - r.dhw).abs() < 0.25, "dhw {} vs boxes {gap}", r.dhw);
             } else {
