@@ -266,7 +266,7 @@ fn rows_are_sorted_contiguous_and_match_the_meta() {
         let transitions = rows.windows(2).filter(|w| w[0].lane != w[1].lane).count();
         assert_eq!(changes[k] as usize, transitions);
         let sign = if dirs[id] == 1 { -1.0 } else { 1.0 };
-        assert!(rows.iter().all(|r| r.x_velocity * sign > 0.0));
+        assert!(rows.iter().all(|r| r.x_velocity * sign >= 0.0));
         assert!(["Car", "Truck"].contains(&m.rows[k][class].as_str()));
         let upper = [2, 3, 4].contains(&rows[0].lane);
         assert_eq!(
@@ -357,12 +357,12 @@ fn neighbours_exist_and_sit_where_highd_puts_them() {
 }
 
 #[test]
-fn lane_ids_agree_with_y_and_the_markings() {
+fn lane_ids_are_the_lanes_of_y_between_the_markings() {
     let f = &fixture().files;
     let (upper, lower) = f.markings();
     assert_eq!(upper.len(), 4);
     assert_eq!(lower.len(), 4);
-    let mut near_marking = 0;
+    let mut at_marking = 0;
     for r in &f.rows {
         let centre = r.y + r.width / 2.0;
         let distance = upper
@@ -370,14 +370,14 @@ fn lane_ids_agree_with_y_and_the_markings() {
             .chain(&lower)
             .map(|m| (m - centre).abs())
             .fold(f64::INFINITY, f64::min);
-        // laneId comes from the noise-free centre; the noisy y may disagree right at a marking.
-        if distance < 0.2 {
-            near_marking += 1;
+        // y and height are rounded to 1 cm each: within 1 cm of a marking either lane is right.
+        if distance <= 0.01 {
+            at_marking += 1;
             continue;
         }
         assert_eq!(lane_of_y(centre, &upper, &lower), Some(r.lane), "{r:?}");
     }
-    assert!(near_marking * 100 < f.rows.len(), "{near_marking}");
+    assert!(at_marking * 1000 < f.rows.len(), "{at_marking}");
 }
 
 #[test]

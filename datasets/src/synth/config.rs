@@ -48,8 +48,10 @@ pub struct SynthConfig {
     pub max_peak_lateral_speed: f64,
     /// Largest amplitude of each of the two lane-keeping wander components (m).
     pub wander_amplitude: f64,
-    /// Standard deviation of the tracking noise on x and y (m).
+    /// Standard deviation of the tracking error of x and y (m).
     pub position_noise: f64,
+    /// Correlation time of the tracking error of x and y (s).
+    pub position_noise_correlation_seconds: f64,
     /// Standard deviation of the noise on the velocity columns (m/s).
     pub velocity_noise: f64,
     /// Standard deviation of the noise on the acceleration columns (m/s²).
@@ -74,6 +76,7 @@ impl Default for SynthConfig {
             max_peak_lateral_speed: 1.5,
             wander_amplitude: 0.08,
             position_noise: 0.03,
+            position_noise_correlation_seconds: 1.0,
             velocity_noise: 0.02,
             acceleration_noise: 0.05,
         }
@@ -125,6 +128,10 @@ impl SynthConfig {
             ("section_length", self.section_length),
             ("flow_per_direction", self.flow_per_direction),
             ("max_peak_lateral_speed", self.max_peak_lateral_speed),
+            (
+                "position_noise_correlation_seconds",
+                self.position_noise_correlation_seconds,
+            ),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {

@@ -16,17 +16,20 @@
 //!   then `downstream_length` so that leaving vehicles still have traffic ahead. Recording starts
 //!   after `warm_up_seconds`; a track is the span during which a vehicle's bounding box lies
 //!   wholly inside the section.
-//! - **Tracking noise**: x and y get i.i.d. Gaussian noise (σ = 3 cm by default); the velocity
-//!   and acceleration columns are the true values plus i.i.d. Gaussian noise (σ = 0.02 m/s and
-//!   0.05 m/s²), as highD's come from a smoother rather than from differencing raw positions.
-//!   Every derived column (`laneId`, neighbour ids, `dhw`, `thw`, `ttc`, sight distances) comes
-//!   from the noise-free state, like a tracker's smoothed estimate, so `laneId` can disagree with
-//!   the noisy `y` only within a few centimetres of a marking. `dhw` is the net gap (front bumper
-//!   to the preceding vehicle's rear bumper), `thw = dhw / v`, `ttc = dhw / (v − v_preceding)`
-//!   when closing in and 0 otherwise; sight distances run from the vehicle's centre to the
-//!   section's ends. tracksMeta speeds are magnitudes; `minDHW`, `minTHW`, `minTTC` are −1 when
-//!   never defined. recordingMeta: `locationId` 0 (synthetic), `speedLimit` −1 (none), recordings
-//!   start at 08:00 and follow each other.
+//! - **Tracking noise** (module `tracking`): the files hold a tracker's estimate of the true
+//!   state. Positions along and across the road carry a slowly drifting error (AR(1), σ = 3 cm,
+//!   correlation time 1 s by default, like the error of a smoothed track: the estimated centre
+//!   crosses a marking once, without chattering); speeds and accelerations carry white noise
+//!   (σ = 0.02 m/s and 0.05 m/s²), as highD's come from a smoother rather than from differencing
+//!   raw positions. Every derived column (`laneId`, neighbour ids, `dhw`, `thw`, `ttc`,
+//!   `precedingXVelocity`, sight distances) is computed from that estimate, so `laneId` is
+//!   exactly the lane of `y + height/2` between the markings (up to the files' 1 cm rounding).
+//!   `dhw` is the net gap (front bumper to the preceding vehicle's rear bumper),
+//!   `thw = dhw / v`, `ttc = dhw / (v − v_preceding)` when closing in and 0 otherwise; sight
+//!   distances run from the vehicle's centre to the section's ends. tracksMeta speeds are
+//!   magnitudes; `minDHW`, `minTHW`, `minTTC` are −1 when never defined. recordingMeta:
+//!   `locationId` 0 (synthetic), `speedLimit` −1 (none), recordings start at 08:00 and follow
+//!   each other.
 //! - **Neighbours**: among vehicles inside the section at that frame; in an adjacent lane a
 //!   vehicle whose extent along the road overlaps the ego's is alongside (the nearest centre if
 //!   several), otherwise the nearest wholly ahead is preceding and the nearest wholly behind is
@@ -35,8 +38,9 @@
 //!   towards −x, 2 = lower roadway towards +x; with three lanes the `laneId`s are 2, 3, 4 (upper,
 //!   top to bottom) and 6, 7, 8 (lower); the leftmost lane of each direction is the one next to
 //!   the median (4 and 6).
-//! - **Determinism**: recording `r` draws its traffic from ChaCha8 streams `3r` (direction 1) and
-//!   `3r + 1` (direction 2) and its noise from stream `3r + 2` of [`SynthConfig::seed`]; the two
+//! - **Determinism**: recording `r` draws its traffic from ChaCha8 streams `4r` (direction 1) and
+//!   `4r + 1` (direction 2) and its tracking noise from streams `4r + 2` and `4r + 3` of
+//!   [`SynthConfig::seed`] (so the noise settings leave the traffic unchanged); the two
 //!   directions are simulated on two threads, which changes nothing: same seed, same bytes.
 //!
 //! [`generate`] returns the recordings with their ground-truth [`LaneChangeEvent`]s (those whose
@@ -50,6 +54,7 @@ pub mod lateral;
 pub mod mobil;
 mod record;
 pub mod recording;
+mod tracking;
 mod traffic;
 
 pub use config::{ConfigError, FRAME_PERIOD, FRAME_RATE, SynthConfig};
@@ -78,7 +83,7 @@ pub fn generate(cfg: &SynthConfig) -> Result<Vec<Recording>, ConfigError> {
 
 fn stream(cfg: &SynthConfig, recording: u32, k: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    rng.set_stream(3 * recording as u64 + k);
+    rng.set_stream(4 * recording as u64 + k);
     rng
 }
 
@@ -87,10 +92,11 @@ fn warm_up_steps(cfg: &SynthConfig) -> u64 {
 }
 
 /// Simulates one direction for the warm-up and the recorded frames.
-fn simulate(cfg: &SynthConfig, dir: DrivingDirection, rng: ChaCha8Rng) -> Carriageway {
+fn simulate(cfg: &SynthConfig, id: u32, dir: DrivingDirection) -> Carriageway {
     let warm = warm_up_steps(cfg);
     let frames = cfg.frames() as u64;
-    let mut road = Carriageway::new(cfg, dir, rng);
+    let k = dir.code() as u64 - 1;
+    let mut road = Carriageway::new(cfg, dir, stream(cfg, id, k), stream(cfg, id, 2 + k));
     for k in 0..warm + frames {
         let frame = (k >= warm).then(|| (k - warm + 1) as u32);
         road.step(k as f64 * FRAME_PERIOD, frame);
@@ -110,8 +116,8 @@ fn simulate(cfg: &SynthConfig, dir: DrivingDirection, rng: ChaCha8Rng) -> Carria
 /// Generates recording `id` of a validated `cfg`.
 fn generate_recording(cfg: &SynthConfig, id: u32) -> Recording {
     let (upper, lower) = std::thread::scope(|s| {
-        let upper = s.spawn(|| simulate(cfg, DrivingDirection::Upper, stream(cfg, id, 0)));
-        let lower = simulate(cfg, DrivingDirection::Lower, stream(cfg, id, 1));
+        let upper = s.spawn(|| simulate(cfg, id, DrivingDirection::Upper));
+        let lower = simulate(cfg, id, DrivingDirection::Lower);
         (upper.join().expect("simulation thread"), lower)
     });
     let vehicles: Vec<Sampled> = [upper, lower]
@@ -123,7 +129,7 @@ fn generate_recording(cfg: &SynthConfig, id: u32) -> Recording {
                 .map(move |vehicle| Sampled { dir, vehicle })
         })
         .collect();
-    let rec = record::build(cfg, id, warm_up_steps(cfg), vehicles, stream(cfg, id, 2));
+    let rec = record::build(cfg, id, warm_up_steps(cfg), vehicles);
     let counts = LaneChangeCounts::of(&rec.lane_changes);
     tracing::info!(
         "synthetic recording {id:02}: {} vehicles ({} trucks), {} lane changes \

@@ -1,6 +1,6 @@
-//! From simulated vehicles to a highD recording: ids (1-based, in order of first appearance, then
-//! by simulation key, as in highD), image coordinates, tracking noise, per-vehicle and
-//! per-recording meta, and the ground-truth lane changes. The conventions (noise, derived columns,
+//! From sampled vehicles to a highD recording: ids (1-based, in order of first appearance, then
+//! by simulation key, as in highD), image coordinates, per-vehicle and per-recording meta, and
+//! the ground-truth lane changes. The conventions (noise, derived columns,
 //! meta values) are listed in the documentation of the `synth` module.
 
 use super::config::{FRAME_PERIOD, FRAME_RATE, SynthConfig};
@@ -10,33 +10,11 @@ use super::recording::{
     LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow, VehicleClass,
 };
 use super::traffic::{Sample, Vehicle};
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 
 /// Rounds to the files' two decimals, without a negative zero.
 pub(crate) fn round2(v: f64) -> f64 {
     let r = (v * 100.0).round() / 100.0;
     if r == 0.0 { 0.0 } else { r }
-}
-
-/// The noise generator of the tracking columns.
-struct Noise {
-    rng: ChaCha8Rng,
-    position: Normal<f64>,
-    velocity: Normal<f64>,
-    acceleration: Normal<f64>,
-}
-
-impl Noise {
-    fn new(cfg: &SynthConfig, rng: ChaCha8Rng) -> Self {
-        let n = |sd: f64| Normal::new(0.0, sd).expect("validated non-negative deviation");
-        Noise {
-            rng,
-            position: n(cfg.position_noise),
-            velocity: n(cfg.velocity_noise),
-            acceleration: n(cfg.acceleration_noise),
-        }
-    }
 }
 
 /// A simulated vehicle with its direction, ready to become a track.
@@ -51,7 +29,6 @@ pub(crate) fn build(
     id: u32,
     warm_up_steps: u64,
     mut vehicles: Vec<Sampled>,
-    noise_rng: ChaCha8Rng,
 ) -> Recording {
     let g = cfg.geometry();
     vehicles.sort_by_key(|s| (s.vehicle.samples[0].frame, s.vehicle.key));
@@ -60,7 +37,6 @@ pub(crate) fn build(
     for (n, s) in vehicles.iter().enumerate() {
         id_of_key[s.vehicle.key as usize] = n as u32 + 1;
     }
-    let mut noise = Noise::new(cfg, noise_rng);
     let mut tracks = Vec::with_capacity(vehicles.len());
     let mut lane_changes = Vec::new();
     for (n, s) in vehicles.iter().enumerate() {
@@ -69,7 +45,7 @@ pub(crate) fn build(
             .vehicle
             .samples
             .iter()
-            .map(|smp| row(&g, s, smp, track_id, &id_of_key, &mut noise))
+            .map(|smp| row(&g, s, smp, track_id, &id_of_key))
             .collect();
         lane_changes.extend(events(&g, s, track_id, warm_up_steps));
         tracks.push(Track {
@@ -86,23 +62,15 @@ pub(crate) fn build(
     }
 }
 
-fn row(
-    g: &Geometry,
-    s: &Sampled,
-    smp: &Sample,
-    id: u32,
-    id_of_key: &[u32],
-    noise: &mut Noise,
-) -> TrackRow {
+fn row(g: &Geometry, s: &Sampled, smp: &Sample, id: u32, id_of_key: &[u32]) -> TrackRow {
     let (dir, d) = (s.dir, &s.vehicle.driver);
     let (xs, ys) = (dir.x_sign(), dir.y_sign());
-    let mut draw = |n: Normal<f64>| n.sample(&mut noise.rng);
-    let x = g.box_left_x(dir, smp.u, d.length) + draw(noise.position);
-    let y = g.centre_y(dir, smp.lateral.position) - d.width / 2.0 + draw(noise.position);
-    let x_velocity = xs * smp.v + draw(noise.velocity);
-    let y_velocity = ys * smp.lateral.speed + draw(noise.velocity);
-    let x_acceleration = xs * smp.a + draw(noise.acceleration);
-    let y_acceleration = ys * smp.lateral.acceleration + draw(noise.acceleration);
+    let x = g.box_left_x(dir, smp.u, d.length);
+    let y = g.centre_y(dir, smp.lateral.position) - d.width / 2.0;
+    let x_velocity = xs * smp.v;
+    let y_velocity = ys * smp.lateral.speed;
+    let x_acceleration = xs * smp.a;
+    let y_acceleration = ys * smp.lateral.acceleration;
     let centre = smp.u - d.length / 2.0;
     let (dhw, thw, ttc, preceding_x_velocity) = smp.preceding.map_or((0.0, 0.0, 0.0, 0.0), |p| {
         let thw = if smp.v > 0.0 { p.gap / smp.v } else { 0.0 };

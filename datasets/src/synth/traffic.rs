@@ -16,6 +16,7 @@ use super::idm::{IdmParams, Leader};
 use super::lateral::{LateralState, Manoeuvre, Wander};
 use super::mobil::{Accelerations, MobilParams, Side};
 use super::recording::VehicleClass;
+use super::tracking::{PositionError, TrackingNoise};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp, Normal};
@@ -122,7 +123,7 @@ impl Driver {
     }
 }
 
-/// What the recorder keeps of a vehicle at one frame (driver frame, noise-free).
+/// What the recorder keeps of a vehicle at one frame: the tracker's estimate, driver frame.
 #[derive(Debug, Clone)]
 pub(crate) struct Sample {
     pub frame: u32,
@@ -132,13 +133,22 @@ pub(crate) struct Sample {
     pub a: f64,
     /// Lateral position of the centre from the roadway's right edge, and its derivatives.
     pub lateral: LateralState,
-    /// The lane (0 = rightmost) containing the centre.
+    /// The lane (0 = rightmost) containing the estimated centre.
     pub lane: usize,
     /// Keys (0 = none) of: preceding, following, left preceding, left alongside, left following,
     /// right preceding, right alongside, right following, among vehicles in the section.
     pub neighbours: [u32; 8],
     /// Net gap to the preceding vehicle and its speed.
     pub preceding: Option<Leader>,
+}
+
+/// The tracker's estimate of a vehicle's state at one frame.
+struct Estimate {
+    u: f64,
+    v: f64,
+    a: f64,
+    lateral: LateralState,
+    lane: usize,
 }
 
 /// One vehicle on the simulated road.
@@ -158,6 +168,8 @@ pub(crate) struct Vehicle {
     pub manoeuvres: Vec<Manoeuvre>,
     /// No lane change starts before this time (s).
     pub free_after: f64,
+    /// Its current tracking error, once it is in the section.
+    pub tracking: Option<PositionError>,
     pub samples: Vec<Sample>,
 }
 
@@ -191,6 +203,8 @@ pub(crate) struct Carriageway {
     duration_range: (f64, f64),
     arrivals: Exp<f64>,
     rng: ChaCha8Rng,
+    noise: TrackingNoise,
+    noise_rng: ChaCha8Rng,
     next_arrival: f64,
     next_key: u32,
     arrived: usize,
@@ -204,8 +218,14 @@ pub(crate) struct Carriageway {
 }
 
 impl Carriageway {
-    /// An empty road for direction `dir`, drawing from `rng`.
-    pub fn new(cfg: &SynthConfig, dir: DrivingDirection, mut rng: ChaCha8Rng) -> Self {
+    /// An empty road for direction `dir`, drawing the traffic from `rng` and the tracking noise
+    /// from `noise_rng`.
+    pub fn new(
+        cfg: &SynthConfig,
+        dir: DrivingDirection,
+        mut rng: ChaCha8Rng,
+        noise_rng: ChaCha8Rng,
+    ) -> Self {
         let lanes = cfg.lanes_per_direction;
         let arrivals = Exp::new(cfg.flow_per_direction / 3600.0).expect("validated positive flow");
         let next_arrival = arrivals.sample(&mut rng);
@@ -219,6 +239,8 @@ impl Carriageway {
             duration_range: cfg.manoeuvre_duration_range(),
             arrivals,
             rng,
+            noise: TrackingNoise::new(cfg),
+            noise_rng,
             next_arrival,
             next_key: dir.code() as u32,
             arrived: 0,
@@ -352,6 +374,7 @@ impl Carriageway {
                 manoeuvre: None,
                 manoeuvres: Vec::new(),
                 free_after,
+                tracking: None,
                 samples: Vec::new(),
             });
         }
@@ -472,44 +495,63 @@ impl Carriageway {
         }
     }
 
-    /// Samples every vehicle whose bounding box lies wholly inside the section.
+    /// Samples every vehicle whose bounding box lies wholly inside the section: the tracker's
+    /// estimate of its state, its lane (from the estimated centre) and its neighbours (among the
+    /// sampled vehicles, by estimated lanes and positions).
     fn sample_section(&mut self, t: f64, frame: u32) {
-        let g = &self.geometry;
-        let inside: Vec<(usize, f64, LateralState)> = self
-            .active
-            .iter()
-            .enumerate()
-            .filter_map(|(i, v)| {
-                let u = v.s - self.section_start;
-                (u - v.driver.length >= 0.0 && u <= g.section_length)
-                    .then(|| (i, u, v.lateral(t, g)))
-            })
-            .collect();
-        // Per lane (by the centre's lateral position), front first.
-        let mut by_lane: Vec<Vec<(usize, f64)>> = vec![Vec::new(); g.lanes];
-        for &(i, u, lat) in &inside {
-            by_lane[g.lane_index(lat.position)].push((i, u));
+        let g = self.geometry.clone();
+        let mut est: Vec<(usize, Estimate)> = Vec::new();
+        for i in 0..self.active.len() {
+            let v = &self.active[i];
+            let u = v.s - self.section_start;
+            if u - v.driver.length < 0.0 || u > g.section_length {
+                continue;
+            }
+            let lat = v.lateral(t, &g);
+            let n = &self.noise;
+            let rng = &mut self.noise_rng;
+            let error = n.position_error(rng, v.tracking);
+            let lateral = LateralState {
+                position: lat.position + error[1],
+                speed: lat.speed + n.velocity_error(rng),
+                acceleration: lat.acceleration + n.acceleration_error(rng),
+            };
+            let e = Estimate {
+                u: u + error[0],
+                v: (v.v + n.velocity_error(rng)).max(0.0),
+                a: v.a + n.acceleration_error(rng),
+                lane: g.lane_index(lateral.position),
+                lateral,
+            };
+            self.active[i].tracking = Some(error);
+            est.push((i, e));
+        }
+        // Per lane, front first: indices into `est`.
+        let mut by_lane: Vec<Vec<usize>> = vec![Vec::new(); g.lanes];
+        for (k, (_, e)) in est.iter().enumerate() {
+            by_lane[e.lane].push(k);
         }
         for list in &mut by_lane {
-            list.sort_by(|a, b| b.1.total_cmp(&a.1));
+            list.sort_by(|&a, &b| est[b].1.u.total_cmp(&est[a].1.u));
         }
-        let key = |i: usize| self.active[i].key;
-        let len = |i: usize| self.active[i].driver.length;
-        let mut samples = Vec::with_capacity(inside.len());
-        for &(i, u, lat) in &inside {
-            let lane = g.lane_index(lat.position);
-            let list = &by_lane[lane];
-            let pos = list.iter().position(|&(o, _)| o == i).expect("listed");
+        let key = |k: usize| self.active[est[k].0].key;
+        let len = |k: usize| self.active[est[k].0].driver.length;
+        let mut samples = Vec::with_capacity(est.len());
+        for (k, (i, e)) in est.iter().enumerate() {
+            let list = &by_lane[e.lane];
+            let pos = list.iter().position(|&o| o == k).expect("listed");
             let preceding = pos.checked_sub(1).map(|p| list[p]);
             let following = list.get(pos + 1).copied();
+            let (front, rear) = (e.u, e.u - len(k));
+            // Preceding (wholly ahead), alongside (overlapping, nearest centre), following
+            // (wholly behind) in an adjacent lane.
             let side = |lane: Option<usize>| -> [u32; 3] {
                 let Some(lane) = lane.filter(|&l| l < g.lanes) else {
                     return [0; 3];
                 };
-                let (front, rear) = (u, u - len(i));
                 let mut best = [None::<(f64, usize)>; 3];
-                for &(o, uo) in &by_lane[lane] {
-                    let (o_front, o_rear) = (uo, uo - len(o));
+                for &o in &by_lane[lane] {
+                    let (o_front, o_rear) = (est[o].1.u, est[o].1.u - len(o));
                     let (slot, dist) = if o_rear >= front {
                         (0, o_rear - front)
                     } else if o_front <= rear {
@@ -523,21 +565,20 @@ impl Carriageway {
                 }
                 best.map(|b| b.map_or(0, |(_, o)| key(o)))
             };
-            let left = side(Some(lane + 1));
-            let right = side(lane.checked_sub(1));
-            let v = &self.active[i];
+            let left = side(Some(e.lane + 1));
+            let right = side(e.lane.checked_sub(1));
             samples.push((
-                i,
+                *i,
                 Sample {
                     frame,
-                    u,
-                    v: v.v,
-                    a: v.a,
-                    lateral: lat,
-                    lane,
+                    u: e.u,
+                    v: e.v,
+                    a: e.a,
+                    lateral: e.lateral,
+                    lane: e.lane,
                     neighbours: [
-                        preceding.map_or(0, |(o, _)| key(o)),
-                        following.map_or(0, |(o, _)| key(o)),
+                        preceding.map_or(0, key),
+                        following.map_or(0, key),
                         left[0],
                         left[1],
                         left[2],
@@ -545,9 +586,9 @@ impl Carriageway {
                         right[1],
                         right[2],
                     ],
-                    preceding: preceding.map(|(o, uo)| Leader {
-                        gap: uo - len(o) - u,
-                        speed: self.active[o].v,
+                    preceding: preceding.map(|p| Leader {
+                        gap: est[p].1.u - len(p) - e.u,
+                        speed: est[p].1.v,
                     }),
                 },
             ));
@@ -623,6 +664,7 @@ mod tests {
             &cfg,
             DrivingDirection::Lower,
             ChaCha8Rng::seed_from_u64(seed),
+            ChaCha8Rng::seed_from_u64(seed + 100),
         )
     }
 
@@ -663,7 +705,12 @@ mod tests {
             downstream_length: 10_000.0,
             ..SynthConfig::default()
         };
-        let mut r = Carriageway::new(&cfg, DrivingDirection::Upper, ChaCha8Rng::seed_from_u64(5));
+        let mut r = Carriageway::new(
+            &cfg,
+            DrivingDirection::Upper,
+            ChaCha8Rng::seed_from_u64(5),
+            ChaCha8Rng::seed_from_u64(6),
+        );
         r.next_arrival = 0.0;
         r.step(0.0, None);
         r.active[0].v = 5.0;
