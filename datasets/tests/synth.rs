@@ -182,12 +182,19 @@ impl Files {
     }
 }
 
-/// highD's laneId of a centre y: 1-based index of the first marking below it, over the upper
-/// then the lower markings.
-fn lane_of_y(y: f64, upper: &[f64], lower: &[f64]) -> Option<u32> {
-    let all: Vec<f64> = upper.iter().chain(lower).copied().collect();
-    let k = all.iter().position(|&m| m > y)?;
-    (k > 0 && k != upper.len()).then_some(k as u32 + 1)
+/// highD's laneId of a centre y of a vehicle of direction `dir`: lanes lie between consecutive
+/// markings, numbered over the upper then the lower markings by the 1-based index of their lower
+/// marking; a centre on a marking belongs to the lane on the driver's left (below it for
+/// direction 1, above it for direction 2).
+fn lane_of_y(y: f64, dir: u8, upper: &[f64], lower: &[f64]) -> Option<u32> {
+    let n = upper.len() as u32;
+    if dir == 1 {
+        let k = upper.windows(2).position(|m| y >= m[0] && y < m[1])?;
+        Some(k as u32 + 2)
+    } else {
+        let k = lower.windows(2).position(|m| y > m[0] && y <= m[1])?;
+        Some(n + k as u32 + 2)
+    }
 }
 
 /// The lane to the driver's left of `lane`, in highD numbers (may not exist).
@@ -360,24 +367,17 @@ fn neighbours_exist_and_sit_where_highd_puts_them() {
 fn lane_ids_are_the_lanes_of_y_between_the_markings() {
     let f = &fixture().files;
     let (upper, lower) = f.markings();
-    assert_eq!(upper.len(), 4);
-    assert_eq!(lower.len(), 4);
-    let mut at_marking = 0;
+    assert_eq!(upper, [8.5, 12.25, 16.0, 19.75]);
+    assert_eq!(lower, [23.25, 27.0, 30.75, 34.5]);
+    let dirs = f.directions();
     for r in &f.rows {
         let centre = r.y + r.width / 2.0;
-        let distance = upper
-            .iter()
-            .chain(&lower)
-            .map(|m| (m - centre).abs())
-            .fold(f64::INFINITY, f64::min);
-        // y and height are rounded to 1 cm each: within 1 cm of a marking either lane is right.
-        if distance <= 0.01 {
-            at_marking += 1;
-            continue;
-        }
-        assert_eq!(lane_of_y(centre, &upper, &lower), Some(r.lane), "{r:?}");
+        assert_eq!(
+            lane_of_y(centre, dirs[&r.id], &upper, &lower),
+            Some(r.lane),
+            "{r:?}"
+        );
     }
-    assert!(at_marking * 1000 < f.rows.len(), "{at_marking}");
 }
 
 #[test]

@@ -12,7 +12,11 @@
 //! of `n` lanes has `n + 1` markings; highD numbers the lanes over both roadways by the index of
 //! their lower marking in the concatenated list (upper markings first, 1-based): with 3 lanes per
 //! direction, the upper lanes are 2, 3, 4 (top to bottom) and the lower lanes 6, 7, 8.
+//! Markings are rounded to the files' two decimals, and a vehicle's lane is decided on its
+//! centre `y + height/2` as written, in the driver's frame: lane `j` holds `l ∈ [j w, (j+1) w)`,
+//! so a centre exactly on a marking belongs to the lane on the driver's left of it.
 
+use super::recording::round2;
 use serde::{Deserialize, Serialize};
 
 /// y of the uppermost marking (m): the image's top margin above the upper roadway.
@@ -65,7 +69,7 @@ impl Geometry {
     /// y of the upper roadway's markings, top to bottom.
     pub fn upper_markings(&self) -> Vec<f64> {
         (0..=self.lanes)
-            .map(|k| TOP_MARGIN + k as f64 * self.lane_width)
+            .map(|k| round2(TOP_MARGIN + k as f64 * self.lane_width))
             .collect()
     }
 
@@ -73,7 +77,7 @@ impl Geometry {
     pub fn lower_markings(&self) -> Vec<f64> {
         let top = TOP_MARGIN + self.lanes as f64 * self.lane_width + MEDIAN;
         (0..=self.lanes)
-            .map(|k| top + k as f64 * self.lane_width)
+            .map(|k| round2(top + k as f64 * self.lane_width))
             .collect()
     }
 
@@ -114,18 +118,22 @@ impl Geometry {
         }
     }
 
-    /// highD's `laneId` of an image y (a vehicle's centre), from the markings alone: the 1-based
-    /// index of the first marking below `y` in the concatenated list; `None` off the roadways.
-    pub fn lane_id_of_y(&self, y: f64) -> Option<u32> {
-        let markings: Vec<f64> = self
-            .upper_markings()
-            .into_iter()
-            .chain(self.lower_markings())
-            .collect();
-        let below = markings.iter().position(|&m| m > y)?;
-        let upper = self.lanes;
-        // The gap between the last upper and the first lower marking is the median.
-        (below > 0 && below != upper + 1).then_some(below as u32 + 1)
+    /// The driver-frame lane (0 = rightmost) of a vehicle of direction `dir` whose centre is at
+    /// image `y`, from the markings alone; `None` off the roadway. Direction 1: lane `j` spans
+    /// `y ∈ [m_j, m_{j+1})` of the upper markings; direction 2: `y ∈ (m_{n−1−j}, m_{n−j}]` of the
+    /// lower ones (both: a centre on a marking is in the lane on the driver's left).
+    pub fn lane_of_centre_y(&self, dir: DrivingDirection, y: f64) -> Option<usize> {
+        let n = self.lanes;
+        match dir {
+            DrivingDirection::Upper => {
+                let m = self.upper_markings();
+                (0..n).find(|&j| y >= m[j] && y < m[j + 1])
+            }
+            DrivingDirection::Lower => {
+                let m = self.lower_markings();
+                (0..n).find(|&j| y > m[n - 1 - j] && y <= m[n - j])
+            }
+        }
     }
 }
 
@@ -157,21 +165,27 @@ mod tests {
     }
 
     #[test]
-    fn lane_id_from_markings_agrees_with_driver_frame_lanes() {
+    fn lane_from_markings_agrees_with_driver_frame_lanes() {
         let g = highway();
         for dir in DrivingDirection::BOTH {
             for j in 0..3 {
                 let l = g.lane_centre(j);
+                assert_eq!(g.lane_of_centre_y(dir, g.centre_y(dir, l)), Some(j));
+                // On the marking to its right: still lane j (the driver's left of the marking).
+                let on_right_marking = g.centre_y(dir, j as f64 * g.lane_width);
                 assert_eq!(
-                    g.lane_id_of_y(g.centre_y(dir, l)),
-                    Some(g.lane_id(dir, j)),
-                    "{dir:?} lane {j}"
+                    g.lane_of_centre_y(dir, on_right_marking),
+                    Some(j),
+                    "{dir:?} {j}"
                 );
             }
+            assert_eq!(g.lane_of_centre_y(dir, 5.0), None);
+            assert_eq!(g.lane_of_centre_y(dir, 21.0), None);
+            assert_eq!(g.lane_of_centre_y(dir, 40.0), None);
         }
-        assert_eq!(g.lane_id_of_y(5.0), None);
-        assert_eq!(g.lane_id_of_y(21.0), None);
-        assert_eq!(g.lane_id_of_y(40.0), None);
+        // The leftmost lane's left edge (the median side) is outside the roadway.
+        assert_eq!(g.lane_of_centre_y(DrivingDirection::Upper, 19.75), None);
+        assert_eq!(g.lane_of_centre_y(DrivingDirection::Lower, 23.25), None);
     }
 
     #[test]

@@ -7,15 +7,9 @@ use super::config::{FRAME_PERIOD, FRAME_RATE, SynthConfig};
 use super::geometry::{DrivingDirection, Geometry};
 use super::mobil::Side;
 use super::recording::{
-    LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow, VehicleClass,
+    LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow, VehicleClass, round2,
 };
 use super::traffic::{Sample, Vehicle};
-
-/// Rounds to the files' two decimals, without a negative zero.
-pub(crate) fn round2(v: f64) -> f64 {
-    let r = (v * 100.0).round() / 100.0;
-    if r == 0.0 { 0.0 } else { r }
-}
 
 /// A simulated vehicle with its direction, ready to become a track.
 pub(crate) struct Sampled {

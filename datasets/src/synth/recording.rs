@@ -6,6 +6,13 @@ use super::geometry::DrivingDirection;
 use super::mobil::Side;
 use serde::{Deserialize, Serialize};
 
+/// Rounds to the files' two decimals (the nearest `f64` to the decimal written, so a reader
+/// parses back exactly this value), without a negative zero.
+pub fn round2(v: f64) -> f64 {
+    let r = (v * 100.0).round() / 100.0;
+    if r == 0.0 { 0.0 } else { r }
+}
+
 /// highD's vehicle classes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum VehicleClass {

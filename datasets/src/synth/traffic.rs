@@ -15,7 +15,7 @@ use super::geometry::{DrivingDirection, Geometry};
 use super::idm::{IdmParams, Leader};
 use super::lateral::{LateralState, Manoeuvre, Wander};
 use super::mobil::{Accelerations, MobilParams, Side};
-use super::recording::VehicleClass;
+use super::recording::{VehicleClass, round2};
 use super::tracking::{PositionError, TrackingNoise};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -516,11 +516,17 @@ impl Carriageway {
                 speed: lat.speed + n.velocity_error(rng),
                 acceleration: lat.acceleration + n.acceleration_error(rng),
             };
+            // The lane of the centre as the files will say it (y and height rounded).
+            let width = v.driver.width;
+            let y = round2(g.centre_y(self.dir, lateral.position) - width / 2.0);
+            let lane = g
+                .lane_of_centre_y(self.dir, y + round2(width) / 2.0)
+                .unwrap_or_else(|| g.lane_index(lateral.position));
             let e = Estimate {
                 u: u + error[0],
                 v: (v.v + n.velocity_error(rng)).max(0.0),
                 a: v.a + n.acceleration_error(rng),
-                lane: g.lane_index(lateral.position),
+                lane,
                 lateral,
             };
             self.active[i].tracking = Some(error);
