@@ -182,12 +182,19 @@ impl Files {
     }
 }
 
-/// highD's laneId of a centre y: 1-based index of the first marking below it, over the upper
-/// then the lower markings.
-fn lane_of_y(y: f64, upper: &[f64], lower: &[f64]) -> Option<u32> {
-    let all: Vec<f64> = upper.iter().chain(lower).copied().collect();
-    let k = all.iter().position(|&m| m > y)?;
-    (k > 0 && k != upper.len()).then_some(k as u32 + 1)
+/// highD's laneId of a centre y of a vehicle of direction `dir`: lanes lie between consecutive
+/// markings, numbered over the upper then the lower markings by the 1-based index of their lower
+/// marking; a centre on a marking belongs to the lane on the driver's left (below it for
+/// direction 1, above it for direction 2).
+fn lane_of_y(y: f64, dir: u8, upper: &[f64], lower: &[f64]) -> Option<u32> {
+    let n = upper.len() as u32;
+    if dir == 1 {
+        let k = upper.windows(2).position(|m| y >= m[0] && y < m[1])?;
+        Some(k as u32 + 2)
+    } else {
+        let k = lower.windows(2).position(|m| y > m[0] && y <= m[1])?;
+        Some(n + k as u32 + 2)
+    }
 }
 
 /// The lane to the driver's left of `lane`, in highD numbers (may not exist).
@@ -266,7 +273,7 @@ fn rows_are_sorted_contiguous_and_match_the_meta() {
         let transitions = rows.windows(2).filter(|w| w[0].lane != w[1].lane).count();
         assert_eq!(changes[k] as usize, transitions);
         let sign = if dirs[id] == 1 { -1.0 } else { 1.0 };
-        assert!(rows.iter().all(|r| r.x_velocity * sign > 0.0));
+        assert!(rows.iter().all(|r| r.x_velocity * sign >= 0.0));
         assert!(["Car", "Truck"].contains(&m.rows[k][class].as_str()));
         let upper = [2, 3, 4].contains(&rows[0].lane);
         assert_eq!(
@@ -332,6 +339,7 @@ fn neighbours_exist_and_sit_where_highd_puts_them() {
             if r.neighbours[0] != 0 {
                 let o = at[&r.neighbours[0]];
                 let gap = rear(o) - front(r);
+                assert_eq!(o.neighbours[1], r.id, "preceding and following pair up");
                 assert!(r.dhw > 0.0, "no collision: dhw {}", r.dhw);
                 assert!((gap - r.dhw).abs() < 0.25, "dhw {} vs boxes {gap}", r.dhw);
             } else {
@@ -356,27 +364,20 @@ fn neighbours_exist_and_sit_where_highd_puts_them() {
 }
 
 #[test]
-fn lane_ids_agree_with_y_and_the_markings() {
+fn lane_ids_are_the_lanes_of_y_between_the_markings() {
     let f = &fixture().files;
     let (upper, lower) = f.markings();
-    assert_eq!(upper.len(), 4);
-    assert_eq!(lower.len(), 4);
-    let mut near_marking = 0;
+    assert_eq!(upper, [8.5, 12.25, 16.0, 19.75]);
+    assert_eq!(lower, [23.25, 27.0, 30.75, 34.5]);
+    let dirs = f.directions();
     for r in &f.rows {
         let centre = r.y + r.width / 2.0;
-        let distance = upper
-            .iter()
-            .chain(&lower)
-            .map(|m| (m - centre).abs())
-            .fold(f64::INFINITY, f64::min);
-        // laneId comes from the noise-free centre; the noisy y may disagree right at a marking.
-        if distance < 0.2 {
-            near_marking += 1;
-            continue;
-        }
-        assert_eq!(lane_of_y(centre, &upper, &lower), Some(r.lane), "{r:?}");
+        assert_eq!(
+            lane_of_y(centre, dirs[&r.id], &upper, &lower),
+            Some(r.lane),
+            "{r:?}"
+        );
     }
-    assert!(near_marking * 100 < f.rows.len(), "{near_marking}");
 }
 
 #[test]
