@@ -312,6 +312,7 @@ struct Kernel<T> {
     reset: Reset,
     spike: SpikeFn,
     detach_reset: bool,
+    learn_beta: bool,
 }
 
 /// Accumulated gradients in the kernel's layouts.
@@ -385,43 +386,71 @@ impl<T: Real> Kernel<T> {
             reset: config.reset,
             spike: config.spike,
             detach_reset: config.detach_reset,
+            learn_beta: config.learn_beta,
         }
     }
 
-    /// `S(u − θ)`.
-    #[inline(always)]
+    /// `S(u − θ)` of one value.
+    #[cfg(test)]
     fn spike(&self, u: T) -> T {
-        let x = u - self.theta;
+        let mut out = [T::zero(); HIDDEN];
+        self.spike_row(&[u; HIDDEN], &mut out);
+        out[0]
+    }
+
+    /// `dS/du` of one value.
+    #[cfg(test)]
+    fn spike_grad(&self, u: T) -> T {
+        let mut out = [T::zero(); HIDDEN];
+        self.spike_grad_row(&[u; HIDDEN], &mut out);
+        out[0]
+    }
+
+    /// `out[h] = S(u[h] − θ)`; the match sits outside the loop so that each arm vectorises.
+    #[inline(always)]
+    fn spike_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
+        let theta = self.theta;
         match self.spike {
             SpikeFn::Atan { .. } | SpikeFn::FastSigmoid { .. } => {
-                if x > T::zero() {
-                    T::one()
-                } else {
-                    T::zero()
+                for h in 0..HIDDEN {
+                    out[h] = if u[h] > theta { T::one() } else { T::zero() };
                 }
-            }
-            SpikeFn::Sigmoid { k } => T::one() / (T::one() + (-(lit::<T>(k) * x)).exp()),
-        }
-    }
-
-    /// `dS/du` at `u` (the surrogate for binary spike functions).
-    #[inline(always)]
-    fn spike_grad(&self, u: T) -> T {
-        let x = u - self.theta;
-        match self.spike {
-            SpikeFn::Atan { alpha } => {
-                let half = lit::<T>(alpha * 0.5);
-                let a = lit::<T>(std::f32::consts::PI) * half * x;
-                half / (T::one() + a * a)
-            }
-            SpikeFn::FastSigmoid { slope } => {
-                let d = T::one() + lit::<T>(slope) * x.abs();
-                T::one() / (d * d)
             }
             SpikeFn::Sigmoid { k } => {
                 let k = lit::<T>(k);
-                let sig = T::one() / (T::one() + (-(k * x)).exp());
-                k * sig * (T::one() - sig)
+                for h in 0..HIDDEN {
+                    out[h] = T::one() / (T::one() + (-(k * (u[h] - theta))).exp());
+                }
+            }
+        }
+    }
+
+    /// `out[h] = dS/du` at `u[h]` (the surrogate for binary spike functions).
+    #[inline(always)]
+    fn spike_grad_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
+        let theta = self.theta;
+        match self.spike {
+            SpikeFn::Atan { alpha } => {
+                let half = lit::<T>(alpha * 0.5);
+                let scale = lit::<T>(std::f32::consts::PI) * half;
+                for h in 0..HIDDEN {
+                    let a = scale * (u[h] - theta);
+                    out[h] = half / (T::one() + a * a);
+                }
+            }
+            SpikeFn::FastSigmoid { slope } => {
+                let slope = lit::<T>(slope);
+                for h in 0..HIDDEN {
+                    let d = T::one() + slope * (u[h] - theta).abs();
+                    out[h] = T::one() / (d * d);
+                }
+            }
+            SpikeFn::Sigmoid { k } => {
+                let k = lit::<T>(k);
+                for h in 0..HIDDEN {
+                    let sig = T::one() / (T::one() + (-(k * (u[h] - theta))).exp());
+                    out[h] = k * sig * (T::one() - sig);
+                }
             }
         }
     }
@@ -463,8 +492,8 @@ impl<T: Real> Kernel<T> {
                     }
                 }
             }
+            self.spike_row(&u, &mut s);
             for h in 0..HIDDEN {
-                s[h] = self.spike(u[h]);
                 count[h] = count[h] + s[h];
             }
             u_hist[t] = u;
@@ -520,12 +549,14 @@ impl<T: Real> Kernel<T> {
             let u_prev = if t > 0 { &u_hist[t - 1] } else { &zero_row };
             let r = if t > 0 { &s_hist[t - 1] } else { &zero_row };
             let mut du = [T::zero(); HIDDEN];
+            self.spike_grad_row(u, &mut du);
             for h in 0..HIDDEN {
-                du[h] = ds[h] * self.spike_grad(u[h]) + carry[h];
+                du[h] = ds[h] * du[h] + carry[h];
             }
             // dL/dβ: ∂u_t/∂β = u_{t-1} (subtract, none) or (1 − r_t) u_{t-1} (zero).
             let mut dbeta = T::zero();
             match self.reset {
+                _ if !self.learn_beta => {}
                 Reset::Subtract | Reset::None => {
                     for h in 0..HIDDEN {
                         dbeta = dbeta + du[h] * u_prev[h];
@@ -573,8 +604,10 @@ impl<T: Real> Kernel<T> {
                 }
             }
             (Reset::Subtract, false) => {
+                let mut dr = [T::zero(); HIDDEN];
+                self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
-                    carry[h] = du[h] * (beta - self.theta * self.spike_grad(u_prev[h]));
+                    carry[h] = du[h] * (beta - self.theta * dr[h]);
                 }
             }
             (Reset::Zero, true) => {
@@ -583,9 +616,10 @@ impl<T: Real> Kernel<T> {
                 }
             }
             (Reset::Zero, false) => {
+                let mut dr = [T::zero(); HIDDEN];
+                self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
-                    let d =
-                        beta * (T::one() - r[h]) - beta * u_prev[h] * self.spike_grad(u_prev[h]);
+                    let d = beta * (T::one() - r[h]) - beta * u_prev[h] * dr[h];
                     carry[h] = du[h] * d;
                 }
             }

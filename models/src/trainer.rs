@@ -57,14 +57,15 @@ pub struct TrainConfig {
 }
 
 impl Default for TrainConfig {
-    /// 1000 epochs at most, patience 50, batch 128, lr 1e-2 (see README "Models" for why), seed 0,
+    /// 1000 epochs at most, patience 50, batch 128, lr 1e-3 (PyTorch's default; see README
+    /// "Models"), seed 0,
     /// no balancing.
     fn default() -> Self {
         TrainConfig {
             epochs: 1000,
             patience: 50,
             batch: 128,
-            lr: 1e-2,
+            lr: 1e-3,
             seed: 0,
             balance: Balance::None,
         }
