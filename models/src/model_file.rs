@@ -19,7 +19,7 @@
 //!         // (name: "beta", shape: [1], data: [β]) only with learn_beta: the learned β
 //!         // (the forward pass uses clamp(β, 0, 1)); without it β is neuron.beta.
 //!     ],
-//!     normalisation: (mean: [5 values], std: [5 values]),   // x' = (x − mean) / std
+//!     normalisation: (mean: (5 values), std: (5 values)),   // x' = (x − mean) / std
 //!     step_seconds: 0.1,                // the windows' step
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
@@ -409,6 +409,23 @@ pub fn fnv1a64_hex(bytes: &[u8]) -> String {
     format!("{:016x}", h.finish())
 }
 
+/// FNV-1a 64-bit hash of the file at `path` (streamed, not loaded whole) as 16 hex digits.
+pub fn fnv1a64_file(path: &Path) -> Result<String, DataError> {
+    use std::hash::Hasher;
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(|e| DataError::io(path, e))?;
+    let mut h = fnv::FnvHasher::default();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = file.read(&mut buf).map_err(|e| DataError::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.write(&buf[..n]);
+    }
+    Ok(format!("{:016x}", h.finish()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -481,6 +498,11 @@ mod tests {
             assert_eq!(summary.seconds_per_epoch, Some(0.01));
         }
         assert_eq!(fnv1a64_hex(b""), "cbf29ce484222325");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.bin");
+        let bytes: Vec<u8> = (0..200_000u32).map(|i| (i * 7) as u8).collect();
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(fnv1a64_file(&path).unwrap(), fnv1a64_hex(&bytes));
     }
 
     #[test]

@@ -13,7 +13,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::{Split, Window, read_windows_csv};
 use spikelane_models::dataset::Dataset;
-use spikelane_models::model_file::{Provenance, SplitCounts, Storable, fnv1a64_hex};
+use spikelane_models::model_file::{Provenance, SplitCounts, Storable, fnv1a64_file};
 use spikelane_models::trainer::{StopReason, peak_rss_bytes};
 use spikelane_models::{
     Balance, Metrics, ModelFile, ModelSummary, Normalisation, Reset, Snn, SnnConfig, SpikeFn,
@@ -160,8 +160,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.step
         );
     }
-    let bytes = std::fs::read(&args.windows)
-        .with_context(|| format!("reading {}", args.windows.display()))?;
+    let windows_hash = fnv1a64_file(&args.windows)?;
     let windows = read_windows_csv(&args.windows)?;
     let norm = Normalisation::fit(windows.iter().filter(|w| w.split == Split::Train))
         .with_context(|| format!("{}: no window in split train", args.windows.display()))?;
@@ -208,7 +207,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         created_by: format!("spikelane {}", env!("CARGO_PKG_VERSION")),
         windows_file: args.windows.display().to_string(),
         windows_rows: windows.len(),
-        windows_fnv1a64: fnv1a64_hex(&bytes),
+        windows_fnv1a64: windows_hash,
         split_counts: split_counts(&windows),
         init_seed: args.seed,
         train: config,
