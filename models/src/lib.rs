@@ -7,6 +7,7 @@
 
 pub mod classifier;
 pub mod dataset;
+pub mod engine_check;
 pub mod metrics;
 pub mod model_file;
 pub mod normalise;

@@ -55,6 +55,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
+use spikelane_engine::{
+    BuildError, InputKind, LifParams, Network, NetworkBuilder, ReadoutKind, ResetMode, ResetTiming,
+    Source,
+};
 
 /// Hidden LIF neurons (the paper's 24).
 pub const HIDDEN: usize = 24;
@@ -220,6 +224,53 @@ impl Snn {
             spikes: s,
             logits: k.logits(&rate),
         }
+    }
+}
+
+/// Why an SNN cannot run on the engine.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("the Sigmoid spike function is a gradient-check device, not a spiking model")]
+    NotSpiking,
+    #[error(transparent)]
+    Build(#[from] BuildError),
+}
+
+impl Snn {
+    /// The same network for the engine: input group `features` (5 real values, fed every
+    /// step), projection `fc1` (W1, b1) onto population `lif` (24 LIF neurons with this β, θ and
+    /// reset, delayed reset timing), readout `fc2` (W2, b2) of the spike rate. The engine's dense
+    /// executor then reproduces [`Snn::trace`]'s spikes and logits bit for bit.
+    pub fn to_network(&self) -> Result<Network, ExportError> {
+        if !self.config.spike.is_binary() {
+            return Err(ExportError::NotSpiking);
+        }
+        let reset = match self.config.reset {
+            Reset::Subtract => ResetMode::Subtract,
+            Reset::Zero => ResetMode::Zero,
+            Reset::None => ResetMode::None,
+        };
+        let lif = LifParams::new(self.beta(), self.config.threshold)
+            .with_reset(reset)
+            .with_timing(ResetTiming::Delayed);
+        let mut b = NetworkBuilder::new();
+        let input = b.input("features", N_FEATURES, InputKind::Real);
+        let hidden = b.population("lif", HIDDEN, lif);
+        b.projection(
+            "fc1",
+            Source::Input(input),
+            hidden,
+            self.w1().to_vec(),
+            self.b1().to_vec(),
+        );
+        b.readout(
+            "fc2",
+            hidden,
+            ReadoutKind::SpikeRate,
+            self.w2().to_vec(),
+            self.b2().to_vec(),
+        );
+        Ok(b.build()?)
     }
 }
 
@@ -499,20 +550,19 @@ impl<T: Real> Kernel<T> {
             u_hist[t] = u;
             s_hist[t] = s;
         }
-        let inv_steps = lit::<T>(1.0 / WINDOW_STEPS as f32);
-        count.map(|c| c * inv_steps)
+        let steps = lit::<T>(WINDOW_STEPS as f32);
+        count.map(|c| c / steps)
     }
 
-    /// `z = W2 rate + b2`.
+    /// `z = W2 rate + b2`, accumulated from `b2` in neuron order (as the engine's readout, so
+    /// that both give the same logits bit for bit).
     #[inline]
     fn logits(&self, rate: &[T; HIDDEN]) -> [T; N_CLASSES] {
         let mut z = self.b2;
         for c in 0..N_CLASSES {
-            let mut acc = T::zero();
             for h in 0..HIDDEN {
-                acc = acc + self.w2[c][h] * rate[h];
+                z[c] = z[c] + self.w2[c][h] * rate[h];
             }
-            z[c] = z[c] + acc;
         }
         z
     }

@@ -1,0 +1,121 @@
+//! Does the engine run the trained SNN as the trainer does? Every window is run through the
+//! trainer's forward pass ([`Snn::trace`]), the engine's dense executor and its event-driven
+//! executor (f32, direct encoding: the 5 normalised features every step), and spikes and
+//! predictions are compared.
+//!
+//! The dense executor performs the trainer's arithmetic in the trainer's order, so it must agree
+//! bit for bit (spikes and logits). The event executor advances idle neurons in closed form
+//! (`u_{t+k} = β^k u_t + (Σ β^m) I`) and updates currents by `W Δx`, which rounds differently in
+//! f32; it can therefore flip a spike where the membrane lies within rounding distance of θ. A
+//! window whose event spikes differ is *explained* when, at its first differing (step, neuron),
+//! the trainer's membrane is within [`TIE_TOLERANCE`] of θ (an f32 tie at threshold); any other
+//! difference is *unexplained* and is a bug.
+
+use crate::dataset::{Dataset, WINDOW_LEN};
+use crate::metrics::argmax;
+use crate::snn::{ExportError, HIDDEN, Snn};
+use serde::Serialize;
+use spikelane_datasets::{N_FEATURES, WINDOW_STEPS};
+use spikelane_engine::{
+    DenseExecutor, EventExecutor, Float, FrameEvents, InputId, RunError, Spike, Stimulus,
+};
+
+/// `|u − θ|` below which a spike difference counts as an f32 tie at threshold.
+pub const TIE_TOLERANCE: f32 = 1e-4;
+
+/// How the engine's executors agree with the trainer over a set of windows.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct EngineAgreement {
+    pub windows: usize,
+    /// Windows where the dense executor's spikes and logits equal the trainer's bit for bit.
+    pub dense_identical: usize,
+    /// Windows where the dense executor predicts another class than the trainer.
+    pub dense_prediction_mismatches: usize,
+    /// Windows where the event executor's spikes equal the trainer's.
+    pub event_identical_spikes: usize,
+    /// Windows where the event executor predicts another class than the trainer.
+    pub event_prediction_mismatches: usize,
+    /// Windows whose event spikes differ, explained by a tie at threshold.
+    pub event_ties: usize,
+    /// Windows whose event spikes differ without a tie (should be 0).
+    pub event_unexplained: usize,
+    /// The largest `|u − θ|` among the explained differences.
+    pub max_tie_distance: f32,
+}
+
+/// What can stop the comparison.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    #[error("engine: {0}")]
+    Run(#[from] RunError),
+    #[error("engine: {0}")]
+    Build(#[from] spikelane_engine::BuildError),
+    #[error("engine: {0}")]
+    Stimulus(#[from] spikelane_engine::StimulusError),
+}
+
+fn spike_matrix(spikes: &[Spike]) -> [[bool; HIDDEN]; WINDOW_STEPS] {
+    let mut m = [[false; HIDDEN]; WINDOW_STEPS];
+    for s in spikes {
+        m[s.step as usize][s.neuron as usize] = true;
+    }
+    m
+}
+
+/// Runs every window of `ds` through the trainer's forward pass and both executors.
+pub fn compare_with_engine(snn: &Snn, ds: &Dataset) -> Result<EngineAgreement, CheckError> {
+    let network = snn.to_network()?;
+    let mut dense = DenseExecutor::new(&network, Float)?;
+    let mut event = EventExecutor::new(&network, Float)?;
+    let theta = snn.config().threshold;
+    let mut stimulus = Stimulus::new(WINDOW_STEPS as u32);
+    let mut out = EngineAgreement {
+        windows: ds.len(),
+        ..EngineAgreement::default()
+    };
+    for x in ds.x.chunks_exact(WINDOW_LEN) {
+        let trace = snn.trace(x);
+        let trainer_spikes = trace.spikes.map(|row| row.map(|s| s > 0.5));
+        let trainer_class = argmax(&trace.logits);
+
+        let record = dense.run_frames(WINDOW_STEPS as u32, x)?;
+        if spike_matrix(&record.spikes[0]) == trainer_spikes
+            && record
+                .logits
+                .iter()
+                .zip(&trace.logits)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            out.dense_identical += 1;
+        }
+        if argmax(&record.logits) != trainer_class {
+            out.dense_prediction_mismatches += 1;
+        }
+
+        stimulus.clear(WINDOW_STEPS as u32);
+        stimulus.push_frames(InputId(0), N_FEATURES, x, FrameEvents::EveryStep)?;
+        let record = event.run(&stimulus)?;
+        let event_spikes = spike_matrix(&record.spikes[0]);
+        if argmax(&record.logits) != trainer_class {
+            out.event_prediction_mismatches += 1;
+        }
+        if event_spikes == trainer_spikes {
+            out.event_identical_spikes += 1;
+            continue;
+        }
+        let first = (0..WINDOW_STEPS)
+            .flat_map(|t| (0..HIDDEN).map(move |h| (t, h)))
+            .find(|&(t, h)| event_spikes[t][h] != trainer_spikes[t][h])
+            .expect("the matrices differ somewhere");
+        let distance = (trace.membrane[first.0][first.1] - theta).abs();
+        if distance <= TIE_TOLERANCE {
+            out.event_ties += 1;
+            out.max_tie_distance = out.max_tie_distance.max(distance);
+        } else {
+            out.event_unexplained += 1;
+        }
+    }
+    Ok(out)
+}
