@@ -5,7 +5,9 @@
 //! The US-101 file (218 vehicles, 105,245 rows at 10 Hz) yields at most ~103k 12-step windows;
 //! the labelled, split training part is a fraction of that, so the fit is measured on 40,000
 //! random normalised windows (the middle of the 20k–60k estimate). Override with
-//! `ESN_BENCH_WINDOWS=N`.
+//! `ESN_BENCH_WINDOWS=N`. `*_cpu` variants report this thread's CPU time (see `common`).
+
+mod common;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
@@ -36,6 +38,13 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(n as u64));
     group.bench_function("ridge_fit", |b| {
         b.iter(|| esn.fit_ridge(&x, &y, None, cfg.ridge_lambda).unwrap())
+    });
+    group.bench_function("ridge_fit_cpu", |b| {
+        b.iter_custom(|iters| {
+            common::cpu_time(iters, || {
+                esn.fit_ridge(&x, &y, None, cfg.ridge_lambda).unwrap()
+            })
+        })
     });
     group.bench_function("reservoir_states", |b| {
         b.iter(|| black_box(esn.features(&x)))

@@ -1,8 +1,12 @@
 //! LSTM training cost per window: forward + backward (BPTT) on a batch of 128 normalised windows,
 //! and the same plus an Adam update of all 269,059 parameters, one thread. Throughput is in
 //! windows, so criterion's "time per iteration / 128" is the µs per window per epoch.
+//! `*_cpu` variants report this thread's CPU time instead of wall time (see `common`), which is
+//! what counts on a machine shared with other jobs.
 
-use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+mod common;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use spikelane_models::{Batch, Classifier, Lstm, LstmConfig};
@@ -62,6 +66,20 @@ fn bench(c: &mut Criterion) {
             ))
         })
     });
+    group.bench_function("forward_backward_cpu", |b| {
+        b.iter_custom(|iters| {
+            common::cpu_time(iters, || {
+                black_box(lstm.loss_grad(
+                    &Batch {
+                        x: &x,
+                        y: &y,
+                        weight: None,
+                    },
+                    &mut grad,
+                ));
+            })
+        })
+    });
     let mut adam = Adam {
         m: vec![0.0; grad.len()],
         v: vec![0.0; grad.len()],
@@ -81,13 +99,25 @@ fn bench(c: &mut Criterion) {
             black_box(loss)
         })
     });
+    group.bench_function("forward_backward_adam_cpu", |b| {
+        b.iter_custom(|iters| {
+            common::cpu_time(iters, || {
+                let loss = lstm.loss_grad(
+                    &Batch {
+                        x: &x,
+                        y: &y,
+                        weight: None,
+                    },
+                    &mut grad,
+                );
+                adam.step(lstm.params_mut(), &grad, 1e-4);
+                black_box(loss);
+            })
+        })
+    });
     let mut probs = vec![0.0f32; BATCH * 3];
     group.bench_function("predict_proba", |b| {
-        b.iter_batched_ref(
-            || (),
-            |_| lstm.predict_proba(&x, &mut probs),
-            BatchSize::SmallInput,
-        )
+        b.iter(|| lstm.predict_proba(&x, black_box(&mut probs)))
     });
     group.finish();
 }

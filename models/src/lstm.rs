@@ -178,6 +178,7 @@ impl<T: Real> Lstm<T> {
         assert_eq!(grad.len(), self.params.len(), "LSTM: gradient length");
         grad.fill(T::ZERO);
         let total = softmax_readout::total_weight(n, weight);
+        self.transpose_w_hh();
         let mut loss = 0.0;
         for start in (0..n).step_by(CHUNK) {
             let end = (start + CHUNK).min(n);
@@ -214,6 +215,21 @@ impl<T: Real> Lstm<T> {
             let out = &mut probs[start * N_CLASSES..end * N_CLASSES];
             out.copy_from_slice(&self.scratch.z);
             softmax_readout::softmax_in_place(out);
+        }
+    }
+
+    /// Copies `W_hh` (4H × H) transposed into `scratch.w_hh_t` (H × 4H, row-major), so that the
+    /// per-step products `h_{t−1} W_hhᵀ` read (and pack) their right operand contiguously.
+    fn transpose_w_hh(&mut self) {
+        let h = self.layout.hidden;
+        let g = 4 * h;
+        let w_hh = &self.params[self.layout.w_hh()];
+        let t = &mut self.scratch.w_hh_t;
+        t.resize(h * g, T::ZERO);
+        for (r, row) in w_hh.chunks_exact(h).enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                t[c * g + r] = v;
+            }
         }
     }
 
@@ -256,7 +272,7 @@ impl<T: Real> Lstm<T> {
                     g,
                     T::ONE,
                     MatRef::rows(h_prev, h),
-                    MatRef::transposed(&p[l.w_hh()], h),
+                    MatRef::rows(&s.w_hh_t, g),
                     T::ONE,
                     MatMut::rows(gates, g),
                 );

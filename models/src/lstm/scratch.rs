@@ -20,6 +20,8 @@ pub(super) struct Scratch<T> {
     pub dh: Vec<T>,
     /// `∂L/∂c_t` carried to the previous step, `[i][H]`.
     pub dc: Vec<T>,
+    /// `W_hhᵀ`, H × 4H row-major (refreshed at every call).
+    pub w_hh_t: Vec<T>,
     /// Logits, then `∂L/∂z`, `[i][3]`.
     pub z: Vec<T>,
 }
