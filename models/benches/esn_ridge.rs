@@ -1,6 +1,7 @@
 //! ESN costs, one thread: the closed-form ridge fit on a US-101-sized training set (reservoir
 //! states + Gram accumulation + Cholesky solve), the reservoir states alone, and one gradient
-//! step of the readout on a batch of 128 (what the shared trainer pays per batch).
+//! step of the readout on a batch of 128 (what the shared trainer pays per batch), with the
+//! reservoir run on the batch and with its states memoised by `Esn::cache_states`.
 //!
 //! The US-101 file (218 vehicles, 105,245 rows at 10 Hz) yields at most ~103k 12-step windows;
 //! the labelled, split training part is a fraction of that, so the fit is measured on 40,000
@@ -60,6 +61,10 @@ fn bench(c: &mut Criterion) {
         weight: None,
     };
     group.bench_function("loss_grad", |b| {
+        b.iter(|| black_box(esn.loss_grad(&batch, &mut grad)))
+    });
+    esn.cache_states(&x[..128 * 60]);
+    group.bench_function("loss_grad_cached", |b| {
         b.iter(|| black_box(esn.loss_grad(&batch, &mut grad)))
     });
     group.finish();

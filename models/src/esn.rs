@@ -10,10 +10,12 @@
 //!
 //! Two ways to train the readout:
 //! - by gradient, through the shared trainer: [`Esn`] implements [`Classifier`]. Its
-//!   [`Classifier::loss_grad`] runs the reservoir on the batch at every call (the trait has no
-//!   notion of a fixed dataset to cache against); the reservoir is sparse and vectorised, so this
-//!   costs a few µs per window (see `benches/esn_ridge.rs`), and the readout is a 1,503-parameter
-//!   softmax regression, so the loss is convex.
+//!   [`Classifier::loss_grad`] and [`Classifier::predict_proba`] run the reservoir on every
+//!   window they are given (sparse and vectorised: about 15 µs of CPU per window, see
+//!   `benches/esn_ridge.rs`), unless the window was memoised by [`Esn::cache_states`]: call it
+//!   once on the training and validation windows before training, and every epoch after costs
+//!   only the readout (a hash look-up and a 1,503-parameter softmax regression per window).
+//!   The readout's loss is convex.
 //! - in closed form, [`Esn::fit_ridge`]: ridge regression of one-hot targets on `[h_12; 1]` (bias
 //!   unpenalised, see [`crate::ridge`]). The readout then outputs regression scores; probabilities
 //!   are their softmax (the scores lie near [0, 1], so these probabilities are soft, but their
@@ -22,6 +24,7 @@
 //! Chosen defaults (documented in [`EsnConfig`]) are the usual ESN starting points, not tuned.
 #![forbid(unsafe_code)]
 
+mod cache;
 mod reservoir;
 pub mod spectral;
 
@@ -30,6 +33,7 @@ pub use reservoir::{LANES, Reservoir};
 use crate::classifier::{Batch, Classifier};
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
+use cache::StateCache;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -171,6 +175,10 @@ pub struct Esn {
     reservoir: Reservoir,
     readout: Vec<f32>,
     states: Vec<f32>,
+    cache: StateCache,
+    misses: Vec<usize>,
+    miss_x: Vec<f32>,
+    miss_states: Vec<f32>,
 }
 
 impl Esn {
@@ -183,12 +191,7 @@ impl Esn {
         let readout = (0..config.n_params())
             .map(|_| rng.random_range(-bound..bound))
             .collect();
-        Ok(Esn {
-            config: config.clone(),
-            reservoir,
-            readout,
-            states: Vec::new(),
-        })
+        Ok(Self::assemble(config.clone(), reservoir, readout))
     }
 
     /// An ESN from saved parts (config, reservoir, readout), each checked.
@@ -215,12 +218,75 @@ impl Esn {
         if let Some((index, &value)) = readout.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(EsnError::NonFinite { index, value });
         }
-        Ok(Esn {
+        Ok(Self::assemble(config, reservoir, readout))
+    }
+
+    fn assemble(config: EsnConfig, reservoir: Reservoir, readout: Vec<f32>) -> Self {
+        Esn {
             config,
             reservoir,
             readout,
             states: Vec::new(),
-        })
+            cache: StateCache::default(),
+            misses: Vec::new(),
+            miss_x: Vec::new(),
+            miss_states: Vec::new(),
+        }
+    }
+
+    /// Memoises the final states of the windows `x` (see the module docs). Memory: `4 N` bytes
+    /// per distinct window plus its 240-byte key.
+    pub fn cache_states(&mut self, x: &[f32]) {
+        let per_window = WINDOW_STEPS * N_FEATURES;
+        let units = self.config.units;
+        for (start, m) in chunks(x.len() / per_window) {
+            let xs = &x[start * per_window..(start + m) * per_window];
+            self.states.resize(m * units, 0.0);
+            self.reservoir.final_states(xs, &mut self.states);
+            for (window, state) in xs
+                .chunks_exact(per_window)
+                .zip(self.states.chunks_exact(units))
+            {
+                self.cache.insert(window, state);
+            }
+        }
+    }
+
+    /// Number of distinct windows memoised by [`Esn::cache_states`].
+    pub fn cached_windows(&self) -> usize {
+        self.cache.len()
+    }
+
+    /// Fills `self.states` with the final states of the `m` windows `xs`: memoised ones are
+    /// copied, the others computed together.
+    fn load_states(&mut self, xs: &[f32], m: usize) {
+        let per_window = WINDOW_STEPS * N_FEATURES;
+        let units = self.config.units;
+        self.states.resize(m * units, 0.0);
+        if self.cache.len() == 0 {
+            self.reservoir.final_states(xs, &mut self.states);
+            return;
+        }
+        self.misses.clear();
+        self.miss_x.clear();
+        for (i, window) in xs.chunks_exact(per_window).enumerate() {
+            match self.cache.get(window, units) {
+                Some(state) => self.states[i * units..(i + 1) * units].copy_from_slice(state),
+                None => {
+                    self.misses.push(i);
+                    self.miss_x.extend_from_slice(window);
+                }
+            }
+        }
+        if self.misses.is_empty() {
+            return;
+        }
+        self.miss_states.resize(self.misses.len() * units, 0.0);
+        self.reservoir
+            .final_states(&self.miss_x, &mut self.miss_states);
+        for (&i, state) in self.misses.iter().zip(self.miss_states.chunks_exact(units)) {
+            self.states[i * units..(i + 1) * units].copy_from_slice(state);
+        }
     }
 
     /// The configuration.
@@ -282,13 +348,8 @@ impl Esn {
         let d = units + 1;
         let mut acc = RidgeAccumulator::new(d);
         let mut feats = vec![0.0f32; CHUNK * d];
-        for start in (0..n).step_by(CHUNK) {
-            let m = CHUNK.min(n - start);
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+        for (start, m) in chunks(n) {
+            self.load_states(&x[start * per_window..(start + m) * per_window], m);
             for (row, h) in feats
                 .chunks_exact_mut(d)
                 .zip(self.states.chunks_exact(units))
@@ -340,16 +401,12 @@ impl Classifier for Esn {
         assert_eq!(grad.len(), self.readout.len(), "ESN: gradient length");
         grad.fill(0.0);
         let total = softmax_readout::total_weight(n, batch.weight);
-        let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
         let (grad_w, grad_b) = grad.split_at_mut(N_CLASSES * units);
         let mut loss = 0.0;
         let mut z = vec![0.0f32; CHUNK * N_CLASSES];
         for (start, m) in chunks(n) {
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &batch.x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+            self.load_states(&batch.x[start * per_window..(start + m) * per_window], m);
+            let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let z = &mut z[..m * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, z);
             loss += softmax_readout::nll_backward(
@@ -372,13 +429,9 @@ impl Classifier for Esn {
             "ESN: x holds {} values for {n} windows",
             x.len()
         );
-        let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
         for (start, m) in chunks(n) {
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+            self.load_states(&x[start * per_window..(start + m) * per_window], m);
+            let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let out = &mut probs[start * N_CLASSES..(start + m) * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, out);
             softmax_readout::softmax_in_place(out);

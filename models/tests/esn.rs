@@ -374,3 +374,67 @@ fn bad_configs_parts_and_data_are_reported() {
         Err(EsnError::Ridge(_))
     ));
 }
+
+#[test]
+fn memoised_states_give_bit_identical_results_and_misses_are_computed() {
+    let cfg = EsnConfig {
+        units: 64,
+        ..EsnConfig::default()
+    };
+    let (x, y) = drifting_windows(400, 12);
+    let mut plain = Esn::new(&cfg).unwrap();
+    let mut cached = Esn::new(&cfg).unwrap();
+    // Cache only the first 300 windows (and one twice): the rest must be computed on the fly.
+    cached.cache_states(&x[..300 * PER_WINDOW]);
+    cached.cache_states(&x[..PER_WINDOW]);
+    assert_eq!(cached.cached_windows(), 300);
+    let batch = Batch {
+        x: &x,
+        y: &y,
+        weight: None,
+    };
+    let (mut g1, mut g2) = (vec![0.0; plain.n_params()], vec![0.0; plain.n_params()]);
+    let l1 = plain.loss_grad(&batch, &mut g1);
+    let l2 = cached.loss_grad(&batch, &mut g2);
+    assert_eq!(l1.to_bits(), l2.to_bits());
+    assert!(g1.iter().zip(&g2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    let (mut p1, mut p2) = (vec![0.0; 1200], vec![0.0; 1200]);
+    plain.predict_proba(&x, &mut p1);
+    cached.predict_proba(&x, &mut p2);
+    assert_eq!(p1, p2);
+    plain.fit_ridge(&x, &y, None, 1e-3).unwrap();
+    cached.fit_ridge(&x, &y, None, 1e-3).unwrap();
+    assert_eq!(plain.params(), cached.params());
+}
+
+#[test]
+fn configs_and_reservoirs_round_trip_through_ron() {
+    let cfg = EsnConfig {
+        units: 25,
+        leak_rate: 0.7,
+        ..EsnConfig::default()
+    };
+    let text = ron::ser::to_string_pretty(&cfg, ron::ser::PrettyConfig::default()).unwrap();
+    assert_eq!(ron::from_str::<EsnConfig>(&text).unwrap(), cfg);
+    assert_eq!(
+        ron::from_str::<EsnConfig>("(units: 7)").unwrap(),
+        EsnConfig {
+            units: 7,
+            ..EsnConfig::default()
+        }
+    );
+    assert!(
+        ron::from_str::<EsnConfig>("(unit: 7)").is_err(),
+        "unknown fields are rejected"
+    );
+    let esn = Esn::new(&cfg).unwrap();
+    let saved = ron::to_string(esn.reservoir()).unwrap();
+    let reservoir: Reservoir = ron::from_str(&saved).unwrap();
+    let mut loaded = Esn::from_parts(cfg, reservoir, esn.params().to_vec()).unwrap();
+    let (x, _) = drifting_windows(20, 2);
+    let mut original = esn;
+    let (mut a, mut b) = (vec![0.0; 60], vec![0.0; 60]);
+    original.predict_proba(&x, &mut a);
+    loaded.predict_proba(&x, &mut b);
+    assert_eq!(a, b);
+}

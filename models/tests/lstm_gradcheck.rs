@@ -248,3 +248,18 @@ fn gradient_descent_learns_a_separable_problem() {
         .count();
     assert_eq!(correct, n);
 }
+
+#[test]
+fn lstm_config_round_trips_through_ron() {
+    let cfg = LstmConfig {
+        hidden: 12,
+        seed: 99,
+    };
+    let text = ron::to_string(&cfg).unwrap();
+    assert_eq!(ron::from_str::<LstmConfig>(&text).unwrap(), cfg);
+    assert_eq!(
+        ron::from_str::<LstmConfig>("()").unwrap(),
+        LstmConfig::default()
+    );
+    assert!(ron::from_str::<LstmConfig>("(hiden: 3)").is_err());
+}
