@@ -22,6 +22,11 @@
 //!   argmax is the ridge decision). Gradient training may start from the ridge solution.
 //!
 //! Chosen defaults (documented in [`EsnConfig`]) are the usual ESN starting points, not tuned.
+//!
+//! In model files ([`Esn::named_arrays`]) the reservoir is stored with the readout, so that a file
+//! reproduces its predictions without re-generating anything: `w_in` [N, 5], `b_res` [N], the
+//! CSR form of `W` as `w_row_ptr` [N + 1], `w_col` [nnz] (indices stored as f32, exact below
+//! 2^24) and `w_val` [nnz], then `w_out` [3, N] and `b_out` [3]. The leak rate is the config's.
 #![forbid(unsafe_code)]
 
 mod cache;
@@ -31,6 +36,8 @@ pub mod spectral;
 pub use reservoir::{LANES, Reservoir};
 
 use crate::classifier::{Batch, Classifier};
+use crate::model_file::NamedArray;
+use crate::named::{self, ArrayError};
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
 use cache::StateCache;
@@ -166,6 +173,8 @@ pub enum EsnError {
     BadData(String),
     #[error("ESN ridge fit: {0}")]
     Ridge(#[from] RidgeError),
+    #[error("ESN {0}")]
+    Array(#[from] ArrayError),
 }
 
 /// An echo state network: a fixed reservoir and a trainable readout.
@@ -207,6 +216,12 @@ impl Esn {
                 expected: config.units,
                 found: reservoir.units,
             });
+        }
+        if reservoir.leak_rate != config.leak_rate {
+            return Err(EsnError::BadReservoir(format!(
+                "leak rate {} differs from the config's {}",
+                reservoir.leak_rate, config.leak_rate
+            )));
         }
         if readout.len() != config.n_params() {
             return Err(EsnError::ParamCount {
@@ -287,6 +302,54 @@ impl Esn {
         for (&i, state) in self.misses.iter().zip(self.miss_states.chunks_exact(units)) {
             self.states[i * units..(i + 1) * units].copy_from_slice(state);
         }
+    }
+
+    /// The reservoir and readout as named row-major arrays (see the module docs).
+    pub fn named_arrays(&self) -> Vec<NamedArray> {
+        let r = &self.reservoir;
+        let (n, nnz) = (r.units, r.col.len());
+        let as_f32 = |v: &[u32]| v.iter().map(|&i| i as f32).collect::<Vec<f32>>();
+        vec![
+            named::array("w_in", &[n, N_FEATURES], &r.w_in),
+            named::array("b_res", &[n], &r.bias),
+            named::array("w_row_ptr", &[n + 1], &as_f32(&r.row_ptr)),
+            named::array("w_col", &[nnz], &as_f32(&r.col)),
+            named::array("w_val", &[nnz], &r.val),
+            named::array("w_out", &[N_CLASSES, n], &self.readout[..N_CLASSES * n]),
+            named::array("b_out", &[N_CLASSES], &self.readout[N_CLASSES * n..]),
+        ]
+    }
+
+    /// An ESN from the named arrays of a model file; says which array is missing or wrong.
+    pub fn from_named_arrays(config: EsnConfig, arrays: &[NamedArray]) -> Result<Self, EsnError> {
+        config.validate()?;
+        let n = config.units;
+        named::reject_unknown(
+            arrays,
+            &[
+                "w_in",
+                "b_res",
+                "w_row_ptr",
+                "w_col",
+                "w_val",
+                "w_out",
+                "b_out",
+            ],
+        )?;
+        let row_ptr = named::indices("w_row_ptr", named::find(arrays, "w_row_ptr", &[n + 1])?)?;
+        let nnz = row_ptr.last().copied().unwrap_or(0) as usize;
+        let reservoir = Reservoir {
+            units: n,
+            leak_rate: config.leak_rate,
+            w_in: named::find(arrays, "w_in", &[n, N_FEATURES])?.to_vec(),
+            bias: named::find(arrays, "b_res", &[n])?.to_vec(),
+            row_ptr,
+            col: named::indices("w_col", named::find(arrays, "w_col", &[nnz])?)?,
+            val: named::find(arrays, "w_val", &[nnz])?.to_vec(),
+        };
+        let mut readout = named::find(arrays, "w_out", &[N_CLASSES, n])?.to_vec();
+        readout.extend_from_slice(named::find(arrays, "b_out", &[N_CLASSES])?);
+        Self::from_parts(config, reservoir, readout)
     }
 
     /// The configuration.

@@ -23,6 +23,7 @@ pub use trainer::{Balance, TrainConfig, TrainReport, train};
 
 pub mod esn;
 pub mod lstm;
+pub mod named;
 pub mod numeric;
 pub mod ridge;
 pub mod softmax_readout;

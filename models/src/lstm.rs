@@ -14,7 +14,9 @@
 //!
 //! # Flat parameter layout ([`LstmLayout`])
 //! `W_ih` (4H × 5, row-major, rows `i | f | g | o`), `W_hh` (4H × H), `b` (4H), `W_out` (3 × H),
-//! `b_out` (3) — the order of PyTorch's `state_dict` with its two biases merged.
+//! `b_out` (3) — the order of PyTorch's `state_dict` with its two biases merged. In model files
+//! ([`Lstm::named_arrays`]) they are `w_ih` (`lstm.weight_ih_l0`), `w_hh` (`lstm.weight_hh_l0`),
+//! `b` (`lstm.bias_ih_l0 + lstm.bias_hh_l0`), `w_out` (`fc.weight`), `b_out` (`fc.bias`).
 //!
 //! # Initialisation
 //! Every parameter ~ U(−1/√H, 1/√H), drawn in layout order from `ChaCha8Rng::seed_from_u64(seed)`:
@@ -41,6 +43,8 @@ mod scratch;
 pub use layout::LstmLayout;
 
 use crate::classifier::{Batch, Classifier};
+use crate::model_file::NamedArray;
+use crate::named::{self, ArrayError};
 use crate::numeric::{MatMut, MatRef, Real, gemm, with_widest_simd};
 use crate::softmax_readout;
 use rand::{Rng, SeedableRng};
@@ -84,6 +88,8 @@ pub enum LstmError {
     },
     #[error("LSTM parameter {index} is not finite ({value})")]
     NonFinite { index: usize, value: f64 },
+    #[error("LSTM {0}")]
+    Array(#[from] ArrayError),
 }
 
 /// A one-layer LSTM classifier of 12-step windows.
@@ -376,6 +382,30 @@ impl<T: Real> Lstm<T> {
             }
         }
         loss
+    }
+}
+
+impl Lstm<f32> {
+    /// The parameters as named row-major arrays (see the module docs for the names).
+    pub fn named_arrays(&self) -> Vec<NamedArray> {
+        self.layout
+            .tensors()
+            .into_iter()
+            .map(|(name, range, shape)| named::array(name, &shape, &self.params[range]))
+            .collect()
+    }
+
+    /// An LSTM from the named arrays of a model file; says which array is missing or misshapen.
+    pub fn from_named_arrays(config: LstmConfig, arrays: &[NamedArray]) -> Result<Self, LstmError> {
+        let layout = LstmLayout::new(config.hidden).ok_or(LstmError::ZeroHidden(config.hidden))?;
+        let tensors = layout.tensors();
+        let names: Vec<&str> = tensors.iter().map(|t| t.0).collect();
+        named::reject_unknown(arrays, &names)?;
+        let mut params = Vec::with_capacity(layout.len());
+        for (name, _, shape) in &tensors {
+            params.extend_from_slice(named::find(arrays, name, shape)?);
+        }
+        Self::from_parts(config, params)
     }
 }
 

@@ -438,3 +438,66 @@ fn configs_and_reservoirs_round_trip_through_ron() {
     loaded.predict_proba(&x, &mut b);
     assert_eq!(a, b);
 }
+
+#[test]
+fn named_arrays_round_trip_and_name_what_is_wrong() {
+    let cfg = EsnConfig {
+        units: 30,
+        ..EsnConfig::default()
+    };
+    let mut esn = Esn::new(&cfg).unwrap();
+    let arrays = esn.named_arrays();
+    let names: Vec<&str> = arrays.iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "w_in",
+            "b_res",
+            "w_row_ptr",
+            "w_col",
+            "w_val",
+            "w_out",
+            "b_out"
+        ]
+    );
+    assert_eq!(arrays[4].shape, vec![30 * cfg.in_degree()]);
+    let mut back = Esn::from_named_arrays(cfg.clone(), &arrays).unwrap();
+    assert_eq!(back.reservoir(), esn.reservoir());
+    assert_eq!(back.params(), esn.params());
+    let (x, _) = drifting_windows(10, 4);
+    let (mut a, mut b) = (vec![0.0; 30], vec![0.0; 30]);
+    esn.predict_proba(&x, &mut a);
+    back.predict_proba(&x, &mut b);
+    assert_eq!(a, b);
+
+    let mut bad_index = arrays.clone();
+    bad_index[3].data[0] = 2.5;
+    let msg = Esn::from_named_arrays(cfg.clone(), &bad_index)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("weights.w_col[0] is 2.5, not an index"),
+        "{msg}"
+    );
+    let mut out_of_range = arrays.clone();
+    out_of_range[3].data[0] = 30.0;
+    assert!(matches!(
+        Esn::from_named_arrays(cfg.clone(), &out_of_range),
+        Err(EsnError::BadReservoir(_))
+    ));
+    let mut missing = arrays.clone();
+    missing.retain(|a| a.name != "b_res");
+    assert_eq!(
+        Esn::from_named_arrays(cfg.clone(), &missing)
+            .unwrap_err()
+            .to_string(),
+        "ESN weights.b_res is missing"
+    );
+    let other = EsnConfig { units: 31, ..cfg };
+    assert!(
+        Esn::from_named_arrays(other, &arrays)
+            .unwrap_err()
+            .to_string()
+            .contains("weights.w_row_ptr has shape [31], expected [32]")
+    );
+}

@@ -62,7 +62,7 @@ fn every_parameter_of_a_small_lstm_matches_finite_differences() {
     let entries: Vec<(&str, usize)> = layout
         .tensors()
         .into_iter()
-        .flat_map(|(name, range)| range.map(move |k| (name, k)))
+        .flat_map(|(name, range, _)| range.map(move |k| (name, k)))
         .collect();
     assert_eq!(entries.len(), layout.len());
     check_entries(&mut lstm, &x, &y, &w, &entries);
@@ -77,7 +77,7 @@ fn sampled_parameters_of_the_paper_size_lstm_match_finite_differences() {
         .layout()
         .tensors()
         .into_iter()
-        .flat_map(|(name, range)| {
+        .flat_map(|(name, range, _)| {
             let picks: Vec<usize> = (0..6).map(|_| rng.random_range(range.clone())).collect();
             picks.into_iter().map(move |k| (name, k))
         })
@@ -262,4 +262,40 @@ fn lstm_config_round_trips_through_ron() {
         LstmConfig::default()
     );
     assert!(ron::from_str::<LstmConfig>("(hiden: 3)").is_err());
+}
+
+#[test]
+fn named_arrays_round_trip_and_name_what_is_wrong() {
+    let cfg = LstmConfig { hidden: 6, seed: 2 };
+    let lstm: Lstm = Lstm::new(&cfg).unwrap();
+    let arrays = lstm.named_arrays();
+    let names: Vec<&str> = arrays.iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(names, ["w_ih", "w_hh", "b", "w_out", "b_out"]);
+    assert_eq!(arrays[1].shape, vec![24, 6]);
+    let back = Lstm::from_named_arrays(cfg.clone(), &arrays).unwrap();
+    assert_eq!(back.params(), lstm.params());
+    let mut missing = arrays.clone();
+    missing.remove(2);
+    assert_eq!(
+        Lstm::from_named_arrays(cfg.clone(), &missing)
+            .unwrap_err()
+            .to_string(),
+        "LSTM weights.b is missing"
+    );
+    let mut wrong = arrays.clone();
+    wrong[3].shape = vec![6, 3];
+    assert!(
+        Lstm::from_named_arrays(cfg.clone(), &wrong)
+            .unwrap_err()
+            .to_string()
+            .contains("weights.w_out has shape [6, 3], expected [3, 6]")
+    );
+    let mut extra = arrays;
+    extra.push(spikelane_models::named::array("w_hh2", &[1], &[0.0]));
+    assert!(
+        Lstm::from_named_arrays(cfg, &extra)
+            .unwrap_err()
+            .to_string()
+            .contains("weights.w_hh2 is not a weight")
+    );
 }

@@ -56,14 +56,15 @@ impl LstmLayout {
         false
     }
 
-    /// Every tensor with its name, in layout order.
-    pub fn tensors(&self) -> [(&'static str, Range<usize>); 5] {
+    /// Every tensor with its name, range and shape, in layout order.
+    pub fn tensors(&self) -> [(&'static str, Range<usize>, Vec<usize>); 5] {
+        let (h, g) = (self.hidden, 4 * self.hidden);
         [
-            ("W_ih", self.w_ih()),
-            ("W_hh", self.w_hh()),
-            ("b", self.bias()),
-            ("W_out", self.w_out()),
-            ("b_out", self.b_out()),
+            ("w_ih", self.w_ih(), vec![g, N_FEATURES]),
+            ("w_hh", self.w_hh(), vec![g, h]),
+            ("b", self.bias(), vec![g]),
+            ("w_out", self.w_out(), vec![N_CLASSES, h]),
+            ("b_out", self.b_out(), vec![N_CLASSES]),
         ]
     }
 }
@@ -81,6 +82,9 @@ mod tests {
         assert_eq!(t[0].1.start, 0);
         for w in t.windows(2) {
             assert_eq!(w[0].1.end, w[1].1.start);
+        }
+        for (_, range, shape) in &t {
+            assert_eq!(range.len(), shape.iter().product::<usize>());
         }
         assert!(LstmLayout::new(0).is_none());
     }
