@@ -12,6 +12,7 @@ pub mod esn;
 pub mod lstm;
 pub mod metrics;
 pub mod model_file;
+pub mod named;
 pub mod normalise;
 pub mod numeric;
 pub mod ridge;
