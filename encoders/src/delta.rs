@@ -1,0 +1,108 @@
+//! Send-on-delta encoding: feature `f` sends its value only when it has moved by more than its
+//! threshold `δ_f` (normalised units) since the value it last sent.
+//!
+//! ```text
+//! x̂_f = 0 (the engine's held value before the first event)
+//! at each step t: if |x_t,f − x̂_f| > δ_f { send (t, f, x_t,f); x̂_f = x_t,f }
+//! ```
+//! The engine holds `x̂` between events, so the first layer sees a signal within `δ_f` of the
+//! true one at every step (`|x_t,f − x̂_t,f| ≤ δ_f`). Cost: at most `T · F` events, one per
+//! sample that moved; `δ = 0` sends every change. The threshold trades accuracy for events.
+
+use crate::{EncodeError, Encoder, EventCost, Samples, check_param};
+use spikelane_engine::{InputId, InputKind, Stimulus};
+
+/// Send-on-delta with a threshold per feature (or one for all).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SendOnDelta {
+    thresholds: Thresholds,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Thresholds {
+    Uniform(f32),
+    PerFeature(Vec<f32>),
+}
+
+impl SendOnDelta {
+    /// The same threshold `δ ≥ 0` for every feature.
+    pub fn uniform(delta: f32) -> Result<Self, EncodeError> {
+        check_param("delta", "threshold", delta, ">= 0", delta >= 0.0)?;
+        Ok(Self {
+            thresholds: Thresholds::Uniform(delta),
+        })
+    }
+
+    /// One threshold `δ_f ≥ 0` per feature.
+    pub fn per_feature(deltas: Vec<f32>) -> Result<Self, EncodeError> {
+        for &d in &deltas {
+            check_param("delta", "threshold", d, ">= 0", d >= 0.0)?;
+        }
+        Ok(Self {
+            thresholds: Thresholds::PerFeature(deltas),
+        })
+    }
+
+    /// The threshold of feature `f`.
+    pub fn threshold(&self, f: usize) -> Option<f32> {
+        match &self.thresholds {
+            Thresholds::Uniform(d) => Some(*d),
+            Thresholds::PerFeature(d) => d.get(f).copied(),
+        }
+    }
+}
+
+impl Encoder for SendOnDelta {
+    fn name(&self) -> &'static str {
+        "delta"
+    }
+    fn input_kind(&self) -> InputKind {
+        InputKind::Real
+    }
+    fn channels(&self) -> usize {
+        1
+    }
+    fn fits_trained_model(&self) -> bool {
+        true
+    }
+    fn cost(&self) -> EventCost {
+        EventCost {
+            formula: "Σ_t,f [|x_t,f − x̂_f| > δ_f] ≤ T · F (data-dependent)".into(),
+            max_per_sample_feature: 1,
+        }
+    }
+    fn encode(
+        &self,
+        _window_index: u64,
+        samples: &Samples,
+        group: InputId,
+        out: &mut Stimulus,
+    ) -> Result<(), EncodeError> {
+        let features = samples.features();
+        if let Thresholds::PerFeature(d) = &self.thresholds {
+            if d.len() != features {
+                return Err(EncodeError::FeatureCount {
+                    encoder: "delta",
+                    given: d.len(),
+                    features,
+                });
+            }
+        }
+        out.clear(samples.steps() as u32);
+        let mut sent = vec![0.0f32; features];
+        for t in 0..samples.steps() {
+            for (f, held) in sent.iter_mut().enumerate() {
+                let x = samples.at(t, f);
+                let delta = self.threshold(f).unwrap_or(0.0);
+                if (x - *held).abs() > delta {
+                    out.set(t as u32, group, f, x)?;
+                    *held = x;
+                }
+            }
+        }
+        Ok(())
+    }
+    fn adapt_weights(&self, w: &[f32], _n_out: usize, _features: usize) -> Vec<f32> {
+        w.to_vec()
+    }
+}
