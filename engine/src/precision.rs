@@ -158,6 +158,7 @@ pub struct Float;
 
 impl Float {
     /// `pow[k] base + sum[k] i`.
+    #[inline(always)]
     fn closed_form(decay: &Decay, base: f32, i: f32, k: u32) -> f32 {
         let (pow, sum) = decay.at(k);
         pow * base + sum * i
@@ -165,6 +166,7 @@ impl Float {
 
     /// The closed form's starting point: after a spike with delayed reset the first step is
     /// taken explicitly (it subtracts θ or zeroes the membrane), then the closed form runs.
+    #[inline(always)]
     fn origin(lif: &QuantLif<f32>, u0: f32, spiked0: bool, i: f32) -> (f32, u32) {
         if spiked0 && lif.params.delayed_reset() {
             (lif.params.step(u0, true, i).0, 1)
@@ -173,6 +175,7 @@ impl Float {
         }
     }
 
+    #[inline(always)]
     fn finish(lif: &QuantLif<f32>, v: f32) -> (f32, bool) {
         let spiked = v > lif.theta;
         if spiked && lif.params.timing == ResetTiming::Immediate {

@@ -65,6 +65,7 @@ impl Scheduler {
     }
 
     /// Sets neuron `n`'s pending crossing to `step` (inserting or moving it). Returns queue ops.
+    #[inline]
     pub fn schedule(&mut self, n: u32, step: u32) -> u64 {
         match self {
             Scheduler::Calendar { due, buckets } => {
@@ -81,6 +82,7 @@ impl Scheduler {
     }
 
     /// Removes neuron `n`'s pending crossing, if any. Returns queue ops.
+    #[inline]
     pub fn cancel(&mut self, n: u32) -> u64 {
         match self {
             Scheduler::Calendar { due, .. } => {
@@ -93,6 +95,7 @@ impl Scheduler {
     }
 
     /// Pops every crossing due at step `t`, calling `f(neuron)`. Returns queue ops.
+    #[inline]
     pub fn pop_due(&mut self, t: u32, mut f: impl FnMut(u32)) -> u64 {
         let mut ops = 0;
         match self {
