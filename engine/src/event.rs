@@ -11,9 +11,14 @@
 //! 1. input events of step `t` in `(group, index)` order; a real-valued change `Δx_j` adds
 //!    `W[:, j] Δx_j` to the held currents of every target, a spike input is queued for step 2;
 //! 2. populations in build order; for each: spikes of step `t` (spike inputs, earlier
-//!    populations' spikes of this step) add `W[:, j]` to a one-step pulse current, then the
-//!    crossings due at `t` are popped, then every touched or due neuron is stepped in
-//!    ascending neuron order, and its next crossing is predicted and rescheduled in place.
+//!    populations' spikes of this step) add `W[:, j]` to a one-step pulse current; the
+//!    crossings due at `t` are popped; neurons stepped at `t - 1` and not touched now get their
+//!    next crossing predicted (due now, or scheduled in place); then every touched or due
+//!    neuron is stepped in ascending neuron order and its pending crossing, if any, cancelled.
+//!
+//! Predictions are deferred by one step so that a neuron touched at every step (a dense
+//! stream of input changes) never pays for one; the prediction made at `t + 1` from the state
+//! after `t` is the same as the one that would have been made at `t`.
 //!
 //! A touched neuron is first caught up to the start of step `t` under its old current, then
 //! stepped once with `held + pulse`, exactly as the dense step function would.
