@@ -9,7 +9,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 use workload::{layer, paper, stimuli};
 
-/// Median time per run over batches filling about `budget`.
+/// Fastest batch time per run over 9 batches filling about `budget` (the minimum is the
+/// estimate least disturbed by other load on a shared machine).
 fn time_per_run(budget: Duration, mut run: impl FnMut(usize)) -> Duration {
     let start = Instant::now();
     let mut n = 0;
@@ -26,8 +27,7 @@ fn time_per_run(budget: Duration, mut run: impl FnMut(usize)) -> Duration {
         }
         samples.push(t.elapsed() / batch as u32);
     }
-    samples.sort();
-    samples[samples.len() / 2]
+    samples.into_iter().min().unwrap_or_default()
 }
 
 fn main() {

@@ -44,7 +44,7 @@
 //! and is advanced lazily: only when an event touches it, or when its predicted threshold
 //! crossing is due. The crossings sit in a per-population scheduler keyed by neuron whose step is
 //! changed in place ([`SchedulerKind`]: a calendar of per-step buckets with lazy deletion, the
-//! default because it measured 3 to 8x faster than the `priority-queue` crate's
+//! default because it measured 2 to 8x faster than the `priority-queue` crate's
 //! `PriorityQueue` on the paper's network; both give identical results). A neuron with no input
 //! and a decaying membrane has no crossing and costs nothing.
 //!
