@@ -85,8 +85,11 @@ fn main() {
             );
         }
         match break_even {
-            Some(p) => println!(
+            Some(p) if p > 0.0 => println!(
                 "break-even {inputs} x {neurons}: event-driven is faster below p ≈ {p:.3} input changes per input and step"
+            ),
+            Some(_) => println!(
+                "break-even {inputs} x {neurons}: event-driven is slower at every probability measured, even p = 0"
             ),
             None => println!(
                 "break-even {inputs} x {neurons}: event-driven is faster at every probability measured"
