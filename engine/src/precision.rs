@@ -30,6 +30,8 @@ pub struct QuantLif<V> {
 pub struct Decay {
     pow: Vec<f32>,
     sum: Vec<f32>,
+    /// `1 / (1 - β)` (the asymptote of a constant current `I` is `I / (1 - β)`); `None` for β = 1.
+    gain: Option<f64>,
 }
 
 impl Decay {
@@ -46,6 +48,7 @@ impl Decay {
             return;
         }
         let beta = f64::from(beta);
+        self.gain = (beta < 1.0).then(|| 1.0 / (1.0 - beta));
         self.pow.clear();
         self.sum.clear();
         let (mut pow, mut sum) = (1.0f64, 0.0f64);
@@ -315,9 +318,8 @@ impl Precision for Float {
         if base <= theta && i <= 0.0 {
             return (None, work);
         }
-        let beta = f64::from(lif.beta);
-        if beta < 1.0 {
-            let (b, asymptote) = (f64::from(base), f64::from(i) / (1.0 - beta));
+        if let Some(gain) = decay.gain {
+            let (b, asymptote) = (f64::from(base), f64::from(i) * gain);
             let margin = 1e-5 * (b.abs() + asymptote.abs() + f64::from(theta));
             if b.max(asymptote) + margin < f64::from(theta) {
                 return (None, work);
