@@ -1,7 +1,6 @@
 //! `spikelane extract`: labelled 12-step windows from highD or NGSIM recordings into a CSV
 //! (DESIGN §2.4), with every parameter recorded in the sidecar `<out>.meta.ron`.
 
-use anyhow::Context;
 use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
 use spikelane_datasets::lanechange::LaneChangeParams;
 use spikelane_datasets::split::{SplitConfig, SplitKind};
@@ -108,8 +107,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let x = extract_with_progress(&args.format, &args.input, &cfg)?;
     let meta = ExtractMeta::new(&args.format, &args.input, &cfg, &x);
-    extract::write_outputs(&args.out, &x, &meta)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    extract::write_outputs(&args.out, &x, &meta).map_err(|e| anyhow::anyhow!("{e}"))?;
     tracing::info!(
         "wrote {} windows to {} and parameters to {}",
         x.windows.len(),
@@ -129,10 +127,12 @@ pub fn extract_with_progress(
     let bar = crate::progress::bar(inputs.len() as u64, "extract");
     let mut tick = |_: &std::path::Path| bar.inc(1);
     let x = match format {
-        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick)?,
-        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick)?,
+        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick),
+        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick),
         other => anyhow::bail!("unknown format `{other}` (expected highd or ngsim)"),
-    };
+    }
+    // The message already holds the cause (file, line, column, reason): one line, not a chain.
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     bar.finish_and_clear();
     Ok(x)
 }
