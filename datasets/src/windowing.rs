@@ -270,4 +270,45 @@ mod tests {
         assert_eq!(s.candidates, 187);
         assert_eq!(s.dropped_ambiguous, 187 - w.len() as u64);
     }
+
+    #[test]
+    fn zero_horizon_labels_only_the_manoeuvre() {
+        let t = traj(10.0, 0, 200, 100);
+        let e = detect(&t, &LaneChangeParams::default());
+        let p = WindowParams {
+            horizon_s: 0.0,
+            margin_s: 3.0,
+            ..WindowParams::default()
+        };
+        let mut s = WindowStats::default();
+        let w = windows(&t, &e, &p, &mut s);
+        let left: Vec<i64> = w
+            .iter()
+            .filter(|w| w.label == Label::Left)
+            .map(|w| w.end_frame)
+            .collect();
+        assert_eq!(left, (50..100).collect::<Vec<_>>());
+        // Keep: no crossing within 3 s: last step before 70, or first step after 130.
+        assert!(
+            w.iter()
+                .filter(|w| w.label == Label::Keep)
+                .all(|w| w.end_frame < 70 || w.end_frame - 11 > 130)
+        );
+    }
+
+    #[test]
+    fn stride_keeps_every_kth_grid_point() {
+        let t = traj(10.0, 0, 40, 1000);
+        let e = LaneEvents::default();
+        let p = WindowParams {
+            stride: 5,
+            ..WindowParams::default()
+        };
+        let mut s = WindowStats::default();
+        let ends: Vec<i64> = windows(&t, &e, &p, &mut s)
+            .iter()
+            .map(|w| w.end_frame)
+            .collect();
+        assert_eq!(ends, vec![15, 20, 25, 30, 35]);
+    }
 }
