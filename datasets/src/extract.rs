@@ -393,7 +393,8 @@ pub struct ExtractMeta {
     pub lanes: Vec<SourceLanes>,
     pub stats: ExtractStats,
     pub summary: Summary,
-    pub lane_changes: usize,
+    /// Every lane change found, with its split (t_s, t_c, lanes, direction).
+    pub lane_changes: Vec<LaneChange>,
     pub windows: usize,
 }
 
@@ -411,7 +412,7 @@ impl ExtractMeta {
             lanes: x.lanes.clone(),
             stats: x.stats,
             summary: x.summary(),
-            lane_changes: x.lane_changes.len(),
+            lane_changes: x.lane_changes.clone(),
             windows: x.windows.len(),
         }
     }

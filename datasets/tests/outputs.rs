@@ -42,7 +42,8 @@ fn csv_and_sidecar_round_trip() {
     assert_eq!(m.config.window.horizon_s, 2.0);
     assert_eq!(m.config.split.seed, 9);
     assert_eq!(m.config.split.kind, SplitKind::Vehicle);
-    assert_eq!(m.lane_changes, 12);
+    assert_eq!(m.lane_changes.len(), 12);
+    assert_eq!(m.lane_changes, x.lane_changes);
     assert_eq!(m.windows, x.windows.len());
     let per_split: u64 = Split::ALL
         .iter()
