@@ -72,3 +72,38 @@ fn extract_errors_are_clear_and_fail() {
     assert!(err.contains("/nonexistent/x.csv"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn extract_json_summary_has_the_documented_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("w.csv");
+    let input = fixture();
+    let o = spikelane(&[
+        "extract",
+        "--format",
+        "ngsim",
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--lane-centres",
+        "7.3,18.7,30.0,40.9,52.0",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["lane_changes"], 12);
+    let per_split: u64 = ["train", "val", "test"]
+        .iter()
+        .map(|s| {
+            v["summary"][s]["windows"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|n| n.as_u64().unwrap())
+                .sum::<u64>()
+        })
+        .sum();
+    assert_eq!(v["windows"].as_u64().unwrap(), per_split);
+    assert_eq!(v["stats"]["read"]["rows"], 3475);
+}

@@ -61,6 +61,11 @@ pub struct Args {
     /// NGSIM lane centres in Local_X feet (comma-separated), instead of Lane_ID or inference.
     #[arg(long, value_delimiter = ',')]
     pub lane_centres: Option<Vec<f64>>,
+    /// Print a JSON summary on stdout instead of the table: keys `out`, `meta`, `windows`,
+    /// `lane_changes`, `summary` (per split: `windows` [keep, left, right], `lane_changes_left`,
+    /// `lane_changes_right`), `lanes`, `stats`.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl Args {
@@ -114,7 +119,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.out.display(),
         extract::meta_path(&args.out).display()
     );
-    print!("{}", report(&x));
+    if args.json {
+        let summary = serde_json::json!({
+            "out": args.out.display().to_string(),
+            "meta": extract::meta_path(&args.out).display().to_string(),
+            "windows": x.windows.len(),
+            "lane_changes": x.lane_changes.len(),
+            "summary": meta.summary,
+            "lanes": meta.lanes,
+            "stats": meta.stats,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{}", report(&x));
+    }
     Ok(())
 }
 
