@@ -1,7 +1,6 @@
 //! `spikelane extract`: labelled 12-step windows from highD or NGSIM recordings into a CSV
 //! (DESIGN §2.4), with every parameter recorded in the sidecar `<out>.meta.ron`.
 
-use anyhow::Context;
 use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
 use spikelane_datasets::lanechange::LaneChangeParams;
 use spikelane_datasets::split::{SplitConfig, SplitKind};
@@ -62,6 +61,11 @@ pub struct Args {
     /// NGSIM lane centres in Local_X feet (comma-separated), instead of Lane_ID or inference.
     #[arg(long, value_delimiter = ',')]
     pub lane_centres: Option<Vec<f64>>,
+    /// Print a JSON summary on stdout instead of the table: keys `out`, `meta`, `windows`,
+    /// `lane_changes`, `summary` (per split: `windows` [keep, left, right], `lane_changes_left`,
+    /// `lane_changes_right`), `lanes`, `stats`.
+    #[arg(long)]
+    pub json: bool,
 }
 
 impl Args {
@@ -108,15 +112,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let x = extract_with_progress(&args.format, &args.input, &cfg)?;
     let meta = ExtractMeta::new(&args.format, &args.input, &cfg, &x);
-    extract::write_outputs(&args.out, &x, &meta)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    extract::write_outputs(&args.out, &x, &meta).map_err(|e| anyhow::anyhow!("{e}"))?;
     tracing::info!(
         "wrote {} windows to {} and parameters to {}",
         x.windows.len(),
         args.out.display(),
         extract::meta_path(&args.out).display()
     );
-    print!("{}", report(&x));
+    if args.json {
+        let summary = serde_json::json!({
+            "out": args.out.display().to_string(),
+            "meta": extract::meta_path(&args.out).display().to_string(),
+            "windows": x.windows.len(),
+            "lane_changes": x.lane_changes.len(),
+            "summary": meta.summary,
+            "lanes": meta.lanes,
+            "stats": meta.stats,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{}", report(&x));
+    }
     Ok(())
 }
 
@@ -129,10 +145,12 @@ pub fn extract_with_progress(
     let bar = crate::progress::bar(inputs.len() as u64, "extract");
     let mut tick = |_: &std::path::Path| bar.inc(1);
     let x = match format {
-        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick)?,
-        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick)?,
+        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick),
+        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick),
         other => anyhow::bail!("unknown format `{other}` (expected highd or ngsim)"),
-    };
+    }
+    // The message already holds the cause (file, line, column, reason): one line, not a chain.
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     bar.finish_and_clear();
     Ok(x)
 }
