@@ -66,19 +66,24 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// y of marking `k` (0 = top) of the upper roadway, or of the lower one if `lower`.
+    fn marking(&self, lower: bool, k: usize) -> f64 {
+        let top = if lower {
+            TOP_MARGIN + self.lanes as f64 * self.lane_width + MEDIAN
+        } else {
+            TOP_MARGIN
+        };
+        round2(top + k as f64 * self.lane_width)
+    }
+
     /// y of the upper roadway's markings, top to bottom.
     pub fn upper_markings(&self) -> Vec<f64> {
-        (0..=self.lanes)
-            .map(|k| round2(TOP_MARGIN + k as f64 * self.lane_width))
-            .collect()
+        (0..=self.lanes).map(|k| self.marking(false, k)).collect()
     }
 
     /// y of the lower roadway's markings, top to bottom.
     pub fn lower_markings(&self) -> Vec<f64> {
-        let top = TOP_MARGIN + self.lanes as f64 * self.lane_width + MEDIAN;
-        (0..=self.lanes)
-            .map(|k| round2(top + k as f64 * self.lane_width))
-            .collect()
+        (0..=self.lanes).map(|k| self.marking(true, k)).collect()
     }
 
     /// The lane index (0 = rightmost) containing lateral position `l`, clamped to the roadway.
@@ -105,7 +110,7 @@ impl Geometry {
     pub fn centre_y(&self, dir: DrivingDirection, l: f64) -> f64 {
         match dir {
             DrivingDirection::Upper => TOP_MARGIN + l,
-            DrivingDirection::Lower => self.lower_markings()[self.lanes] - l,
+            DrivingDirection::Lower => self.marking(true, self.lanes) - l,
         }
     }
 
@@ -124,15 +129,10 @@ impl Geometry {
     /// lower ones (both: a centre on a marking is in the lane on the driver's left).
     pub fn lane_of_centre_y(&self, dir: DrivingDirection, y: f64) -> Option<usize> {
         let n = self.lanes;
+        let m = |k: usize| self.marking(dir == DrivingDirection::Lower, k);
         match dir {
-            DrivingDirection::Upper => {
-                let m = self.upper_markings();
-                (0..n).find(|&j| y >= m[j] && y < m[j + 1])
-            }
-            DrivingDirection::Lower => {
-                let m = self.lower_markings();
-                (0..n).find(|&j| y > m[n - 1 - j] && y <= m[n - j])
-            }
+            DrivingDirection::Upper => (0..n).find(|&j| y >= m(j) && y < m(j + 1)),
+            DrivingDirection::Lower => (0..n).find(|&j| y > m(n - 1 - j) && y <= m(n - j)),
         }
     }
 }

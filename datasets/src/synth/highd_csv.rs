@@ -102,28 +102,41 @@ pub fn write_highd(dir: &Path, recording: &Recording) -> Result<[PathBuf; 3], Da
     Ok(paths)
 }
 
+/// A value with two decimals, formatted from its integer number of hundredths (the files' values
+/// are already rounded to them; this prints exactly what `{:.2}` would, faster).
+struct Cents(f64);
+
+impl std::fmt::Display for Cents {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = (self.0 * 100.0).round() as i64;
+        let sign = if c < 0 { "-" } else { "" };
+        let a = c.unsigned_abs();
+        write!(f, "{sign}{}.{:02}", a / 100, a % 100)
+    }
+}
+
 fn write_tracks(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
     writeln!(w, "{}", TRACKS_COLUMNS.join(","))?;
     for r in tracks.iter().flat_map(|t| &t.rows) {
         writeln!(
             w,
-            "{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.frame,
             r.id,
-            r.x,
-            r.y,
-            r.width,
-            r.height,
-            r.x_velocity,
-            r.y_velocity,
-            r.x_acceleration,
-            r.y_acceleration,
-            r.front_sight_distance,
-            r.back_sight_distance,
-            r.dhw,
-            r.thw,
-            r.ttc,
-            r.preceding_x_velocity,
+            Cents(r.x),
+            Cents(r.y),
+            Cents(r.width),
+            Cents(r.height),
+            Cents(r.x_velocity),
+            Cents(r.y_velocity),
+            Cents(r.x_acceleration),
+            Cents(r.y_acceleration),
+            Cents(r.front_sight_distance),
+            Cents(r.back_sight_distance),
+            Cents(r.dhw),
+            Cents(r.thw),
+            Cents(r.ttc),
+            Cents(r.preceding_x_velocity),
             r.preceding_id,
             r.following_id,
             r.left_preceding_id,
