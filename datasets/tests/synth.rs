@@ -525,3 +525,37 @@ fn bad_configuration_is_refused_with_the_field_named() {
     assert_eq!(err.field, "lanes_per_direction");
     assert!(err.to_string().contains("lanes_per_direction"));
 }
+
+#[test]
+fn other_lane_counts_follow_the_same_numbering() {
+    for (lanes, upper_ids, lower_ids) in [
+        (2, vec![2, 3], vec![5, 6]),
+        (4, vec![2, 3, 4, 5], vec![7, 8, 9, 10]),
+    ] {
+        let cfg = SynthConfig {
+            lanes_per_direction: lanes,
+            minutes: 1.0,
+            warm_up_seconds: 40.0,
+            seed: 3,
+            ..SynthConfig::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let rec = synth::generate(&cfg).unwrap().remove(0);
+        synth::write_highd(dir.path(), &rec).unwrap();
+        let f = Files::read(dir.path(), 1);
+        let (upper, lower) = f.markings();
+        assert_eq!((upper.len(), lower.len()), (lanes + 1, lanes + 1));
+        let dirs = f.directions();
+        for r in &f.rows {
+            let ids = if dirs[&r.id] == 1 {
+                &upper_ids
+            } else {
+                &lower_ids
+            };
+            assert!(ids.contains(&r.lane), "{lanes} lanes: laneId {}", r.lane);
+            let centre = r.y + r.width / 2.0;
+            assert_eq!(lane_of_y(centre, dirs[&r.id], &upper, &lower), Some(r.lane));
+        }
+        assert!(!rec.lane_changes.is_empty(), "{lanes} lanes");
+    }
+}
