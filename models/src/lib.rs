@@ -6,5 +6,26 @@
 //! early stopping, balancing) only ever sees that trait, so all three models train the same way.
 
 pub mod classifier;
+pub mod dataset;
+pub mod engine_check;
+pub mod esn;
+pub mod lstm;
+pub mod metrics;
+pub mod model_file;
+pub mod named;
+pub mod normalise;
+pub mod numeric;
+pub mod ridge;
+pub mod snn;
+pub mod softmax_readout;
+pub mod trainer;
 
 pub use classifier::{Batch, Classifier};
+pub use dataset::Dataset;
+pub use esn::{Esn, EsnConfig};
+pub use lstm::{Lstm, LstmConfig};
+pub use metrics::Metrics;
+pub use model_file::{ModelError, ModelFile, ModelSummary, Storable};
+pub use normalise::Normalisation;
+pub use snn::{Reset, Snn, SnnConfig, SpikeFn};
+pub use trainer::{Balance, TrainConfig, TrainReport, train};

@@ -1,0 +1,87 @@
+//! The ESN through the shared trainer (Adam, early stopping, balancing) and in closed form, on a
+//! small separable problem, evaluated with the shared metrics.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use spikelane_models::dataset::Dataset;
+use spikelane_models::{Balance, Classifier, Esn, EsnConfig, Metrics, TrainConfig, train};
+
+/// A separable problem: the class sets the drift of `dy` and `vy` over the window (keep none,
+/// left up, right down), plus noise; `n` windows with classes in turn.
+fn separable(n: usize, seed: u64) -> Dataset {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut ds = Dataset::default();
+    for i in 0..n {
+        let class = (i % 3) as u8;
+        let slope = [0.0f32, 1.0, -1.0][usize::from(class)] * rng.random_range(0.5..1.5f32);
+        for t in 0..12 {
+            for f in 0..5 {
+                let noise = rng.random_range(-0.5..0.5f32);
+                let signal = match f {
+                    0 => slope * t as f32 / 6.0,
+                    3 => slope,
+                    _ => 0.0,
+                };
+                ds.x.push(signal + noise);
+            }
+        }
+        ds.y.push(class);
+        ds.index.push(i);
+    }
+    ds
+}
+
+fn splits() -> (Dataset, Dataset, Dataset) {
+    (separable(1500, 1), separable(300, 2), separable(300, 3))
+}
+
+fn test_metrics(model: &mut impl Classifier, test: &Dataset) -> Metrics {
+    let mut probs = vec![0.0; test.len() * 3];
+    model.predict_proba(&test.x, &mut probs);
+    Metrics::compute(&test.y, &probs).unwrap()
+}
+
+#[test]
+fn esn_readout_trained_by_the_shared_trainer_reaches_high_accuracy() {
+    let (train_ds, val_ds, test_ds) = splits();
+    let mut esn = Esn::new(&EsnConfig::default()).unwrap();
+    esn.cache_states(&train_ds.x);
+    esn.cache_states(&val_ds.x);
+    let config = TrainConfig {
+        epochs: 60,
+        patience: 10,
+        balance: Balance::Weights,
+        ..TrainConfig::default()
+    };
+    let report = train(&mut esn, &train_ds, &val_ds, &config, |_| {}).unwrap();
+    assert!(report.best_epoch > 0);
+    let first = report.epochs[0].train_loss;
+    let best = report.best_val_loss.unwrap();
+    assert!(
+        best < 0.6 * first,
+        "val loss {best} vs first train loss {first}"
+    );
+    let m = test_metrics(&mut esn, &test_ds);
+    assert!(m.accuracy > 0.95 && m.balanced_accuracy > 0.95, "{m:?}");
+}
+
+#[test]
+fn esn_ridge_readout_reaches_high_accuracy_and_a_gradient_run_can_start_from_it() {
+    let (train_ds, val_ds, test_ds) = splits();
+    let mut esn = Esn::new(&EsnConfig::default()).unwrap();
+    let lambda = esn.config().ridge_lambda;
+    esn.fit_ridge(&train_ds.x, &train_ds.y, None, lambda)
+        .unwrap();
+    let m = test_metrics(&mut esn, &test_ds);
+    assert!(m.accuracy > 0.95, "{m:?}");
+    esn.cache_states(&train_ds.x);
+    esn.cache_states(&val_ds.x);
+    let config = TrainConfig {
+        epochs: 20,
+        patience: 5,
+        ..TrainConfig::default()
+    };
+    train(&mut esn, &train_ds, &val_ds, &config, |_| {}).unwrap();
+    let tuned = test_metrics(&mut esn, &test_ds);
+    assert!(tuned.accuracy > 0.95, "{tuned:?}");
+}
