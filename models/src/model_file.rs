@@ -96,6 +96,9 @@ pub struct Provenance {
     pub windows_rows: usize,
     /// FNV-1a 64-bit hash of its bytes, 16 hex digits (a fingerprint, not a security hash).
     pub windows_fnv1a64: String,
+    /// The extraction parameters: the text of the windows file's `<windows>.meta.ron` sidecar
+    /// (written by `spikelane extract`), when there is one.
+    pub extract_meta: Option<String>,
     pub split_counts: SplitCounts,
     /// Seed of the weight initialisation.
     pub init_seed: u64,
@@ -437,6 +440,7 @@ mod tests {
             windows_file: "w.csv".into(),
             windows_rows: 10,
             windows_fnv1a64: fnv1a64_hex(b"abc"),
+            extract_meta: Some("(step_s: 0.1)".into()),
             split_counts: SplitCounts::default(),
             init_seed: 1,
             train: TrainConfig {

@@ -19,7 +19,7 @@ use spikelane_models::{
     Balance, Metrics, ModelFile, ModelSummary, Normalisation, Reset, Snn, SnnConfig, SpikeFn,
     TrainConfig, train,
 };
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Flags of `spikelane train`.
 #[derive(Debug, clap::Args)]
@@ -151,6 +151,19 @@ fn split_counts(windows: &[Window]) -> SplitCounts {
     counts
 }
 
+/// The text of `<windows>.meta.ron`, the sidecar `spikelane extract` writes, if it exists.
+fn read_extract_meta(windows: &Path) -> anyhow::Result<Option<String>> {
+    let mut name = windows.as_os_str().to_os_string();
+    name.push(".meta.ron");
+    let path = PathBuf::from(name);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(Some(text))
+}
+
 /// Runs `spikelane train`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut model = build_model(&args)?;
@@ -208,6 +221,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         windows_file: args.windows.display().to_string(),
         windows_rows: windows.len(),
         windows_fnv1a64: windows_hash,
+        extract_meta: read_extract_meta(&args.windows)?,
         split_counts: split_counts(&windows),
         init_seed: args.seed,
         train: config,
