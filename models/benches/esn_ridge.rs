@@ -3,10 +3,10 @@
 //! step of the readout on a batch of 128 (what the shared trainer pays per batch), with the
 //! reservoir run on the batch and with its states memoised by `Esn::cache_states`.
 //!
-//! The US-101 file (218 vehicles, 105,245 rows at 10 Hz) yields at most ~103k 12-step windows;
-//! the labelled, split training part is a fraction of that, so the fit is measured on 40,000
-//! random normalised windows (the middle of the 20k–60k estimate). Override with
-//! `ESN_BENCH_WINDOWS=N`. `*_cpu` variants report this thread's CPU time (see `common`).
+//! `spikelane extract --format ngsim` on the US-101 file (horizon 3 s, vehicle split 0.7/0.15/0.15,
+//! seed 42) gives 83,200 labelled windows, 58,465 of them in the training split; the fit is
+//! measured on that many random normalised windows (the reservoir's cost does not depend on the
+//! values). Override with `ESN_BENCH_WINDOWS=N`. `*_cpu` variants report this thread's CPU time (see `common`).
 
 mod common;
 
@@ -29,7 +29,7 @@ fn bench(c: &mut Criterion) {
     let n: usize = std::env::var("ESN_BENCH_WINDOWS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(40_000);
+        .unwrap_or(58_465);
     let (x, y) = windows(n);
     let cfg = EsnConfig::default();
     let mut esn = Esn::new(&cfg).unwrap();

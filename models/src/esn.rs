@@ -33,7 +33,7 @@ mod cache;
 mod reservoir;
 pub mod spectral;
 
-pub use reservoir::{LANES, Reservoir};
+pub use reservoir::Reservoir;
 
 use crate::classifier::{Batch, Classifier};
 use crate::model_file::NamedArray;

@@ -38,8 +38,6 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// `e^x`.
     fn exp(self) -> Self;
-    /// Natural logarithm.
-    fn ln(self) -> Self;
     /// Hyperbolic tangent. `f32` uses [`tanh_f32`] (a rational approximation, max abs error
     /// below 1e-6, vectorisable); `f64` uses the exact `f64::tanh`.
     fn tanh(self) -> Self;
@@ -211,10 +209,6 @@ impl Real for f32 {
         f32::exp(self)
     }
     #[inline(always)]
-    fn ln(self) -> Self {
-        f32::ln(self)
-    }
-    #[inline(always)]
     fn tanh(self) -> Self {
         tanh_f32(self)
     }
@@ -239,10 +233,6 @@ impl Real for f64 {
     #[inline(always)]
     fn exp(self) -> Self {
         f64::exp(self)
-    }
-    #[inline(always)]
-    fn ln(self) -> Self {
-        f64::ln(self)
     }
     #[inline(always)]
     fn tanh(self) -> Self {
