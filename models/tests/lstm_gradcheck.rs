@@ -1,6 +1,10 @@
 //! The LSTM's hand-written BPTT against central finite differences (in f64), for every
 //! parameter tensor, plus the paper-size parameter count, chunking, f32 vs f64, determinism and
 //! a short descent on a separable problem.
+//!
+//! Gradient check: `Lstm<f64>` runs the same code as the f32 model; ε = 1e-5 and
+//! `|fd − g| ≤ 1e-8 + 1e-5 · max(|fd|, |g|)`. Every entry of every tensor at H = 5 (weights
+//! scaled ×6 so that gates saturate partly), and 6 random entries per tensor at H = 256.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
