@@ -7,4 +7,5 @@ pub mod cli;
 pub mod commands;
 pub mod logging;
 pub mod plot;
+pub mod profile;
 pub mod progress;

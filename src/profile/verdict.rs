@@ -1,0 +1,98 @@
+//! The report's verdict: sentences generated from the report's own figures, saying where the
+//! energy goes and whether event-driven execution saves energy for this model.
+
+use super::report::ProfileReport;
+
+fn pct(part: f64, whole: f64) -> f64 {
+    if whole > 0.0 { 100.0 * part / whole } else { 0.0 }
+}
+
+/// The verdict of `r`; `samples` is the number of samples per window.
+pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
+    let mut out = Vec::new();
+    let n = r.windows.max(1) as f64;
+    let (Some(first), Some(readout)) = (r.layers.first(), r.layers.last()) else {
+        return out;
+    };
+    let direct_values = samples * r.encoder.features as u64;
+    let e = &r.totals.event;
+    out.push(format!(
+        "Input ({} encoding): {:.1} input events per window ({:.1} % of the {} values a direct encoding sends); the first layer '{}' performed {:.1} effective MACs and {:.1} effective ACs per window, against {:.0} dense synaptic operations.",
+        r.encoder.name,
+        e.input_events as f64 / n,
+        pct(e.input_events as f64 / n, direct_values as f64),
+        direct_values,
+        first.name,
+        first.event.effective_macs as f64 / n,
+        first.event.effective_acs as f64 / n,
+        first.event.dense_synops as f64 / n,
+    ));
+    out.push(format!(
+        "Hidden layer: {:.2} spikes per window, activation sparsity {:.1} %. Its spikes feed only the readout '{}', computed once per window on spike rates: {:.1} effective MACs per window of {:.0} dense, so hidden-layer sparsity can save at most {:.0} MACs per window, against the first layer's {:.1}.",
+        first.event.spikes as f64 / n,
+        100.0 * first.activation_sparsity.unwrap_or(1.0),
+        readout.name,
+        readout.event.effective_macs as f64 / n,
+        readout.event.dense_synops as f64 / n,
+        readout.event.dense_synops as f64 / n,
+        (first.event.effective_macs + first.event.effective_acs) as f64 / n,
+    ));
+    for p in &r.energy {
+        let w = &p.per_window_pj;
+        let baselines = match (w.esn, w.lstm) {
+            (Some(esn), Some(lstm)) => format!(
+                "; the ESN needs {esn:.1} pJ ({:.1}×) and the LSTM {lstm:.1} pJ ({:.1}×)",
+                esn / w.event,
+                lstm / w.event
+            ),
+            _ => String::new(),
+        };
+        out.push(format!(
+            "{}: the event-driven run costs {:.1} pJ per window, {:.2}× the dense clock-driven run of the same SNN ({:.1} pJ; {:.1} pJ with zero-skipping) and {:.2}× its ANN-equivalent ({:.1} pJ){}.",
+            p.preset, w.event, p.event_over_dense, w.dense, w.dense_zero_skip, p.event_over_ann, w.ann, baselines
+        ));
+        let total: f64 = p.layers.iter().map(|l| l.event_pj).sum();
+        if let (Some(l0), Some(lr)) = (p.layers.first(), p.layers.last()) {
+            let b = &l0.event_breakdown;
+            out.push(format!(
+                "{}, where the event-driven energy goes: first layer '{}' synapses {:.1} % (MACs on real-valued inputs {:.1} %, ACs on spikes {:.1} %), its membrane updates and crossing predictions {:.1} %, idle neuron-steps {:.1} %, queue operations {:.1} %; readout '{}' {:.1} %.",
+                p.preset,
+                l0.name,
+                pct(b.mac_pj + b.ac_pj, total),
+                pct(b.mac_pj, total),
+                pct(b.ac_pj, total),
+                pct(b.update_pj, total),
+                pct(b.idle_pj, total),
+                pct(b.queue_pj, total),
+                lr.name,
+                pct(lr.event_pj, total),
+            ));
+        }
+        let conclusion = if p.event_over_dense < 1.0 {
+            format!(
+                "{}: event-driven execution saves {:.1} % of the dense run's energy for this model",
+                p.preset,
+                100.0 * (1.0 - p.event_over_dense)
+            )
+        } else {
+            format!(
+                "{}: event-driven execution does not save energy for this model: it costs {:.1} % more than the dense run (bookkeeping — crossing predictions and queue operations — outweighs the skipped work)",
+                p.preset,
+                100.0 * (p.event_over_dense - 1.0)
+            )
+        };
+        let versus_ann = if p.event_over_ann < 1.0 {
+            format!(
+                "and {:.1} % less than the ANN-equivalent",
+                100.0 * (1.0 - p.event_over_ann)
+            )
+        } else {
+            format!(
+                "and {:.1} % more than the ANN-equivalent",
+                100.0 * (p.event_over_ann - 1.0)
+            )
+        };
+        out.push(format!("{conclusion}, {versus_ann}."));
+    }
+    out
+}
