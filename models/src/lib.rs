@@ -7,10 +7,12 @@
 
 pub mod classifier;
 pub mod dataset;
+pub mod engine_check;
 pub mod esn;
 pub mod lstm;
 pub mod metrics;
 pub mod model_file;
+pub mod named;
 pub mod normalise;
 pub mod numeric;
 pub mod ridge;

@@ -14,7 +14,9 @@
 //!
 //! # Flat parameter layout ([`LstmLayout`])
 //! `W_ih` (4H × 5, row-major, rows `i | f | g | o`), `W_hh` (4H × H), `b` (4H), `W_out` (3 × H),
-//! `b_out` (3) — the order of PyTorch's `state_dict` with its two biases merged.
+//! `b_out` (3) — the order of PyTorch's `state_dict` with its two biases merged. In model files
+//! ([`Lstm::named_arrays`]) they are `w_ih` (`lstm.weight_ih_l0`), `w_hh` (`lstm.weight_hh_l0`),
+//! `b` (`lstm.bias_ih_l0 + lstm.bias_hh_l0`), `w_out` (`fc.weight`), `b_out` (`fc.bias`).
 //!
 //! # Initialisation
 //! Every parameter ~ U(−1/√H, 1/√H), drawn in layout order from `ChaCha8Rng::seed_from_u64(seed)`:
@@ -41,6 +43,8 @@ mod scratch;
 pub use layout::LstmLayout;
 
 use crate::classifier::{Batch, Classifier};
+use crate::model_file::NamedArray;
+use crate::named::{self, ArrayError};
 use crate::numeric::{MatMut, MatRef, Real, gemm, with_widest_simd};
 use crate::softmax_readout;
 use rand::{Rng, SeedableRng};
@@ -84,6 +88,8 @@ pub enum LstmError {
     },
     #[error("LSTM parameter {index} is not finite ({value})")]
     NonFinite { index: usize, value: f64 },
+    #[error("LSTM {0}")]
+    Array(#[from] ArrayError),
 }
 
 /// A one-layer LSTM classifier of 12-step windows.
@@ -178,6 +184,7 @@ impl<T: Real> Lstm<T> {
         assert_eq!(grad.len(), self.params.len(), "LSTM: gradient length");
         grad.fill(T::ZERO);
         let total = softmax_readout::total_weight(n, weight);
+        self.transpose_w_hh();
         let mut loss = 0.0;
         for start in (0..n).step_by(CHUNK) {
             let end = (start + CHUNK).min(n);
@@ -214,6 +221,21 @@ impl<T: Real> Lstm<T> {
             let out = &mut probs[start * N_CLASSES..end * N_CLASSES];
             out.copy_from_slice(&self.scratch.z);
             softmax_readout::softmax_in_place(out);
+        }
+    }
+
+    /// Copies `W_hh` (4H × H) transposed into `scratch.w_hh_t` (H × 4H, row-major), so that the
+    /// per-step products `h_{t−1} W_hhᵀ` read (and pack) their right operand contiguously.
+    fn transpose_w_hh(&mut self) {
+        let h = self.layout.hidden;
+        let g = 4 * h;
+        let w_hh = &self.params[self.layout.w_hh()];
+        let t = &mut self.scratch.w_hh_t;
+        t.resize(h * g, T::ZERO);
+        for (r, row) in w_hh.chunks_exact(h).enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                t[c * g + r] = v;
+            }
         }
     }
 
@@ -256,7 +278,7 @@ impl<T: Real> Lstm<T> {
                     g,
                     T::ONE,
                     MatRef::rows(h_prev, h),
-                    MatRef::transposed(&p[l.w_hh()], h),
+                    MatRef::rows(&s.w_hh_t, g),
                     T::ONE,
                     MatMut::rows(gates, g),
                 );
@@ -360,6 +382,30 @@ impl<T: Real> Lstm<T> {
             }
         }
         loss
+    }
+}
+
+impl Lstm<f32> {
+    /// The parameters as named row-major arrays (see the module docs for the names).
+    pub fn named_arrays(&self) -> Vec<NamedArray> {
+        self.layout
+            .tensors()
+            .into_iter()
+            .map(|(name, range, shape)| named::array(name, &shape, &self.params[range]))
+            .collect()
+    }
+
+    /// An LSTM from the named arrays of a model file; says which array is missing or misshapen.
+    pub fn from_named_arrays(config: LstmConfig, arrays: &[NamedArray]) -> Result<Self, LstmError> {
+        let layout = LstmLayout::new(config.hidden).ok_or(LstmError::ZeroHidden(config.hidden))?;
+        let tensors = layout.tensors();
+        let names: Vec<&str> = tensors.iter().map(|t| t.0).collect();
+        named::reject_unknown(arrays, &names)?;
+        let mut params = Vec::with_capacity(layout.len());
+        for (name, _, shape) in &tensors {
+            params.extend_from_slice(named::find(arrays, name, shape)?);
+        }
+        Self::from_parts(config, params)
     }
 }
 
