@@ -6,6 +6,9 @@
 pub mod cli;
 pub mod commands;
 pub mod logging;
+pub mod output;
 pub mod plot;
 pub mod profile;
 pub mod progress;
+pub mod report;
+pub mod study;

@@ -1,7 +1,6 @@
 //! SVG figures for reports (plotters' SVG backend, no fonts needed). Every figure is rendered
 //! into memory and written atomically, so an interrupted run leaves no half-written SVG.
 
-use anyhow::Context;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use std::path::Path;
@@ -251,11 +250,7 @@ where
 
 /// Writes an SVG string to `path` atomically.
 pub fn write_svg(path: &Path, svg: &str) -> anyhow::Result<()> {
-    spikelane_datasets::io::write_atomic::<spikelane_datasets::DataError>(path, |w| {
-        w.write_all(svg.as_bytes())
-            .map_err(|e| spikelane_datasets::DataError::io(path, e))
-    })
-    .with_context(|| format!("writing {}", path.display()))
+    crate::output::write_text(path, svg)
 }
 
 #[cfg(test)]

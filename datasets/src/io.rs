@@ -24,11 +24,24 @@ where
     let tmp = writer
         .into_inner()
         .map_err(|e| DataError::io(path, e.into_error()))?;
+    set_readable(tmp.as_file()).map_err(|e| DataError::io(path, e))?;
     tmp.as_file()
         .sync_all()
         .map_err(|e| DataError::io(path, e))?;
     tmp.persist(path)
         .map_err(|e| DataError::io(path, e.error))?;
+    Ok(())
+}
+
+/// Temporary files are created owner-only (0600); outputs get the usual 0644.
+#[cfg(unix)]
+fn set_readable(file: &std::fs::File) -> std::io::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    file.set_permissions(std::fs::Permissions::from_mode(0o644))
+}
+
+#[cfg(not(unix))]
+fn set_readable(_file: &std::fs::File) -> std::io::Result<()> {
     Ok(())
 }
 
@@ -62,5 +75,11 @@ mod tests {
         })
         .unwrap();
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o644);
+        }
     }
 }

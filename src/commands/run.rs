@@ -1,4 +1,24 @@
-//! `spikelane run`: not built yet (issue: The main job: spikelane run).
+//! `spikelane run`: the whole study in one command (see [`crate::study`]): data (the embedded
+//! synthetic highway unless `--format/--input` name recordings), windows, the SNN, ESN and LSTM,
+//! their test metrics, figures, `OUT/REPORT.md` and `OUT/summary.json`.
+//!
+//! Default caps, chosen so that the default run takes a few minutes on 2 cores: training is
+//! class-balanced by undersampling the training split (`--balance undersample`; evaluation is
+//! always on the test split's natural distribution), at most 300 epochs with patience 50 for the
+//! SNN and ESN, and at most 8 epochs for the LSTM (`--lstm-epochs`), whose epoch costs about
+//! three orders of magnitude more than the SNN's.
+//!
+//! `summary.json` holds `config` (everything needed to repeat the run), `data` (windows and
+//! lane changes per split), `models` (per model: `kind`, `n_params`, `weight_bytes`,
+//! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
+//! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`)),
+//! `figures` and `seconds`.
+
+use crate::study::{self, DataSource, StudyConfig};
+use spikelane_datasets::extract::ExtractConfig;
+use spikelane_datasets::synth::SynthConfig;
+use spikelane_models::{EsnConfig, LstmConfig, SnnConfig, TrainConfig};
+use std::path::PathBuf;
 
 /// Flags of `spikelane run`.
 #[derive(Debug, clap::Args)]
@@ -7,14 +27,115 @@ pub struct Args {
     #[arg(long, value_parser = ["highd", "ngsim"], requires = "input")]
     pub format: Option<String>,
     /// Input recordings (highD: directories or *_tracks.csv files; NGSIM: files).
-    #[arg(long, num_args = 1..)]
-    pub input: Vec<std::path::PathBuf>,
+    #[arg(long, num_args = 1.., requires = "format")]
+    pub input: Vec<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "spikelane-out")]
-    pub out: std::path::PathBuf,
+    pub out: PathBuf,
+    /// Seed of the synthetic highway, the split, the weights and the shuffling.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Minutes of synthetic traffic (default: the generator's default).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    /// Maximum epochs of the SNN and the ESN.
+    #[arg(long, default_value_t = 300)]
+    pub epochs: usize,
+    /// Maximum epochs of the LSTM.
+    #[arg(long, default_value_t = 8)]
+    pub lstm_epochs: usize,
+    /// Early-stopping patience (epochs without a lower validation loss).
+    #[arg(long, default_value_t = 50)]
+    pub patience: usize,
+    /// Class balancing of the training loss.
+    #[arg(long, value_parser = ["none", "undersample", "weights"], default_value = "undersample")]
+    pub balance: String,
+    /// Print `summary.json` on stdout as well.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl Args {
+    /// The study these flags describe.
+    pub fn config(&self) -> anyhow::Result<StudyConfig> {
+        let data = match &self.format {
+            Some(format) => DataSource::Recordings {
+                format: format.clone(),
+                inputs: self.input.clone(),
+            },
+            None => {
+                let d = SynthConfig::default();
+                DataSource::Synthetic(SynthConfig {
+                    seed: self.seed,
+                    minutes: self.minutes.unwrap_or(d.minutes),
+                    ..d
+                })
+            }
+        };
+        let mut extract = ExtractConfig::default();
+        extract.split.seed = self.seed;
+        Ok(StudyConfig {
+            data,
+            extract,
+            train: TrainConfig {
+                epochs: self.epochs,
+                patience: self.patience,
+                seed: self.seed,
+                balance: study::parse_balance(&self.balance)?,
+                ..TrainConfig::default()
+            },
+            lstm_epochs: self.lstm_epochs,
+            snn: SnnConfig::default(),
+            esn: EsnConfig {
+                seed: self.seed,
+                ..EsnConfig::default()
+            },
+            lstm: LstmConfig {
+                seed: self.seed,
+                ..LstmConfig::default()
+            },
+            out: self.out.clone(),
+        })
+    }
 }
 
 /// Runs `spikelane run`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    Err(super::not_built("run", "The main job: spikelane run"))
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = args.config()?;
+    let result = study::run_study(&cfg)?;
+    let json = serde_json::to_string_pretty(&result)?;
+    let summary = cfg.out.join("summary.json");
+    let report = cfg.out.join("REPORT.md");
+    crate::output::write_text(&summary, &json)?;
+    crate::output::write_text(&report, &crate::report::render(&result))?;
+    tracing::info!(
+        "wrote {} and {} in {:.1} s",
+        report.display(),
+        summary.display(),
+        result.seconds
+    );
+    if args.json {
+        println!("{json}");
+    } else {
+        for m in &result.models {
+            println!(
+                "{:<5} {:>7} params  {:>8.1} s  test accuracy {}  balanced {}  macro AUC {}",
+                m.kind,
+                m.n_params,
+                m.training_seconds,
+                m.test
+                    .as_ref()
+                    .map_or("-".into(), |t| format!("{:.4}", t.accuracy)),
+                m.test
+                    .as_ref()
+                    .map_or("-".into(), |t| format!("{:.4}", t.balanced_accuracy)),
+                m.test
+                    .as_ref()
+                    .and_then(|t| t.macro_auc)
+                    .map_or("-".into(), |a| format!("{a:.4}")),
+            );
+        }
+        println!("report: {}", report.display());
+    }
+    Ok(())
 }

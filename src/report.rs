@@ -1,0 +1,157 @@
+//! `REPORT.md` of a study: the paper's Table I (parameters, memory, training time, accuracy)
+//! beside the honest metrics (balanced accuracy, macro F1, macro AUC, per-class recall), the
+//! data, the configuration and the figures. Every number is taken from the [`StudyResult`];
+//! none is typed in.
+
+use crate::study::{DataSource, ModelResult, StudyResult};
+use spikelane_datasets::{Label, Split};
+use std::fmt::Write;
+
+/// `Some(x)` formatted with `digits` decimals, `None` as `-`.
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or("-".into(), |v| format!("{v:.digits$}"))
+}
+
+fn mib(bytes: Option<u64>) -> String {
+    bytes.map_or("-".into(), |b| format!("{:.1}", b as f64 / 1048576.0))
+}
+
+/// The Markdown report of `r`.
+pub fn render(r: &StudyResult) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# spikelane study report\n");
+    let source = match &r.config.data {
+        DataSource::Synthetic(s) => format!(
+            "the embedded synthetic highway ({} recording(s) of {} min, seed {})",
+            s.recordings, s.minutes, s.seed
+        ),
+        DataSource::Recordings { format, inputs } => format!(
+            "{format} recordings: {}",
+            inputs
+                .iter()
+                .map(|p| format!("`{}`", p.display()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let _ = writeln!(
+        md,
+        "Data: {source}. {} windows, {} lane changes; the study took {:.1} s.\n",
+        r.data.windows, r.data.lane_changes, r.seconds
+    );
+    data_table(&mut md, r);
+    table_one(&mut md, &r.models);
+    honest_table(&mut md, &r.models);
+    let _ = writeln!(md, "## Figures\n");
+    for f in &r.figures {
+        let _ = writeln!(md, "![{f}]({f})");
+    }
+    let _ = writeln!(md, "\n## Configuration\n");
+    let _ = writeln!(
+        md,
+        "Trainer: at most {} epochs (LSTM {}), patience {}, batch {}, learning rate {}, \
+         balance {:?}, seed {}. Split: {:?}, seed {}. Horizon {} s, step {} s.",
+        r.config.train.epochs,
+        r.config.lstm_epochs,
+        r.config.train.patience,
+        r.config.train.batch,
+        r.config.train.lr,
+        r.config.train.balance,
+        r.config.train.seed,
+        r.config.extract.split.kind,
+        r.config.extract.split.seed,
+        r.config.extract.window.horizon_s,
+        r.config.extract.window.step_s,
+    );
+    let _ = writeln!(
+        md,
+        "\nThe full configuration is in `summary.json` (key `config`); running the same \
+         command again gives the same windows and the same models."
+    );
+    md
+}
+
+fn data_table(md: &mut String, r: &StudyResult) {
+    let _ = writeln!(md, "## Windows per split\n");
+    let _ = writeln!(
+        md,
+        "| split | keep | left | right | lane changes left | lane changes right |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|");
+    for split in Split::ALL {
+        let s = r.data.summary.of(split);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            split.name(),
+            s.windows[0],
+            s.windows[1],
+            s.windows[2],
+            s.lane_changes_left,
+            s.lane_changes_right
+        );
+    }
+    let _ = writeln!(md);
+}
+
+fn table_one(md: &mut String, models: &[ModelResult]) {
+    let _ = writeln!(md, "## Table I (the paper's columns)\n");
+    let _ = writeln!(
+        md,
+        "| model | parameters | weight bytes | peak training memory (MiB) | training s | s per epoch (median, min-max) | epochs run | best epoch | accuracy |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---|---:|---:|---:|");
+    for m in models {
+        let per_epoch = m.epoch_seconds.map_or("-".into(), |s| {
+            format!("{:.3} ({:.3}-{:.3})", s.median, s.min, s.max)
+        });
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} | {} | {} | {} | {} |",
+            m.kind,
+            m.n_params,
+            m.weight_bytes,
+            mib(m.peak_training_rss_bytes),
+            m.training_seconds,
+            per_epoch,
+            m.epochs_run,
+            m.epochs_to_converge,
+            opt(m.test.as_ref().map(|t| t.accuracy), 4)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nAccuracy is on the test split's natural class distribution, where `keep` dominates: \
+         a model that always says keep scores the keep share. The next table is the honest one.\n"
+    );
+}
+
+fn honest_table(md: &mut String, models: &[ModelResult]) {
+    let _ = writeln!(md, "## Honest metrics (test split)\n");
+    let recalls: Vec<String> = Label::NAMES.iter().map(|n| format!("recall {n}")).collect();
+    let _ = writeln!(
+        md,
+        "| model | windows | accuracy | balanced accuracy | macro F1 | macro AUC | {} |",
+        recalls.join(" | ")
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for m in models {
+        let Some(t) = &m.test else {
+            let _ = writeln!(md, "| {} | 0 | - | - | - | - | - | - | - |", m.kind);
+            continue;
+        };
+        let recall: Vec<String> = t.per_class.iter().map(|c| opt(c.recall, 4)).collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.4} | {:.4} | {:.4} | {} | {} |",
+            m.kind,
+            t.n,
+            t.accuracy,
+            t.balanced_accuracy,
+            t.macro_f1,
+            opt(t.macro_auc, 4),
+            recall.join(" | ")
+        );
+    }
+    let _ = writeln!(md);
+}
