@@ -24,9 +24,10 @@
 //! Chosen defaults (documented in [`EsnConfig`]) are the usual ESN starting points, not tuned.
 //!
 //! In model files ([`Esn::named_arrays`]) the reservoir is stored with the readout, so that a file
-//! reproduces its predictions without re-generating anything: `w_in` [N, 5], `b_res` [N], the
-//! CSR form of `W` as `w_row_ptr` [N + 1], `w_col` [nnz] (indices stored as f32, exact below
-//! 2^24) and `w_val` [nnz], then `w_out` [3, N] and `b_out` [3]. The leak rate is the config's.
+//! reproduces its predictions without re-generating anything: `w_in` `[N, 5]`, `b_res` `[N]`,
+//! the CSR form of `W` as `w_row_ptr` `[N + 1]`, `w_col` `[nnz]` (indices stored as f32, exact
+//! below 2^24) and `w_val` `[nnz]`, then `w_out` `[3, N]` and `b_out` `[3]`. The leak rate is the
+//! config's.
 #![forbid(unsafe_code)]
 
 mod cache;
