@@ -116,9 +116,9 @@ fn bad_inputs_fail_with_clear_messages() {
     let windows_path = dir.path().join("w.csv");
     write_windows_csv(&windows_path, &synthetic_windows(200, 1)).unwrap();
     let w = windows_path.to_str().unwrap();
-    let out = spikelane(&["train", "--model", "lstm", "--windows", w, "--out", "x.ron"]);
+    let out = spikelane(&["train", "--model", "gru", "--windows", w, "--out", "x.ron"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not built yet"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gru"));
 
     let bad = dir.path().join("bad.ron");
     std::fs::write(&bad, "(version: 9)").unwrap();
@@ -126,4 +126,63 @@ fn bad_inputs_fail_with_clear_messages() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.ron: model file version 9"), "{err}");
+}
+
+/// The baselines go through the same trainer, model files and evaluation as the SNN.
+#[test]
+fn esn_and_lstm_train_save_load_and_evaluate() {
+    let dir = tempfile::tempdir().unwrap();
+    let windows_path = dir.path().join("w.csv");
+    write_windows_csv(&windows_path, &synthetic_windows(600, 3)).unwrap();
+    let w = windows_path.to_str().unwrap();
+    for (kind, params, extra) in [
+        ("esn", 1503, vec!["--ridge", "--epochs", "2"]),
+        ("lstm", 269_059, vec!["--epochs", "1"]),
+    ] {
+        let model = dir.path().join(format!("{kind}.ron"));
+        let m = model.to_str().unwrap();
+        let mut args = vec![
+            "train",
+            "--model",
+            kind,
+            "--windows",
+            w,
+            "--out",
+            m,
+            "--json",
+        ];
+        args.extend(extra);
+        let out = spikelane(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(summary["kind"], kind);
+        assert_eq!(summary["summary"]["n_params"], params);
+        let train_val_accuracy = summary["val"]["accuracy"].as_f64().unwrap();
+
+        let out = spikelane(&[
+            "eval",
+            "--model",
+            m,
+            "--windows",
+            w,
+            "--split",
+            "val",
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let eval: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        // The reloaded model predicts exactly what the trained one did.
+        assert_eq!(
+            eval["metrics"]["accuracy"].as_f64().unwrap(),
+            train_val_accuracy
+        );
+    }
 }

@@ -211,6 +211,8 @@ impl<T: Real> Lstm<T> {
             "LSTM: x holds {} values for {n} windows",
             x.len()
         );
+        // The parameters may have changed since the last call (an optimiser step, a load).
+        self.transpose_w_hh();
         for start in (0..n).step_by(CHUNK) {
             let end = (start + CHUNK).min(n);
             let xs = &x[start * WINDOW_STEPS * N_FEATURES..end * WINDOW_STEPS * N_FEATURES];

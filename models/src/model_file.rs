@@ -5,7 +5,7 @@
 //! ```text
 //! (
 //!     version: 1,                       // FORMAT_VERSION; other versions are refused
-//!     kind: "snn",                      // "snn" (ESN / LSTM to come)
+//!     kind: "snn",                      // "snn", "esn" or "lstm"
 //!     architecture: Snn((               // one variant per kind
 //!         inputs: 5, hidden: 24, outputs: 3, steps: 12,
 //!         neuron: (beta: 0.9, threshold: 1.0, reset: Subtract, spike: Atan(alpha: 2.0),
@@ -32,8 +32,15 @@
 //! `β u + I` for None), `s = (u > θ)`, `count += s`; finally `p = softmax(w2 · count/12 + b2)`
 //! (`u` and `s` start at 0). This is snnTorch `Leaky(beta, threshold, reset_mechanism)` fed with
 //! `fc1(x'_t)`, with `fc2` applied to the mean spike count.
+//!
+//! The ESN (`kind: "esn"`, `architecture: Esn((units, spectral_radius, ...))`) stores its fixed
+//! reservoir explicitly besides the trained readout, and the LSTM (`kind: "lstm"`) its four gate
+//! matrices, biases and readout; the array names and layouts are documented in
+//! [`crate::esn`] and [`crate::lstm`] (`named_arrays`).
 
 use crate::classifier::Classifier;
+use crate::esn::{Esn, EsnConfig};
+use crate::lstm::{Lstm, LstmConfig};
 use crate::normalise::Normalisation;
 use crate::snn::{HIDDEN, Snn, SnnConfig};
 use crate::trainer::{EpochRecord, StopReason, TrainConfig};
@@ -66,6 +73,11 @@ pub struct SnnArchitecture {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Architecture {
     Snn(SnnArchitecture),
+    /// The echo state network: reservoir hyper-parameters (the reservoir itself is stored in
+    /// the weights, see [`crate::esn`]).
+    Esn(EsnConfig),
+    /// The LSTM baseline (layout of its weights in [`crate::lstm`]).
+    Lstm(LstmConfig),
 }
 
 impl Architecture {
@@ -73,6 +85,8 @@ impl Architecture {
     pub fn kind(&self) -> &'static str {
         match self {
             Architecture::Snn(_) => "snn",
+            Architecture::Esn(_) => "esn",
+            Architecture::Lstm(_) => "lstm",
         }
     }
 }
@@ -178,6 +192,26 @@ impl Storable for Snn {
             out.push(array("beta", &[1], &self.params()[crate::snn::N_PARAMS..]));
         }
         out
+    }
+}
+
+impl Storable for Esn {
+    fn architecture(&self) -> Architecture {
+        Architecture::Esn(self.config().clone())
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        self.named_arrays()
+    }
+}
+
+impl Storable for Lstm {
+    fn architecture(&self) -> Architecture {
+        Architecture::Lstm(self.config().clone())
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        self.named_arrays()
     }
 }
 
@@ -360,6 +394,12 @@ impl ModelFile {
                     .ok_or_else(|| invalid("parameter count does not match".into()))?;
                 Ok(Box::new(snn))
             }
+            Architecture::Esn(cfg) => Esn::from_named_arrays(cfg.clone(), &self.weights)
+                .map(|m| Box::new(m) as Box<dyn Storable>)
+                .map_err(|e| invalid(e.to_string())),
+            Architecture::Lstm(cfg) => Lstm::from_named_arrays(cfg.clone(), &self.weights)
+                .map(|m| Box::new(m) as Box<dyn Storable>)
+                .map_err(|e| invalid(e.to_string())),
         }
     }
 }
@@ -370,7 +410,8 @@ pub struct ModelSummary {
     pub kind: String,
     /// Trainable parameters.
     pub n_params: usize,
-    /// Bytes of the parameters as f32 (`4 · n_params`).
+    /// Bytes of every stored array as f32: the parameters, and for the ESN also its fixed
+    /// reservoir (input weights, sparse recurrent weights with their indices, biases).
     pub weight_bytes: usize,
     /// Bytes of the RON model file, when known.
     pub file_bytes: Option<u64>,
@@ -386,13 +427,17 @@ pub struct ModelSummary {
 impl ModelFile {
     /// The summary of this file; `file_bytes` is its size on disk when known.
     pub fn summary(&self, file_bytes: Option<u64>) -> ModelSummary {
-        let n_params: usize = self.weights.iter().map(|a| a.data.len()).sum();
+        let stored: usize = self.weights.iter().map(|a| a.data.len()).sum();
+        let n_params = match &self.architecture {
+            Architecture::Esn(cfg) => cfg.n_params(),
+            Architecture::Snn(_) | Architecture::Lstm(_) => stored,
+        };
         let p = &self.provenance;
         let epoch_seconds: f64 = p.epochs.iter().map(|e| e.seconds).sum();
         ModelSummary {
             kind: self.kind.clone(),
             n_params,
-            weight_bytes: n_params * std::mem::size_of::<f32>(),
+            weight_bytes: stored * std::mem::size_of::<f32>(),
             file_bytes,
             training_seconds: p.training_seconds,
             seconds_per_epoch: (!p.epochs.is_empty())

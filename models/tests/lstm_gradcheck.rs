@@ -303,3 +303,30 @@ fn named_arrays_round_trip_and_name_what_is_wrong() {
             .contains("weights.w_hh2 is not a weight")
     );
 }
+
+/// Predictions always use the current parameters: after a gradient call and a parameter
+/// update, and on a model that never computed a gradient (a loaded one), they equal those of a
+/// fresh model built from the same parameters.
+#[test]
+fn predictions_follow_parameter_updates() {
+    let cfg = LstmConfig { hidden: 8, seed: 4 };
+    let (x, y, _) = random_windows(5, 9);
+    let x: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+    let mut trained: Lstm = Lstm::new(&cfg).unwrap();
+    let mut grad = vec![0f32; trained.n_params()];
+    let batch = Batch {
+        x: &x,
+        y: &y,
+        weight: None,
+    };
+    trained.loss_grad(&batch, &mut grad);
+    for (p, g) in trained.params_mut().iter_mut().zip(&grad) {
+        *p -= 0.5 * g;
+    }
+    let mut after_step = vec![0f32; 15];
+    trained.predict_proba(&x, &mut after_step);
+    let mut fresh = Lstm::from_parts(cfg, trained.params().to_vec()).unwrap();
+    let mut reference = vec![0f32; 15];
+    fresh.predict_proba(&x, &mut reference);
+    assert_eq!(after_step, reference);
+}

@@ -16,8 +16,8 @@ use spikelane_models::dataset::Dataset;
 use spikelane_models::model_file::{Provenance, SplitCounts, Storable, fnv1a64_file};
 use spikelane_models::trainer::{StopReason, peak_rss_bytes};
 use spikelane_models::{
-    Balance, Metrics, ModelFile, ModelSummary, Normalisation, Reset, Snn, SnnConfig, SpikeFn,
-    TrainConfig, train,
+    Balance, Esn, EsnConfig, Lstm, LstmConfig, Metrics, ModelFile, ModelSummary, Normalisation,
+    Reset, Snn, SnnConfig, SpikeFn, TrainConfig, train,
 };
 use std::path::{Path, PathBuf};
 
@@ -75,6 +75,10 @@ pub struct Args {
     /// SNN: slope of the fast-sigmoid surrogate.
     #[arg(long, default_value_t = 25.0)]
     pub slope: f32,
+    /// ESN: fit the readout in closed form by ridge regression before the gradient epochs
+    /// (`--epochs 0` keeps the ridge solution as it is).
+    #[arg(long)]
+    pub ridge: bool,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -94,8 +98,10 @@ struct TrainSummary {
     val: Option<Metrics>,
 }
 
-/// The untrained model of kind `args.model`.
-pub fn build_model(args: &Args) -> anyhow::Result<Box<dyn Storable>> {
+/// The untrained model of kind `args.model`. The ESN's reservoir is fixed, so its final states
+/// are computed once for every set in `seen` (the training and validation windows) and reused
+/// by every epoch; with `--ridge` its readout is fitted in closed form on `seen[0]` instead.
+pub fn build_model(args: &Args, seen: &[&Dataset]) -> anyhow::Result<Box<dyn Storable>> {
     match args.model.as_str() {
         "snn" => {
             let reset = match args.reset.as_str() {
@@ -123,10 +129,31 @@ pub fn build_model(args: &Args) -> anyhow::Result<Box<dyn Storable>> {
             };
             Ok(Box::new(Snn::new(config, args.seed)))
         }
-        other => Err(super::not_built(
-            &format!("train --model {other}"),
-            "ESN and LSTM baselines",
-        )),
+        "esn" => {
+            let config = EsnConfig {
+                seed: args.seed,
+                ..EsnConfig::default()
+            };
+            let mut esn = Esn::new(&config)?;
+            for set in seen {
+                esn.cache_states(&set.x);
+            }
+            if args.ridge {
+                let train = seen
+                    .first()
+                    .context("no training windows for the ridge fit")?;
+                esn.fit_ridge(&train.x, &train.y, None, config.ridge_lambda)?;
+            }
+            Ok(Box::new(esn))
+        }
+        "lstm" => {
+            let config = LstmConfig {
+                seed: args.seed,
+                ..LstmConfig::default()
+            };
+            Ok(Box::new(Lstm::new(&config)?))
+        }
+        other => bail!("unknown model kind `{other}` (snn, esn, lstm)"),
     }
 }
 
@@ -166,7 +193,6 @@ fn read_extract_meta(windows: &Path) -> anyhow::Result<Option<String>> {
 
 /// Runs `spikelane train`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut model = build_model(&args)?;
     if !(args.step.is_finite() && args.step > 0.0) {
         bail!(
             "--step must be a positive number of seconds, got {}",
@@ -185,6 +211,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.windows.display()
         );
     }
+    let mut model = build_model(&args, &[&train_set, &val_set])?;
     let config = TrainConfig {
         epochs: args.epochs,
         patience: args.patience,
