@@ -116,6 +116,14 @@ impl TrajectoryAssembler {
         if f > self.min_open_last.saturating_add(1) {
             self.sweep(id, f, emit);
         }
+        // The common case, a vehicle's next frame: one lookup.
+        if let Some(open) = self.open.get_mut(&id)
+            && f == open.last() + 1
+        {
+            let state = open.tracker.push(obs);
+            open.frames.push(state);
+            return Ok(());
+        }
         if let Some(open) = self.open.get(&id) {
             let last = open.last();
             if f != last + 1 {
