@@ -543,8 +543,8 @@ struct Seen {
     prev: Option<(i64, i64, u16)>,
 }
 
-/// Streams the trajectories of one recording to `emit`, after checking the three files agree.
-/// `slope_window` is unused by highD's measured features but sizes the trackers.
+/// Streams the trajectories of one recording to `emit`, after checking the metadata files; the
+/// per-vehicle row counts and frame ranges are checked against `tracksMeta` at the end.
 pub fn read(paths: &HighdPaths, emit: &mut dyn FnMut(Trajectory)) -> Result<HighdRead, DataError> {
     let meta = read_recording_meta(&paths.recording_meta)?;
     if let Some(n) = paths.number

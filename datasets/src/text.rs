@@ -1,6 +1,11 @@
 //! Streaming reader of delimited numeric text (comma-separated or whitespace-separated), one
 //! reused buffer for the whole file: no allocation per row. Every error names the file, the line
 //! (1-based, the header is line 1) and, for values, the column.
+//!
+//! Comma-separated files go through the `csv` crate (`ByteRecord`, reused); it skips blank lines
+//! without counting them, so in a comma-separated file with blank lines the reported line is the
+//! number of non-blank lines up to the row. Whitespace-separated files are split here and count
+//! every line.
 
 use crate::DataError;
 use std::fs::File;
