@@ -17,6 +17,7 @@
 //!   margin; nothing is known beyond the trajectory's ends, and nothing there is assumed;
 //! - otherwise the window is dropped (counted).
 
+use crate::features::FrameState;
 use crate::lanechange::LaneEvents;
 use crate::track::Trajectory;
 use crate::{Label, N_FEATURES, Split, WINDOW_STEPS, Window};
@@ -62,17 +63,17 @@ fn frames_per_step(step_s: f64, rate: f64) -> f64 {
     (step_s * rate * 1e9).round() / 1e9
 }
 
-/// The state at fractional frame `p` (inside the trajectory): the five features.
-fn sample(traj: &Trajectory, p: f64) -> [f32; N_FEATURES] {
-    let first = traj.first_frame();
+/// The state at fractional frame `p` of consecutive `frames` (`p` within them): the features.
+fn sample(frames: &[FrameState], p: f64) -> [f32; N_FEATURES] {
+    let first = frames[0].frame;
     let f0 = (p + EPS).floor();
     let i0 = (f0 as i64 - first) as usize;
     let frac = (p - f0).max(0.0);
-    let a = &traj.frames[i0];
-    if frac < EPS || i0 + 1 >= traj.frames.len() {
+    let a = &frames[i0];
+    if frac < EPS || i0 + 1 >= frames.len() {
         return a.features().map(|v| v as f32);
     }
-    let b = &traj.frames[i0 + 1];
+    let b = &frames[i0 + 1];
     let lerp = |x: f64, y: f64| x + frac * (y - x);
     let centre = if frac < 0.5 {
         a.lane_centre
@@ -87,6 +88,49 @@ fn sample(traj: &Trajectory, p: f64) -> [f32; N_FEATURES] {
         lerp(a.ay, b.ay),
     ]
     .map(|v| v as f32)
+}
+
+/// The grid points `k` (window ending at time `k × step`) whose window is complete once frame
+/// `frame` has arrived, i.e. whose `end_frame` is `frame`: `k ∈ ((frame − 1)/fps, frame/fps]`
+/// with `fps = step × rate` frames per step. A streaming predictor calls this at every frame.
+pub fn grid_points_ending_at(
+    frame: i64,
+    frame_rate: f64,
+    step_s: f64,
+) -> std::ops::RangeInclusive<i64> {
+    let fps = frames_per_step(step_s, frame_rate);
+    let lo = ((frame - 1) as f64 / fps + EPS).floor() as i64 + 1;
+    let hi = (frame as f64 / fps + EPS).floor() as i64;
+    lo..=hi
+}
+
+/// The features of the window whose last step is grid point `k`, from consecutive `frames`
+/// (the end of a vehicle's history is enough), exactly as the offline extraction samples them;
+/// `None` unless `frames` covers the 12 steps with warm states.
+pub fn window_features(
+    frames: &[FrameState],
+    frame_rate: f64,
+    step_s: f64,
+    k: i64,
+) -> Option<[[f32; N_FEATURES]; WINDOW_STEPS]> {
+    let first = frames.first()?.frame as f64;
+    let last = frames.last()?.frame as f64;
+    let fps = frames_per_step(step_s, frame_rate);
+    let span = (WINDOW_STEPS - 1) as i64;
+    let p0 = (k - span) as f64 * fps;
+    let pe = k as f64 * fps;
+    if p0 < first - EPS || pe > last + EPS {
+        return None;
+    }
+    let i0 = ((p0 + EPS).floor() - first) as usize;
+    if !frames[i0].warm {
+        return None;
+    }
+    let mut x = [[0f32; N_FEATURES]; WINDOW_STEPS];
+    for (j, step) in x.iter_mut().enumerate() {
+        *step = sample(frames, (k - span + j as i64) as f64 * fps);
+    }
+    Some(x)
 }
 
 /// The label of a window spanning fractional frames `[p0, pe]`, or `None` if it is dropped.
@@ -157,10 +201,9 @@ pub fn windows_into(
             stats.dropped_ambiguous += 1;
             continue;
         };
-        let mut x = [[0f32; N_FEATURES]; WINDOW_STEPS];
-        for (j, step) in x.iter_mut().enumerate() {
-            *step = sample(traj, (k - span + j as i64) as f64 * fps);
-        }
+        let Some(x) = window_features(&traj.frames, traj.frame_rate, p.step_s, k) else {
+            continue;
+        };
         out.push(Window {
             split: Split::Train,
             source: traj.source.clone(),
@@ -175,7 +218,6 @@ pub fn windows_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::FrameState;
     use crate::lanechange::{LaneChangeParams, detect};
 
     /// A trajectory at `rate` Hz from frame `first`: lat = 0.01·frame, lane 1 then lane 0 from
