@@ -80,6 +80,12 @@ impl ExtractConfig {
             }
         };
         positive("step", w.step_s)?;
+        if !(0.001..=10.0).contains(&w.step_s) {
+            return Err(invalid(
+                "step",
+                format!("must lie in [0.001, 10] s, got {}", w.step_s),
+            ));
+        }
         non_negative("horizon", w.horizon_s)?;
         non_negative("margin", w.margin_s)?;
         if w.stride == 0 {
@@ -90,6 +96,12 @@ impl ExtractConfig {
         non_negative("max-initiation", self.lane_change.max_initiation_s)?;
         non_negative("slope-window", self.slope_window_s)?;
         positive("frame-rate", self.ngsim_frame_rate)?;
+        if self.ngsim_frame_rate > 1000.0 {
+            return Err(invalid(
+                "frame-rate",
+                format!("must be at most 1000 Hz, got {}", self.ngsim_frame_rate),
+            ));
+        }
         let f = self.split.fractions;
         if f.iter().any(|v| !v.is_finite() || *v < 0.0) || f.iter().sum::<f64>() <= 0.0 {
             return Err(invalid(

@@ -354,13 +354,13 @@ pub fn read_recording_meta(path: &Path) -> Result<RecordingMeta, DataError> {
         upper_lane_markings: markings(&rows, c[13], n[13])?,
         lower_lane_markings: markings(&rows, c[14], n[14])?,
     };
-    if !(meta.frame_rate.is_finite() && meta.frame_rate > 0.0) {
+    if !(meta.frame_rate.is_finite() && meta.frame_rate > 0.0 && meta.frame_rate <= 1000.0) {
         return Err(DataError::Parse {
             path: path.to_path_buf(),
             line: rows.line(),
             column: n[1].into(),
             value: meta.frame_rate.to_string(),
-            reason: "expected a positive frame rate".into(),
+            reason: "expected a frame rate in (0, 1000] Hz".into(),
         });
     }
     if rows.next_row()? {

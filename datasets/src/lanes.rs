@@ -118,27 +118,47 @@ impl LaneInference {
 }
 
 /// A streaming histogram of positions with fixed-width bins (memory: one counter per bin of the
-/// observed range).
+/// observed range, at most [`PositionHistogram::MAX_BINS`]).
 #[derive(Debug, Clone, Default)]
 pub struct PositionHistogram {
     bin: f64,
     first_bin: i64,
     counts: Vec<u64>,
+    rejected: u64,
 }
 
 impl PositionHistogram {
+    /// The widest range held; a value that would widen it further is rejected (counted).
+    pub const MAX_BINS: usize = 1 << 16;
+
     /// An empty histogram with bins of width `bin`.
     pub fn new(bin: f64) -> Self {
         PositionHistogram {
             bin,
             first_bin: 0,
             counts: Vec::new(),
+            rejected: 0,
         }
     }
 
-    /// Counts one finite position.
-    pub fn add(&mut self, x: f64) {
-        let b = (x / self.bin).floor() as i64;
+    /// Counts one position; returns false (and counts it as rejected) if it is not finite or
+    /// lies so far from the others that the histogram would exceed [`Self::MAX_BINS`].
+    pub fn add(&mut self, x: f64) -> bool {
+        let b = (x / self.bin).floor();
+        let max = Self::MAX_BINS as f64;
+        let fits = b.is_finite()
+            && if self.counts.is_empty() {
+                b.abs() < 1e15
+            } else {
+                let lo = (self.first_bin as f64).min(b);
+                let hi = (self.first_bin as f64 + self.counts.len() as f64 - 1.0).max(b);
+                hi - lo < max
+            };
+        if !fits {
+            self.rejected += 1;
+            return false;
+        }
+        let b = b as i64;
         if self.counts.is_empty() {
             self.first_bin = b;
             self.counts.push(0);
@@ -150,6 +170,12 @@ impl PositionHistogram {
             self.counts.resize((b - self.first_bin + 1) as usize, 0);
         }
         self.counts[(b - self.first_bin) as usize] += 1;
+        true
+    }
+
+    /// Positions rejected by [`Self::add`].
+    pub fn rejected(&self) -> u64 {
+        self.rejected
     }
 
     /// Number of positions counted.
@@ -265,5 +291,17 @@ mod tests {
             assert!((got - want).abs() < 0.3, "{p:?}");
         }
         assert_eq!(h.total(), 1202);
+    }
+
+    #[test]
+    fn wild_values_are_rejected_not_allocated() {
+        let mut h = PositionHistogram::new(0.5);
+        assert!(h.add(10.0));
+        assert!(!h.add(1e19));
+        assert!(!h.add(-1e300));
+        assert!(!h.add(f64::NAN));
+        assert!(!h.add(10.0 + 0.5 * PositionHistogram::MAX_BINS as f64));
+        assert!(h.add(-100.0));
+        assert_eq!((h.total(), h.rejected()), (2, 4));
     }
 }

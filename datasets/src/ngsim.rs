@@ -31,6 +31,9 @@ use std::path::Path;
 /// Metres per foot.
 pub const FT: f64 = 0.3048;
 
+/// The most lanes a file may have (distinct `Lane_ID`s or histogram peaks).
+pub const MAX_LANES: usize = 64;
+
 /// NGSIM's column order in its own headerless text files.
 pub const STANDARD_COLUMNS: [&str; 18] = [
     "Vehicle_ID",
@@ -202,7 +205,9 @@ pub fn lanes(path: &Path, opts: &NgsimOptions) -> Result<NgsimLanes, DataError> 
                 e.0 += x;
                 e.1 += 1;
             }
-            None => hist.add(x),
+            None => {
+                hist.add(x);
+            }
         }
     }
     if n == 0 {
@@ -229,6 +234,15 @@ pub fn lanes(path: &Path, opts: &NgsimOptions) -> Result<NgsimLanes, DataError> 
             Vec::new(),
         )
     };
+    if lane_ids.len() > MAX_LANES {
+        return Err(DataError::Inconsistent {
+            path: path.to_path_buf(),
+            message: format!(
+                "{} distinct Lane_ID values: not lanes of one road (at most {MAX_LANES})",
+                lane_ids.len()
+            ),
+        });
+    }
     if cols.lane_id.is_none() && centres_ft.len() < 2 {
         return Err(DataError::Inconsistent {
             path: path.to_path_buf(),
@@ -239,6 +253,13 @@ pub fn lanes(path: &Path, opts: &NgsimOptions) -> Result<NgsimLanes, DataError> 
                 centres_ft.len()
             ),
         });
+    }
+    if hist.rejected() > 0 {
+        tracing::warn!(
+            "{}: {} Local_X values far outside the others ignored for lane inference",
+            path.display(),
+            hist.rejected()
+        );
     }
     tracing::info!(
         "{}: lanes {method}: centres {} ft",

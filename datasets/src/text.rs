@@ -251,7 +251,9 @@ impl Rows {
 
     /// Field `i` as an integer (a number with no fractional part, e.g. `12` or `12.0`).
     pub fn i64(&self, i: usize, column: &str) -> Result<i64, DataError> {
-        parse_i64(self.field(i)).ok_or_else(|| self.parse_error(i, column, "expected an integer"))
+        parse_i64(self.field(i)).ok_or_else(|| {
+            self.parse_error(i, column, "expected an integer of magnitude at most 2^53")
+        })
     }
 }
 
@@ -260,13 +262,19 @@ pub fn parse_f64(b: &[u8]) -> Option<f64> {
     std::str::from_utf8(b).ok()?.parse().ok()
 }
 
-/// Parses an integer, also written as a float with no fractional part.
+/// Largest magnitude accepted for an integer (2^53: every id, frame or lane number of real data
+/// is far below, and arithmetic on it cannot overflow).
+pub const MAX_INTEGER: i64 = 1 << 53;
+
+/// Parses an integer of magnitude at most [`MAX_INTEGER`], also written as a float with no
+/// fractional part.
 pub fn parse_i64(b: &[u8]) -> Option<i64> {
     let s = std::str::from_utf8(b).ok()?;
-    s.parse::<i64>().ok().or_else(|| {
+    let v = s.parse::<i64>().ok().or_else(|| {
         let v: f64 = s.parse().ok()?;
-        (v.is_finite() && v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
-    })
+        (v.is_finite() && v.fract() == 0.0 && v.abs() <= MAX_INTEGER as f64).then_some(v as i64)
+    })?;
+    (v.abs() <= MAX_INTEGER).then_some(v)
 }
 
 #[cfg(test)]
@@ -322,6 +330,8 @@ mod tests {
         assert_eq!(parse_i64(b"12"), Some(12));
         assert_eq!(parse_i64(b"12.0"), Some(12));
         assert_eq!(parse_i64(b"12.5"), None);
+        assert_eq!(parse_i64(b"9223372036854775807"), None);
+        assert_eq!(parse_i64(b"-9007199254740992"), Some(-MAX_INTEGER));
         assert!(parse_f64(b"NaN").unwrap().is_nan());
         assert_eq!(parse_f64(b"x"), None);
     }

@@ -283,6 +283,13 @@ fn invalid_parameters_are_named() {
     let err = extract_ngsim(&["x".into()], &cfg).unwrap_err().to_string();
     assert!(err.contains("`step`"), "{err}");
     let mut cfg = ExtractConfig::default();
+    cfg.window.step_s = 1e-9;
+    let err = extract_ngsim(&["x".into()], &cfg).unwrap_err().to_string();
+    assert!(
+        err.contains("`step`") && err.contains("[0.001, 10]"),
+        "{err}"
+    );
+    let mut cfg = ExtractConfig::default();
     cfg.split.fractions = [-1.0, 0.5, 0.5];
     let err = extract_ngsim(&["x".into()], &cfg).unwrap_err().to_string();
     assert!(err.contains("`fractions`"), "{err}");
@@ -296,5 +303,27 @@ proptest! {
     fn arbitrary_rows_never_panic(body in "[0-9a-zNn,. \\-\n]{0,400}") {
         let _ = read_ngsim(&format!("{HEADER}{body}"));
         let _ = read_ngsim(&body);
+    }
+
+    /// Rows of wild numbers (huge, negative, non-finite) never panic either reader path
+    /// (given centres, or lanes inferred from the data).
+    #[test]
+    fn wild_numbers_never_panic(
+        rows in proptest::collection::vec(
+            (0u64..4, -3i64..40, prop_oneof![
+                Just("1e300".to_string()), Just("-inf".to_string()), Just("NaN".to_string()),
+                Just("9223372036854775807".to_string()), (-1e4f64..1e4).prop_map(|v| v.to_string()),
+            ]),
+            0..60,
+        ),
+    ) {
+        let mut text = String::from(HEADER);
+        for (id, frame, x) in &rows {
+            text += &format!("{id},{frame},{x},{frame},30,{x}\n");
+        }
+        let _ = read_ngsim(&text);
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "w.csv", &text);
+        let _ = extract_ngsim(&[p], &ExtractConfig::default());
     }
 }
