@@ -84,6 +84,7 @@ fn train_then_eval_writes_model_metrics_and_predictions() {
         "--json",
         "--predictions",
         preds.to_str().unwrap(),
+        "--engine-check",
     ]);
     assert!(
         out.status.success(),
@@ -101,6 +102,9 @@ fn train_then_eval_writes_model_metrics_and_predictions() {
         assert!(eval["metrics"][key].as_f64().is_some(), "{key}");
     }
     assert_eq!(eval["metrics"]["per_class"].as_array().unwrap().len(), 3);
+    assert_eq!(eval["engine"]["windows"], n_test);
+    assert_eq!(eval["engine"]["dense_identical"], n_test);
+    assert_eq!(eval["engine"]["event_unexplained"], 0);
     let text = std::fs::read_to_string(&preds).unwrap();
     let mut lines = text.lines();
     assert_eq!(

@@ -319,48 +319,51 @@ impl ModelFile {
 
     /// The model the file describes; `path` is only used in messages.
     pub fn model(&self, path: &Path) -> Result<Box<dyn Storable>, ModelError> {
+        match &self.architecture {
+            Architecture::Snn(_) => Ok(Box::new(self.snn(path)?)),
+        }
+    }
+
+    /// The SNN the file describes (an error when it holds another kind).
+    pub fn snn(&self, path: &Path) -> Result<Snn, ModelError> {
         let invalid = |message: String| ModelError::Invalid {
             path: path.to_path_buf(),
             message,
         };
-        match &self.architecture {
-            Architecture::Snn(arch) => {
-                let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
-                let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
-                if got != want {
-                    return Err(invalid(format!(
-                        "architecture (inputs, hidden, outputs, steps) is {got:?}, \
-                         this build runs {want:?}"
-                    )));
-                }
-                if !arch.neuron.spike.is_binary() {
-                    return Err(invalid(
-                        "architecture.neuron.spike is Sigmoid, a gradient-check device, \
-                         not a spiking model"
-                            .into(),
-                    ));
-                }
-                let mut known = vec!["w1", "b1", "w2", "b2"];
-                let mut params = Vec::with_capacity(arch.neuron.n_params());
-                params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
-                params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
-                params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
-                params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
-                if arch.neuron.learn_beta {
-                    known.push("beta");
-                    params.extend_from_slice(self.array(path, "beta", &[1])?);
-                }
-                if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
-                    return Err(invalid(format!(
-                        "weights.{} is not a weight of this model (expected {known:?})",
-                        extra.name
-                    )));
-                }
-                let snn = Snn::from_params(arch.neuron, params)
-                    .ok_or_else(|| invalid("parameter count does not match".into()))?;
-                Ok(Box::new(snn))
-            }
+        let Architecture::Snn(arch) = &self.architecture;
+        let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
+        let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
+        if got != want {
+            return Err(invalid(format!(
+                "architecture (inputs, hidden, outputs, steps) is {got:?}, \
+                 this build runs {want:?}"
+            )));
         }
+        if !arch.neuron.spike.is_binary() {
+            return Err(invalid(
+                "architecture.neuron.spike is Sigmoid, a gradient-check device, \
+                 not a spiking model"
+                    .into(),
+            ));
+        }
+        let mut known = vec!["w1", "b1", "w2", "b2"];
+        let mut params = Vec::with_capacity(arch.neuron.n_params());
+        params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
+        params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
+        params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
+        params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
+        if arch.neuron.learn_beta {
+            known.push("beta");
+            params.extend_from_slice(self.array(path, "beta", &[1])?);
+        }
+        if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
+            return Err(invalid(format!(
+                "weights.{} is not a weight of this model (expected {known:?})",
+                extra.name
+            )));
+        }
+        Snn::from_params(arch.neuron, params)
+            .ok_or_else(|| invalid("parameter count does not match".into()))
     }
 }
 

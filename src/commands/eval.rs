@@ -4,7 +4,8 @@
 //! The metrics are those of [`spikelane_models::metrics`], on the natural distribution of the
 //! split; balanced accuracy and macro F1 / AUC are the class-balanced figures. With `--json`
 //! stdout gets one JSON object with the keys `model_file`, `kind`, `windows_file`, `split`,
-//! `metrics` ([`spikelane_models::Metrics`]) and `model` ([`spikelane_models::ModelSummary`]);
+//! `metrics` ([`spikelane_models::Metrics`]), `model` ([`spikelane_models::ModelSummary`]) and,
+//! with `--engine-check`, `engine` ([`spikelane_models::engine_check::EngineAgreement`]);
 //! a split without windows is an error. `--predictions` writes one
 //! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
 
@@ -12,6 +13,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::{Split, read_windows_csv};
 use spikelane_models::dataset::{Dataset, write_predictions_csv};
+use spikelane_models::engine_check::{EngineAgreement, compare_with_engine};
 use spikelane_models::{Metrics, ModelFile, ModelSummary};
 use std::path::PathBuf;
 
@@ -33,6 +35,10 @@ pub struct Args {
     /// Write per-window probabilities to this CSV.
     #[arg(long)]
     pub predictions: Option<PathBuf>,
+    /// SNN only: also run every window on the engine's dense and event executors and report
+    /// how they agree with the trainer's forward pass (key `engine`).
+    #[arg(long)]
+    pub engine_check: bool,
 }
 
 /// The JSON summary of `spikelane eval`.
@@ -44,6 +50,8 @@ struct EvalSummary {
     split: String,
     metrics: Metrics,
     model: ModelSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    engine: Option<EngineAgreement>,
 }
 
 /// Runs `spikelane eval`.
@@ -80,6 +88,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| format!("writing predictions to {}", path.display()))?;
         tracing::info!("wrote {} predictions to {}", ds.len(), path.display());
     }
+    let engine = if args.engine_check {
+        let snn = file.snn(&args.model)?;
+        Some(compare_with_engine(&snn, &ds)?)
+    } else {
+        None
+    };
     let file_bytes = std::fs::metadata(&args.model).ok().map(|m| m.len());
     let summary = EvalSummary {
         model_file: args.model.display().to_string(),
@@ -88,6 +102,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         split: args.split.clone(),
         metrics: Metrics::compute(&ds.y, &probs).context("no windows")?,
         model: file.summary(file_bytes),
+        engine,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -140,4 +155,18 @@ fn print_summary(s: &EvalSummary) {
         x.epochs_run,
         x.epochs_to_converge
     );
+    if let Some(e) = &s.engine {
+        println!(
+            "engine: dense identical {}/{}, event identical spikes {}/{} ({} threshold ties, \
+             {} unexplained), prediction mismatches dense {} event {}",
+            e.dense_identical,
+            e.windows,
+            e.event_identical_spikes,
+            e.windows,
+            e.event_ties,
+            e.event_unexplained,
+            e.dense_prediction_mismatches,
+            e.event_prediction_mismatches
+        );
+    }
 }
