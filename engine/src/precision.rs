@@ -30,6 +30,8 @@ pub struct QuantLif<V> {
 pub struct Decay {
     pow: Vec<f32>,
     sum: Vec<f32>,
+    /// `1 / (1 - β)` (the asymptote of a constant current `I` is `I / (1 - β)`); `None` for β = 1.
+    gain: Option<f64>,
 }
 
 impl Decay {
@@ -46,6 +48,7 @@ impl Decay {
             return;
         }
         let beta = f64::from(beta);
+        self.gain = (beta < 1.0).then(|| 1.0 / (1.0 - beta));
         self.pow.clear();
         self.sum.clear();
         let (mut pow, mut sum) = (1.0f64, 0.0f64);
@@ -68,6 +71,8 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     type Value: Copy + PartialOrd + Default + Debug + Send + Sync + 'static;
     /// Current accumulators.
     type Acc: Copy + Default + Debug + Send + Sync + 'static;
+    /// Input changes `Δx`.
+    type Delta: Copy + Debug + Send + Sync + 'static;
     /// Whether event and dense executors agree bit for bit in this precision.
     const EXACT: bool;
 
@@ -85,14 +90,10 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     fn add(&self, a: Self::Acc, b: Self::Acc) -> Self::Acc;
     /// `acc + w x`.
     fn mac(&self, acc: Self::Acc, w: Self::Value, x: Self::Value) -> Self::Acc;
-    /// `acc + w (new - old)`, the event update of a held input that changed.
-    fn mac_delta(
-        &self,
-        acc: Self::Acc,
-        w: Self::Value,
-        new: Self::Value,
-        old: Self::Value,
-    ) -> Self::Acc;
+    /// `new - old` of a held input that changed.
+    fn delta(&self, new: Self::Value, old: Self::Value) -> Self::Delta;
+    /// `acc + w Δx`, the event update of a held input that changed.
+    fn mac_delta(&self, acc: Self::Acc, w: Self::Value, delta: Self::Delta) -> Self::Acc;
     /// `acc + w`, the accumulate of one spike.
     fn accumulate(&self, acc: Self::Acc, w: Self::Value) -> Self::Acc;
     /// The current that enters the membrane.
@@ -114,6 +115,18 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
         spiked: bool,
         i: Self::Value,
     ) -> (Self::Value, bool);
+    /// [`step`](Self::step) for a whole population: `(u_i, s_i) <- step(u_i, s_i, current(acc_i))`.
+    fn step_all(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        u: &mut [Self::Value],
+        spiked: &mut [bool],
+        acc: &[Self::Acc],
+    ) {
+        for ((u, s), &a) in u.iter_mut().zip(spiked.iter_mut()).zip(acc) {
+            (*u, *s) = self.step(lif, *u, *s, self.current(a));
+        }
+    }
     /// The state `k ≥ 1` steps after `(u0, spiked0)` under the constant current `i`, assuming
     /// no spike before step `k` (guaranteed by [`next_crossing`](Self::next_crossing)).
     fn advance(
@@ -148,6 +161,7 @@ pub struct Float;
 
 impl Float {
     /// `pow[k] base + sum[k] i`.
+    #[inline(always)]
     fn closed_form(decay: &Decay, base: f32, i: f32, k: u32) -> f32 {
         let (pow, sum) = decay.at(k);
         pow * base + sum * i
@@ -155,6 +169,7 @@ impl Float {
 
     /// The closed form's starting point: after a spike with delayed reset the first step is
     /// taken explicitly (it subtracts θ or zeroes the membrane), then the closed form runs.
+    #[inline(always)]
     fn origin(lif: &QuantLif<f32>, u0: f32, spiked0: bool, i: f32) -> (f32, u32) {
         if spiked0 && lif.params.delayed_reset() {
             (lif.params.step(u0, true, i).0, 1)
@@ -163,6 +178,7 @@ impl Float {
         }
     }
 
+    #[inline(always)]
     fn finish(lif: &QuantLif<f32>, v: f32) -> (f32, bool) {
         let spiked = v > lif.theta;
         if spiked && lif.params.timing == ResetTiming::Immediate {
@@ -180,6 +196,7 @@ impl Float {
 impl Precision for Float {
     type Value = f32;
     type Acc = f32;
+    type Delta = f32;
     const EXACT: bool = false;
 
     fn value(&self, x: f32) -> f32 {
@@ -204,9 +221,14 @@ impl Precision for Float {
     fn mac(&self, acc: f32, w: f32, x: f32) -> f32 {
         acc + w * x
     }
-    fn mac_delta(&self, acc: f32, w: f32, new: f32, old: f32) -> f32 {
-        acc + w * (new - old)
+    fn delta(&self, new: f32, old: f32) -> f32 {
+        new - old
     }
+    #[inline(always)]
+    fn mac_delta(&self, acc: f32, w: f32, delta: f32) -> f32 {
+        acc + w * delta
+    }
+    #[inline(always)]
     fn accumulate(&self, acc: f32, w: f32) -> f32 {
         acc + w
     }
@@ -226,6 +248,33 @@ impl Precision for Float {
     #[inline(always)]
     fn step(&self, lif: &QuantLif<f32>, u: f32, spiked: bool, i: f32) -> (f32, bool) {
         lif.params.step(u, spiked, i)
+    }
+
+    /// The same arithmetic as [`LifParams::step`], with the reset mode chosen once per call.
+    fn step_all(&self, lif: &QuantLif<f32>, u: &mut [f32], spiked: &mut [bool], acc: &[f32]) {
+        let (beta, theta) = (lif.beta, lif.theta);
+        let cells = u.iter_mut().zip(spiked.iter_mut()).zip(acc);
+        match (lif.params.timing, lif.params.reset) {
+            (ResetTiming::Delayed, ResetMode::Subtract) => {
+                // `v - θ·r` with `r ∈ {0, 1}` is bit-identical to `if r { v - θ } else { v }`.
+                for ((u, s), &i) in cells {
+                    let v = beta * *u + i;
+                    *u = v - theta * f32::from(u8::from(*s));
+                    *s = *u > theta;
+                }
+            }
+            (ResetTiming::Delayed, ResetMode::None) => {
+                for ((u, s), &i) in cells {
+                    *u = beta * *u + i;
+                    *s = *u > theta;
+                }
+            }
+            _ => {
+                for ((u, s), &i) in cells {
+                    (*u, *s) = lif.params.step(*u, *s, i);
+                }
+            }
+        }
     }
 
     fn advance(
@@ -269,9 +318,8 @@ impl Precision for Float {
         if base <= theta && i <= 0.0 {
             return (None, work);
         }
-        let beta = f64::from(lif.beta);
-        if beta < 1.0 {
-            let (b, asymptote) = (f64::from(base), f64::from(i) / (1.0 - beta));
+        if let Some(gain) = decay.gain {
+            let (b, asymptote) = (f64::from(base), f64::from(i) * gain);
             let margin = 1e-5 * (b.abs() + asymptote.abs() + f64::from(theta));
             if b.max(asymptote) + margin < f64::from(theta) {
                 return (None, work);
@@ -333,6 +381,7 @@ impl Fixed {
 impl Precision for Fixed {
     type Value = i32;
     type Acc = i64;
+    type Delta = i64;
     const EXACT: bool = true;
 
     fn value(&self, x: f32) -> i32 {
@@ -358,9 +407,14 @@ impl Precision for Fixed {
     fn mac(&self, acc: i64, w: i32, x: i32) -> i64 {
         acc + i64::from(w) * i64::from(x)
     }
-    fn mac_delta(&self, acc: i64, w: i32, new: i32, old: i32) -> i64 {
-        acc + i64::from(w) * (i64::from(new) - i64::from(old))
+    fn delta(&self, new: i32, old: i32) -> i64 {
+        i64::from(new) - i64::from(old)
     }
+    #[inline(always)]
+    fn mac_delta(&self, acc: i64, w: i32, delta: i64) -> i64 {
+        acc + i64::from(w) * delta
+    }
+    #[inline(always)]
     fn accumulate(&self, acc: i64, w: i32) -> i64 {
         acc + (i64::from(w) << self.frac_bits)
     }

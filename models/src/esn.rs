@@ -10,26 +10,37 @@
 //!
 //! Two ways to train the readout:
 //! - by gradient, through the shared trainer: [`Esn`] implements [`Classifier`]. Its
-//!   [`Classifier::loss_grad`] runs the reservoir on the batch at every call (the trait has no
-//!   notion of a fixed dataset to cache against); the reservoir is sparse and vectorised, so this
-//!   costs a few µs per window (see `benches/esn_ridge.rs`), and the readout is a 1,503-parameter
-//!   softmax regression, so the loss is convex.
+//!   [`Classifier::loss_grad`] and [`Classifier::predict_proba`] run the reservoir on every
+//!   window they are given (sparse and vectorised: about 15 µs of CPU per window, see
+//!   `benches/esn_ridge.rs`), unless the window was memoised by [`Esn::cache_states`]: call it
+//!   once on the training and validation windows before training, and every epoch after costs
+//!   only the readout (a hash look-up and a 1,503-parameter softmax regression per window).
+//!   The readout's loss is convex.
 //! - in closed form, [`Esn::fit_ridge`]: ridge regression of one-hot targets on `[h_12; 1]` (bias
 //!   unpenalised, see [`crate::ridge`]). The readout then outputs regression scores; probabilities
 //!   are their softmax (the scores lie near [0, 1], so these probabilities are soft, but their
 //!   argmax is the ridge decision). Gradient training may start from the ridge solution.
 //!
 //! Chosen defaults (documented in [`EsnConfig`]) are the usual ESN starting points, not tuned.
+//!
+//! In model files ([`Esn::named_arrays`]) the reservoir is stored with the readout, so that a file
+//! reproduces its predictions without re-generating anything: `w_in` [N, 5], `b_res` [N], the
+//! CSR form of `W` as `w_row_ptr` [N + 1], `w_col` [nnz] (indices stored as f32, exact below
+//! 2^24) and `w_val` [nnz], then `w_out` [3, N] and `b_out` [3]. The leak rate is the config's.
 #![forbid(unsafe_code)]
 
+mod cache;
 mod reservoir;
 pub mod spectral;
 
-pub use reservoir::{LANES, Reservoir};
+pub use reservoir::Reservoir;
 
 use crate::classifier::{Batch, Classifier};
+use crate::model_file::NamedArray;
+use crate::named::{self, ArrayError};
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
+use cache::StateCache;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -162,6 +173,8 @@ pub enum EsnError {
     BadData(String),
     #[error("ESN ridge fit: {0}")]
     Ridge(#[from] RidgeError),
+    #[error("ESN {0}")]
+    Array(#[from] ArrayError),
 }
 
 /// An echo state network: a fixed reservoir and a trainable readout.
@@ -171,6 +184,10 @@ pub struct Esn {
     reservoir: Reservoir,
     readout: Vec<f32>,
     states: Vec<f32>,
+    cache: StateCache,
+    misses: Vec<usize>,
+    miss_x: Vec<f32>,
+    miss_states: Vec<f32>,
 }
 
 impl Esn {
@@ -183,12 +200,7 @@ impl Esn {
         let readout = (0..config.n_params())
             .map(|_| rng.random_range(-bound..bound))
             .collect();
-        Ok(Esn {
-            config: config.clone(),
-            reservoir,
-            readout,
-            states: Vec::new(),
-        })
+        Ok(Self::assemble(config.clone(), reservoir, readout))
     }
 
     /// An ESN from saved parts (config, reservoir, readout), each checked.
@@ -205,6 +217,12 @@ impl Esn {
                 found: reservoir.units,
             });
         }
+        if reservoir.leak_rate != config.leak_rate {
+            return Err(EsnError::BadReservoir(format!(
+                "leak rate {} differs from the config's {}",
+                reservoir.leak_rate, config.leak_rate
+            )));
+        }
         if readout.len() != config.n_params() {
             return Err(EsnError::ParamCount {
                 units: config.units,
@@ -215,12 +233,123 @@ impl Esn {
         if let Some((index, &value)) = readout.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(EsnError::NonFinite { index, value });
         }
-        Ok(Esn {
+        Ok(Self::assemble(config, reservoir, readout))
+    }
+
+    fn assemble(config: EsnConfig, reservoir: Reservoir, readout: Vec<f32>) -> Self {
+        Esn {
             config,
             reservoir,
             readout,
             states: Vec::new(),
-        })
+            cache: StateCache::default(),
+            misses: Vec::new(),
+            miss_x: Vec::new(),
+            miss_states: Vec::new(),
+        }
+    }
+
+    /// Memoises the final states of the windows `x` (see the module docs). Memory: `4 N` bytes
+    /// per distinct window plus its 240-byte key.
+    pub fn cache_states(&mut self, x: &[f32]) {
+        let per_window = WINDOW_STEPS * N_FEATURES;
+        let units = self.config.units;
+        for (start, m) in chunks(x.len() / per_window) {
+            let xs = &x[start * per_window..(start + m) * per_window];
+            self.states.resize(m * units, 0.0);
+            self.reservoir.final_states(xs, &mut self.states);
+            for (window, state) in xs
+                .chunks_exact(per_window)
+                .zip(self.states.chunks_exact(units))
+            {
+                self.cache.insert(window, state);
+            }
+        }
+    }
+
+    /// Number of distinct windows memoised by [`Esn::cache_states`].
+    pub fn cached_windows(&self) -> usize {
+        self.cache.len()
+    }
+
+    /// Fills `self.states` with the final states of the `m` windows `xs`: memoised ones are
+    /// copied, the others computed together.
+    fn load_states(&mut self, xs: &[f32], m: usize) {
+        let per_window = WINDOW_STEPS * N_FEATURES;
+        let units = self.config.units;
+        self.states.resize(m * units, 0.0);
+        if self.cache.len() == 0 {
+            self.reservoir.final_states(xs, &mut self.states);
+            return;
+        }
+        self.misses.clear();
+        self.miss_x.clear();
+        for (i, window) in xs.chunks_exact(per_window).enumerate() {
+            match self.cache.get(window, units) {
+                Some(state) => self.states[i * units..(i + 1) * units].copy_from_slice(state),
+                None => {
+                    self.misses.push(i);
+                    self.miss_x.extend_from_slice(window);
+                }
+            }
+        }
+        if self.misses.is_empty() {
+            return;
+        }
+        self.miss_states.resize(self.misses.len() * units, 0.0);
+        self.reservoir
+            .final_states(&self.miss_x, &mut self.miss_states);
+        for (&i, state) in self.misses.iter().zip(self.miss_states.chunks_exact(units)) {
+            self.states[i * units..(i + 1) * units].copy_from_slice(state);
+        }
+    }
+
+    /// The reservoir and readout as named row-major arrays (see the module docs).
+    pub fn named_arrays(&self) -> Vec<NamedArray> {
+        let r = &self.reservoir;
+        let (n, nnz) = (r.units, r.col.len());
+        let as_f32 = |v: &[u32]| v.iter().map(|&i| i as f32).collect::<Vec<f32>>();
+        vec![
+            named::array("w_in", &[n, N_FEATURES], &r.w_in),
+            named::array("b_res", &[n], &r.bias),
+            named::array("w_row_ptr", &[n + 1], &as_f32(&r.row_ptr)),
+            named::array("w_col", &[nnz], &as_f32(&r.col)),
+            named::array("w_val", &[nnz], &r.val),
+            named::array("w_out", &[N_CLASSES, n], &self.readout[..N_CLASSES * n]),
+            named::array("b_out", &[N_CLASSES], &self.readout[N_CLASSES * n..]),
+        ]
+    }
+
+    /// An ESN from the named arrays of a model file; says which array is missing or wrong.
+    pub fn from_named_arrays(config: EsnConfig, arrays: &[NamedArray]) -> Result<Self, EsnError> {
+        config.validate()?;
+        let n = config.units;
+        named::reject_unknown(
+            arrays,
+            &[
+                "w_in",
+                "b_res",
+                "w_row_ptr",
+                "w_col",
+                "w_val",
+                "w_out",
+                "b_out",
+            ],
+        )?;
+        let row_ptr = named::indices("w_row_ptr", named::find(arrays, "w_row_ptr", &[n + 1])?)?;
+        let nnz = row_ptr.last().copied().unwrap_or(0) as usize;
+        let reservoir = Reservoir {
+            units: n,
+            leak_rate: config.leak_rate,
+            w_in: named::find(arrays, "w_in", &[n, N_FEATURES])?.to_vec(),
+            bias: named::find(arrays, "b_res", &[n])?.to_vec(),
+            row_ptr,
+            col: named::indices("w_col", named::find(arrays, "w_col", &[nnz])?)?,
+            val: named::find(arrays, "w_val", &[nnz])?.to_vec(),
+        };
+        let mut readout = named::find(arrays, "w_out", &[N_CLASSES, n])?.to_vec();
+        readout.extend_from_slice(named::find(arrays, "b_out", &[N_CLASSES])?);
+        Self::from_parts(config, reservoir, readout)
     }
 
     /// The configuration.
@@ -282,13 +411,8 @@ impl Esn {
         let d = units + 1;
         let mut acc = RidgeAccumulator::new(d);
         let mut feats = vec![0.0f32; CHUNK * d];
-        for start in (0..n).step_by(CHUNK) {
-            let m = CHUNK.min(n - start);
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+        for (start, m) in chunks(n) {
+            self.load_states(&x[start * per_window..(start + m) * per_window], m);
             for (row, h) in feats
                 .chunks_exact_mut(d)
                 .zip(self.states.chunks_exact(units))
@@ -340,16 +464,12 @@ impl Classifier for Esn {
         assert_eq!(grad.len(), self.readout.len(), "ESN: gradient length");
         grad.fill(0.0);
         let total = softmax_readout::total_weight(n, batch.weight);
-        let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
         let (grad_w, grad_b) = grad.split_at_mut(N_CLASSES * units);
         let mut loss = 0.0;
         let mut z = vec![0.0f32; CHUNK * N_CLASSES];
         for (start, m) in chunks(n) {
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &batch.x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+            self.load_states(&batch.x[start * per_window..(start + m) * per_window], m);
+            let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let z = &mut z[..m * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, z);
             loss += softmax_readout::nll_backward(
@@ -372,13 +492,9 @@ impl Classifier for Esn {
             "ESN: x holds {} values for {n} windows",
             x.len()
         );
-        let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
         for (start, m) in chunks(n) {
-            self.states.resize(m * units, 0.0);
-            self.reservoir.final_states(
-                &x[start * per_window..(start + m) * per_window],
-                &mut self.states,
-            );
+            self.load_states(&x[start * per_window..(start + m) * per_window], m);
+            let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let out = &mut probs[start * N_CLASSES..(start + m) * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, out);
             softmax_readout::softmax_in_place(out);
