@@ -16,6 +16,7 @@ use crate::metrics::argmax;
 use crate::snn::{ExportError, HIDDEN, Snn};
 use serde::Serialize;
 use spikelane_datasets::{N_FEATURES, WINDOW_STEPS};
+
 use spikelane_engine::{
     DenseExecutor, EventExecutor, Float, FrameEvents, InputId, RunError, Spike, Stimulus,
 };
@@ -101,21 +102,75 @@ pub fn compare_with_engine(snn: &Snn, ds: &Dataset) -> Result<EngineAgreement, C
         if argmax(&record.logits) != trainer_class {
             out.event_prediction_mismatches += 1;
         }
-        if event_spikes == trainer_spikes {
-            out.event_identical_spikes += 1;
-            continue;
-        }
-        let first = (0..WINDOW_STEPS)
-            .flat_map(|t| (0..HIDDEN).map(move |h| (t, h)))
-            .find(|&(t, h)| event_spikes[t][h] != trainer_spikes[t][h])
-            .expect("the matrices differ somewhere");
-        let distance = (trace.membrane[first.0][first.1] - theta).abs();
-        if distance <= TIE_TOLERANCE {
-            out.event_ties += 1;
-            out.max_tie_distance = out.max_tie_distance.max(distance);
-        } else {
-            out.event_unexplained += 1;
+        match classify(&trace.membrane, &trainer_spikes, &event_spikes, theta) {
+            Difference::Identical => out.event_identical_spikes += 1,
+            Difference::Tie(distance) => {
+                out.event_ties += 1;
+                out.max_tie_distance = out.max_tie_distance.max(distance);
+            }
+            Difference::Unexplained(_) => out.event_unexplained += 1,
         }
     }
     Ok(out)
+}
+
+/// How one window's engine spikes differ from the trainer's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Difference {
+    Identical,
+    /// The first differing spike sits at `|u − θ|` = this distance ≤ [`TIE_TOLERANCE`].
+    Tie(f32),
+    /// The first differing spike sits this far from θ.
+    Unexplained(f32),
+}
+
+type Grid<T> = [[T; HIDDEN]; WINDOW_STEPS];
+
+/// Compares spike matrices; a difference is judged at its first (step, neuron) by the trainer's
+/// membrane `u` there.
+pub fn classify(
+    u: &Grid<f32>,
+    trainer: &Grid<bool>,
+    engine: &Grid<bool>,
+    theta: f32,
+) -> Difference {
+    let first = (0..WINDOW_STEPS)
+        .flat_map(|t| (0..HIDDEN).map(move |h| (t, h)))
+        .find(|&(t, h)| engine[t][h] != trainer[t][h]);
+    match first {
+        None => Difference::Identical,
+        Some((t, h)) => {
+            let distance = (u[t][h] - theta).abs();
+            if distance <= TIE_TOLERANCE {
+                Difference::Tie(distance)
+            } else {
+                Difference::Unexplained(distance)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differences_are_judged_at_the_first_differing_spike() {
+        let mut u = [[0.5f32; HIDDEN]; WINDOW_STEPS];
+        let trainer = [[false; HIDDEN]; WINDOW_STEPS];
+        assert_eq!(classify(&u, &trainer, &trainer, 1.0), Difference::Identical);
+        // The engine spikes at (3, 7) where the trainer's membrane is exactly θ: a tie; the
+        // later consequences (4, 7) do not matter.
+        let mut engine = trainer;
+        engine[3][7] = true;
+        engine[4][7] = true;
+        u[3][7] = 1.0;
+        assert_eq!(classify(&u, &trainer, &engine, 1.0), Difference::Tie(0.0));
+        // Far from threshold: unexplained.
+        u[3][7] = 0.9;
+        match classify(&u, &trainer, &engine, 1.0) {
+            Difference::Unexplained(d) => assert!((d - 0.1).abs() < 1e-6),
+            other => panic!("{other:?}"),
+        }
+    }
 }

@@ -87,7 +87,10 @@ pub fn render(r: &ProfileReport) -> String {
         w.min.spikes,
         w.max.spikes
     );
-    let _ = writeln!(md, "## Per layer (mean per window, event / dense executor)\n");
+    let _ = writeln!(
+        md,
+        "## Per layer (mean per window, event / dense executor)\n"
+    );
     let _ = writeln!(
         md,
         "| layer | dense synops | eff. MACs | eff. ACs | membrane updates | spikes | events | queue ops | activation sparsity |"

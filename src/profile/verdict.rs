@@ -4,7 +4,11 @@
 use super::report::ProfileReport;
 
 fn pct(part: f64, whole: f64) -> f64 {
-    if whole > 0.0 { 100.0 * part / whole } else { 0.0 }
+    if whole > 0.0 {
+        100.0 * part / whole
+    } else {
+        0.0
+    }
 }
 
 /// The verdict of `r`; `samples` is the number of samples per window.
