@@ -30,11 +30,11 @@
 //!
 //! | range     | name | shape   | meaning                                   |
 //! |-----------|------|---------|-------------------------------------------|
-//! | 0..120    | `w1` | [24][5] | row-major, `w1[h][f]` (PyTorch `fc1.weight`) |
-//! | 120..144  | `b1` | [24]    | `fc1.bias`                                |
-//! | 144..216  | `w2` | [3][24] | row-major, `w2[c][h]` (PyTorch `fc2.weight`) |
-//! | 216..219  | `b2` | [3]     | `fc2.bias`                                |
-//! | 219       | `beta` | [1]   | only when `learn_beta` (220 parameters)   |
+//! | 0..120    | `w1` | `[24][5]` | row-major, `w1[h][f]` (PyTorch `fc1.weight`) |
+//! | 120..144  | `b1` | `[24]`  | `fc1.bias`                                |
+//! | 144..216  | `w2` | `[3][24]` | row-major, `w2[c][h]` (PyTorch `fc2.weight`) |
+//! | 216..219  | `b2` | `[3]`   | `fc2.bias`                                |
+//! | 219       | `beta` | `[1]` | only when `learn_beta` (220 parameters)   |
 //!
 //! Initialisation mirrors PyTorch `nn.Linear`: every weight and bias of a layer with `fan_in`
 //! inputs is drawn from `U(−1/√fan_in, 1/√fan_in)` (seeded ChaCha8).
@@ -196,19 +196,19 @@ impl Snn {
         beta.clamp(0.0, 1.0)
     }
 
-    /// `w1[h][f]`, row-major [24][5].
+    /// `w1[h][f]`, row-major `[24][5]`.
     pub fn w1(&self) -> &[f32] {
         &self.params[OFF_W1..OFF_B1]
     }
-    /// `b1[h]`, [24].
+    /// `b1[h]`, `[24]`.
     pub fn b1(&self) -> &[f32] {
         &self.params[OFF_B1..OFF_W2]
     }
-    /// `w2[c][h]`, row-major [3][24].
+    /// `w2[c][h]`, row-major `[3][24]`.
     pub fn w2(&self) -> &[f32] {
         &self.params[OFF_W2..OFF_B2]
     }
-    /// `b2[c]`, [3].
+    /// `b2[c]`, `[3]`.
     pub fn b2(&self) -> &[f32] {
         &self.params[OFF_B2..OFF_BETA]
     }
