@@ -358,42 +358,7 @@ impl ModelFile {
             message,
         };
         match &self.architecture {
-            Architecture::Snn(arch) => {
-                let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
-                let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
-                if got != want {
-                    return Err(invalid(format!(
-                        "architecture (inputs, hidden, outputs, steps) is {got:?}, \
-                         this build runs {want:?}"
-                    )));
-                }
-                if !arch.neuron.spike.is_binary() {
-                    return Err(invalid(
-                        "architecture.neuron.spike is Sigmoid, a gradient-check device, \
-                         not a spiking model"
-                            .into(),
-                    ));
-                }
-                let mut known = vec!["w1", "b1", "w2", "b2"];
-                let mut params = Vec::with_capacity(arch.neuron.n_params());
-                params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
-                params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
-                params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
-                params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
-                if arch.neuron.learn_beta {
-                    known.push("beta");
-                    params.extend_from_slice(self.array(path, "beta", &[1])?);
-                }
-                if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
-                    return Err(invalid(format!(
-                        "weights.{} is not a weight of this model (expected {known:?})",
-                        extra.name
-                    )));
-                }
-                let snn = Snn::from_params(arch.neuron, params)
-                    .ok_or_else(|| invalid("parameter count does not match".into()))?;
-                Ok(Box::new(snn))
-            }
+            Architecture::Snn(_) => Ok(Box::new(self.snn(path)?)),
             Architecture::Esn(cfg) => Esn::from_named_arrays(cfg.clone(), &self.weights)
                 .map(|m| Box::new(m) as Box<dyn Storable>)
                 .map_err(|e| invalid(e.to_string())),
@@ -401,6 +366,53 @@ impl ModelFile {
                 .map(|m| Box::new(m) as Box<dyn Storable>)
                 .map_err(|e| invalid(e.to_string())),
         }
+    }
+
+    /// The SNN the file describes (an error when it holds another kind).
+    pub fn snn(&self, path: &Path) -> Result<Snn, ModelError> {
+        let invalid = |message: String| ModelError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        let Architecture::Snn(arch) = &self.architecture else {
+            return Err(invalid(format!(
+                "holds a {} model, not an SNN",
+                self.architecture.kind()
+            )));
+        };
+        let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
+        let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
+        if got != want {
+            return Err(invalid(format!(
+                "architecture (inputs, hidden, outputs, steps) is {got:?}, \
+                 this build runs {want:?}"
+            )));
+        }
+        if !arch.neuron.spike.is_binary() {
+            return Err(invalid(
+                "architecture.neuron.spike is Sigmoid, a gradient-check device, \
+                 not a spiking model"
+                    .into(),
+            ));
+        }
+        let mut known = vec!["w1", "b1", "w2", "b2"];
+        let mut params = Vec::with_capacity(arch.neuron.n_params());
+        params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
+        params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
+        params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
+        params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
+        if arch.neuron.learn_beta {
+            known.push("beta");
+            params.extend_from_slice(self.array(path, "beta", &[1])?);
+        }
+        if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
+            return Err(invalid(format!(
+                "weights.{} is not a weight of this model (expected {known:?})",
+                extra.name
+            )));
+        }
+        Snn::from_params(arch.neuron, params)
+            .ok_or_else(|| invalid("parameter count does not match".into()))
     }
 }
 
