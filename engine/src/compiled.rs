@@ -248,7 +248,10 @@ impl<P: Precision> Compiled<P> {
 
     /// Zeroed counts shaped like this network, before any run.
     pub fn idle_counts(&self) -> OpCounts {
-        OpCounts { runs: 0, ..self.empty_counts(0) }
+        OpCounts {
+            runs: 0,
+            ..self.empty_counts(0)
+        }
     }
 
     /// Zeroed counts shaped like this network, for one run of `steps` steps.

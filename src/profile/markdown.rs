@@ -3,6 +3,9 @@
 use super::report::{CountSummary, ProfileReport};
 use std::fmt::Write;
 
+/// Picks one count of a summary.
+type Count = fn(&CountSummary) -> u64;
+
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
@@ -48,7 +51,7 @@ pub fn render(r: &ProfileReport) -> String {
         "| count | event / window | dense / window | event total | dense total |"
     );
     let _ = writeln!(md, "|---|---:|---:|---:|---:|");
-    let rows: [(&str, fn(&CountSummary) -> u64); 10] = [
+    let rows: [(&str, Count); 10] = [
         ("input events", |c| c.input_events),
         ("events", |c| c.events),
         ("dense synaptic ops", |c| c.dense_synops),
@@ -87,7 +90,10 @@ pub fn render(r: &ProfileReport) -> String {
         w.min.spikes,
         w.max.spikes
     );
-    let _ = writeln!(md, "## Per layer (mean per window, event / dense executor)\n");
+    let _ = writeln!(
+        md,
+        "## Per layer (mean per window, event / dense executor)\n"
+    );
     let _ = writeln!(
         md,
         "| layer | dense synops | eff. MACs | eff. ACs | membrane updates | spikes | events | queue ops | activation sparsity |"
@@ -133,7 +139,7 @@ pub fn render(r: &ProfileReport) -> String {
     }
     for p in &r.energy {
         let _ = writeln!(md, "\n### {} per layer (pJ per window)\n", p.preset);
-        let _ = writeln!(md, "Source: {}\n", p.source);
+        let _ = writeln!(md, "Source: {}\n", p.costs.source);
         let _ = writeln!(
             md,
             "| layer | event | dense | ANN | event: MACs | ACs | updates | idle | queue |"

@@ -205,7 +205,8 @@ impl Energies {
 #[derive(Clone, Debug, Serialize)]
 pub struct PresetEnergy {
     pub preset: String,
-    pub source: String,
+    /// The preset's costs per operation and their source.
+    pub costs: EnergyPreset,
     pub total_pj: Energies,
     pub per_window_pj: Energies,
     pub event_over_dense: f64,
@@ -379,7 +380,7 @@ fn preset_energy(
     };
     PresetEnergy {
         preset: preset.name.clone(),
-        source: preset.source.clone(),
+        costs: preset.clone(),
         total_pj: per_window.scaled(windows),
         event_over_dense: per_window.event / per_window.dense,
         event_over_ann: per_window.event / per_window.ann,

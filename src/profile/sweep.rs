@@ -82,9 +82,10 @@ fn mark_pareto(points: &mut [SweepPoint]) {
         .collect();
     for (i, p) in points.iter_mut().enumerate() {
         let (e, a) = snapshot[i];
-        p.pareto = !snapshot.iter().enumerate().any(|(j, &(e2, a2))| {
-            j != i && e2 <= e && a2 >= a && (e2 < e || a2 > a)
-        });
+        p.pareto = !snapshot
+            .iter()
+            .enumerate()
+            .any(|(j, &(e2, a2))| j != i && e2 <= e && a2 >= a && (e2 < e || a2 > a));
     }
 }
 

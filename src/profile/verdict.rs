@@ -4,7 +4,11 @@
 use super::report::ProfileReport;
 
 fn pct(part: f64, whole: f64) -> f64 {
-    if whole > 0.0 { 100.0 * part / whole } else { 0.0 }
+    if whole > 0.0 {
+        100.0 * part / whole
+    } else {
+        0.0
+    }
 }
 
 /// The verdict of `r`; `samples` is the number of samples per window.
@@ -68,17 +72,20 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
                 pct(lr.event_pj, total),
             ));
         }
+        let overhead = overhead_per_window(r, p);
         let conclusion = if p.event_over_dense < 1.0 {
             format!(
-                "{}: event-driven execution saves {:.1} % of the dense run's energy for this model",
+                "{}: event-driven execution saves {:.1} % of the dense run's energy for this model (its own bookkeeping, crossing predictions and queue operations, costs {:.1} pJ per window)",
                 p.preset,
-                100.0 * (1.0 - p.event_over_dense)
+                100.0 * (1.0 - p.event_over_dense),
+                overhead
             )
         } else {
             format!(
-                "{}: event-driven execution does not save energy for this model: it costs {:.1} % more than the dense run (bookkeeping — crossing predictions and queue operations — outweighs the skipped work)",
+                "{}: event-driven execution does not save energy for this model: it costs {:.1} % more than the dense run, because its own bookkeeping (crossing predictions and queue operations, {:.1} pJ per window) outweighs the work it skips",
                 p.preset,
-                100.0 * (p.event_over_dense - 1.0)
+                100.0 * (p.event_over_dense - 1.0),
+                overhead
             )
         };
         let versus_ann = if p.event_over_ann < 1.0 {
@@ -88,11 +95,21 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
             )
         } else {
             format!(
-                "and {:.1} % more than the ANN-equivalent",
+                "and it costs {:.1} % more than the ANN-equivalent, which charges no neuron updates",
                 100.0 * (p.event_over_ann - 1.0)
             )
         };
         out.push(format!("{conclusion}, {versus_ann}."));
     }
     out
+}
+
+/// Energy per window of the event executor's own work under `p`: crossing predictions and
+/// queue operations.
+fn overhead_per_window(r: &ProfileReport, p: &super::report::PresetEnergy) -> f64 {
+    let e = &r.totals.event;
+    let n = r.windows.max(1) as f64;
+    (e.prediction_evals as f64 * p.costs.neuron_update_pj
+        + e.queue_ops as f64 * p.costs.queue_op_pj)
+        / n
 }
