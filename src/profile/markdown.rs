@@ -39,9 +39,11 @@ pub fn render(r: &ProfileReport) -> String {
     let _ = writeln!(md, "## Accuracy\n");
     let _ = writeln!(
         md,
-        "Event executor {}, dense executor {}; the executors agree on {:.4} of the windows. {}.\n",
+        "Event executor {} (balanced {}), dense executor {} (balanced {}); the executors agree on {:.4} of the windows. {}.\n",
         opt(a.event, 4),
+        opt(a.balanced_event, 4),
         opt(a.dense, 4),
+        opt(a.balanced_dense, 4),
         a.executors_agree,
         a.note
     );

@@ -44,8 +44,12 @@ pub struct EncoderInfo {
 /// fit the trained model (see `note`).
 #[derive(Clone, Debug, Serialize)]
 pub struct Accuracy {
+    /// Natural-distribution accuracy, event executor.
     pub event: Option<f64>,
     pub dense: Option<f64>,
+    /// Mean recall over the classes present, event executor.
+    pub balanced_event: Option<f64>,
+    pub balanced_dense: Option<f64>,
     /// Fraction of windows on which the event and dense executors predict the same class.
     pub executors_agree: f64,
     pub note: String,
@@ -280,6 +284,8 @@ impl ProfileReport {
         let accuracy = Accuracy {
             event: fits.then(|| run.accuracy_event(inputs.labels)),
             dense: fits.then(|| run.accuracy_dense(inputs.labels)),
+            balanced_event: fits.then(|| run.balanced_accuracy_event(inputs.labels)),
+            balanced_dense: fits.then(|| run.balanced_accuracy_dense(inputs.labels)),
             executors_agree: run.agreement(),
             note: if fits {
                 format!(

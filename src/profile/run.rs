@@ -89,10 +89,41 @@ impl EncoderRun {
         fraction_equal(&self.predicted_dense, y)
     }
 
+    /// Balanced accuracy (mean recall over the classes present) of the event executor.
+    pub fn balanced_accuracy_event(&self, y: &[u8]) -> f64 {
+        balanced_accuracy(&self.predicted_event, y)
+    }
+
+    /// Balanced accuracy of the dense executor.
+    pub fn balanced_accuracy_dense(&self, y: &[u8]) -> f64 {
+        balanced_accuracy(&self.predicted_dense, y)
+    }
+
     /// Fraction of windows on which both executors predict the same class.
     pub fn agreement(&self) -> f64 {
         fraction_equal(&self.predicted_event, &self.predicted_dense)
     }
+}
+
+/// Mean recall over the classes present in `y` (scikit-learn's balanced accuracy).
+pub fn balanced_accuracy(predicted: &[u8], y: &[u8]) -> f64 {
+    let classes = y.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut support = vec![0u64; classes];
+    let mut hits = vec![0u64; classes];
+    for (&p, &t) in predicted.iter().zip(y) {
+        support[t as usize] += 1;
+        hits[t as usize] += u64::from(p == t);
+    }
+    let recalls: Vec<f64> = support
+        .iter()
+        .zip(&hits)
+        .filter(|(s, _)| **s > 0)
+        .map(|(&s, &h)| h as f64 / s as f64)
+        .collect();
+    if recalls.is_empty() {
+        return 0.0;
+    }
+    recalls.iter().sum::<f64>() / recalls.len() as f64
 }
 
 fn fraction_equal(a: &[u8], b: &[u8]) -> f64 {

@@ -1,7 +1,8 @@
 //! The sparsity sweep: send-on-delta with a range of thresholds (the same `δ` for every
 //! normalised feature), each run on both executors over the whole set, giving accuracy against
 //! events and energy. A point is on the Pareto front when no other point has at most its events
-//! and at least its accuracy, one of them strictly.
+//! and at least its balanced accuracy, one of them strictly (balanced, because a model that
+//! stops seeing lane changes still scores the keep share on the natural distribution).
 
 use super::run::{RunFailure, WindowSet, run_encoder};
 use crate::plot::{LineChart, Series, render_line_chart};
@@ -16,8 +17,10 @@ pub const DEFAULT_THRESHOLDS: [f32; 10] = [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepPoint {
     pub threshold: f32,
-    /// Event executor, against the labels.
+    /// Event executor, against the labels (natural distribution).
     pub accuracy: f64,
+    /// Event executor, mean recall over the classes present.
+    pub balanced_accuracy: f64,
     pub input_events_per_window: f64,
     /// Input events, spikes and crossings per window.
     pub events_per_window: f64,
@@ -64,6 +67,7 @@ pub fn sweep(
         points.push(SweepPoint {
             threshold,
             accuracy: run.accuracy_event(set.y),
+            balanced_accuracy: run.balanced_accuracy_event(set.y),
             input_events_per_window: run.event.input_events as f64 / n,
             events_per_window: run.event.events() as f64 / n,
             energy_pj,
@@ -78,7 +82,7 @@ pub fn sweep(
 fn mark_pareto(points: &mut [SweepPoint]) {
     let snapshot: Vec<(f64, f64)> = points
         .iter()
-        .map(|p| (p.events_per_window, p.accuracy))
+        .map(|p| (p.events_per_window, p.balanced_accuracy))
         .collect();
     for (i, p) in points.iter_mut().enumerate() {
         let (e, a) = snapshot[i];
@@ -91,11 +95,18 @@ fn mark_pareto(points: &mut [SweepPoint]) {
 
 /// Accuracy against events per window, and against energy under the first preset.
 pub fn figures(points: &[SweepPoint], title: &str) -> anyhow::Result<Vec<(String, String)>> {
-    let curve = |x: &dyn Fn(&SweepPoint) -> f64, only_front: bool| {
+    let curve = |x: &dyn Fn(&SweepPoint) -> f64, only_front: bool, natural: bool| {
         let mut pts: Vec<(f64, f64)> = points
             .iter()
             .filter(|p| !only_front || p.pareto)
-            .map(|p| (x(p), p.accuracy))
+            .map(|p| {
+                let y = if natural {
+                    p.accuracy
+                } else {
+                    p.balanced_accuracy
+                };
+                (x(p), y)
+            })
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         pts
@@ -106,12 +117,16 @@ pub fn figures(points: &[SweepPoint], title: &str) -> anyhow::Result<Vec<(String
         y_label: "accuracy (event executor)".into(),
         series: vec![
             Series {
-                name: "send-on-delta thresholds".into(),
-                points: curve(x, false),
+                name: "balanced accuracy, all thresholds".into(),
+                points: curve(x, false, false),
             },
             Series {
-                name: "Pareto front".into(),
-                points: curve(x, true),
+                name: "Pareto front (balanced accuracy)".into(),
+                points: curve(x, true, false),
+            },
+            Series {
+                name: "accuracy (natural distribution)".into(),
+                points: curve(x, false, true),
             },
         ],
         ..LineChart::default()
