@@ -26,6 +26,9 @@ use spikelane_models::model_file::Architecture;
 use spikelane_models::{Esn, EsnConfig, LstmConfig, ModelFile, Snn};
 use std::path::{Path, PathBuf};
 
+/// Balanced-accuracy loss the sweep's verdict accepts for fewer events.
+pub const SWEEP_TOLERANCE: f64 = 0.01;
+
 /// Flags of `spikelane profile`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -250,12 +253,17 @@ pub fn profile(args: &Args) -> anyhow::Result<ProfileOutput> {
             baselines: baselines_of(&network)?,
         },
     );
+    let mut report = report;
     let sweep = if args.sweep {
         let thresholds = args
             .thresholds
             .clone()
             .unwrap_or_else(|| DEFAULT_THRESHOLDS.to_vec());
-        Some(sweep::sweep(&network, &thresholds, &set, &presets)?)
+        let points = sweep::sweep(&network, &thresholds, &set, &presets)?;
+        report
+            .verdict
+            .extend(sweep::verdict(&points, SWEEP_TOLERANCE));
+        Some(points)
     } else {
         None
     };

@@ -190,3 +190,17 @@ pub fn run_encoder(
         predicted_dense,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balanced_accuracy_is_the_mean_recall_of_present_classes() {
+        // class 0: 2 of 3 right; class 2: 1 of 1; class 1 absent.
+        let y = [0, 0, 0, 2];
+        let p = [0, 1, 0, 2];
+        assert!((balanced_accuracy(&p, &y) - (2.0 / 3.0 + 1.0) / 2.0).abs() < 1e-12);
+        assert_eq!(fraction_equal(&p, &y), 0.75);
+    }
+}

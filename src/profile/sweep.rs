@@ -79,6 +79,34 @@ pub fn sweep(
     Ok(points)
 }
 
+/// The verdict of a sweep: the sparsest threshold whose balanced accuracy stays within
+/// `tolerance` of the smallest threshold's, and what it saves (first preset).
+pub fn verdict(points: &[SweepPoint], tolerance: f64) -> Option<String> {
+    let base = points
+        .iter()
+        .min_by(|a, b| a.threshold.total_cmp(&b.threshold))?;
+    let best = points
+        .iter()
+        .filter(|p| p.balanced_accuracy >= base.balanced_accuracy - tolerance)
+        .min_by(|a, b| a.events_per_window.total_cmp(&b.events_per_window))?;
+    let (e0, e1) = (base.energy_pj.first()?, best.energy_pj.first()?);
+    Some(format!(
+        "Sweep: send-on-delta at δ = {} keeps the balanced accuracy within {tolerance} of δ = {} ({:.4} against {:.4}) with {:.2} input events per window instead of {:.2} ({:.2} events in all instead of {:.2}); under {} its event-driven energy is {:.1} pJ per window instead of {:.1} ({:.3}× the dense run).",
+        best.threshold,
+        base.threshold,
+        best.balanced_accuracy,
+        base.balanced_accuracy,
+        best.input_events_per_window,
+        base.input_events_per_window,
+        best.events_per_window,
+        base.events_per_window,
+        e1.preset,
+        e1.value,
+        e0.value,
+        best.event_over_dense.first().map_or(f64::NAN, |v| v.value),
+    ))
+}
+
 fn mark_pareto(points: &mut [SweepPoint]) {
     let snapshot: Vec<(f64, f64)> = points
         .iter()
@@ -143,4 +171,44 @@ pub fn figures(points: &[SweepPoint], title: &str) -> anyhow::Result<Vec<(String
         ));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(threshold: f32, events: f64, balanced: f64) -> SweepPoint {
+        SweepPoint {
+            threshold,
+            accuracy: balanced,
+            balanced_accuracy: balanced,
+            input_events_per_window: events / 2.0,
+            events_per_window: events,
+            energy_pj: vec![PresetValue {
+                preset: "p".into(),
+                value: events * 10.0,
+            }],
+            event_over_dense: vec![PresetValue {
+                preset: "p".into(),
+                value: events / 100.0,
+            }],
+            pareto: false,
+        }
+    }
+
+    #[test]
+    fn pareto_front_keeps_the_non_dominated_points() {
+        let mut points = vec![
+            point(0.0, 100.0, 0.80),
+            point(0.1, 80.0, 0.80), // dominates the first (fewer events, same accuracy)
+            point(0.5, 60.0, 0.75),
+            point(1.0, 70.0, 0.70), // dominated by the third
+            point(2.0, 40.0, 0.60),
+        ];
+        mark_pareto(&mut points);
+        let front: Vec<bool> = points.iter().map(|p| p.pareto).collect();
+        assert_eq!(front, vec![false, true, true, false, true]);
+        let v = verdict(&points, 0.05).unwrap();
+        assert!(v.contains("δ = 0.5 keeps"), "{v}");
+    }
 }
