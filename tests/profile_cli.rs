@@ -67,6 +67,8 @@ fn profile_reports_counts_energies_and_accuracy_consistently() {
         "0,0.5,2",
         "--out",
         out_dir.to_str().unwrap(),
+        "--per-window",
+        out_dir.join("windows.csv").to_str().unwrap(),
     ]);
     // The dense executor is the trained forward pass bit for bit: same accuracy as `eval`.
     let eval = spikelane(&["eval", "--model", &m, "--windows", &w, "--json"]);
@@ -123,6 +125,14 @@ fn profile_reports_counts_energies_and_accuracy_consistently() {
         let path = out_dir.join(file);
         assert!(std::fs::metadata(&path).unwrap().len() > 100, "{file}");
     }
+    let rows = std::fs::read_to_string(out_dir.join("windows.csv")).unwrap();
+    assert_eq!(rows.lines().count() as f64, n + 1.0);
+    let events: f64 = rows
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap().parse::<f64>().unwrap())
+        .sum();
+    assert_eq!(events, f(&ev["events"]));
     let md = std::fs::read_to_string(out_dir.join("profile.md")).unwrap();
     assert!(md.contains("## Verdict"));
 }

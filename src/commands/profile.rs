@@ -6,7 +6,9 @@
 //! Output: Markdown on stdout, or with `--json` one JSON object ([`ProfileReport`]'s keys, plus
 //! `sweep` with `--sweep`). `--out DIR` also writes `profile.json`, `profile.md`,
 //! `energy-<preset>.svg`, `layers-<preset>.svg` and, with `--sweep`, `sweep.json`,
-//! `sweep-events.svg`, `sweep-energy.svg`, each atomically.
+//! `sweep-events.svg`, `sweep-energy.svg`, each atomically; `--per-window FILE` one CSV row per
+//! window (`window,label,predicted_event,predicted_dense,input_events,events,effective_macs,
+//! effective_acs,membrane_updates,spikes,queue_ops`; `window` indexes the profiled split).
 //!
 //! The ESN and LSTM figures are analytic MAC counts of the default baselines
 //! (`EsnConfig::default()`: 500 units, its seeded reservoir's actual non-zero weights;
@@ -83,6 +85,9 @@ pub struct Args {
     /// Thresholds of the sweep (normalised units).
     #[arg(long, value_delimiter = ',')]
     pub thresholds: Option<Vec<f32>>,
+    /// Write one CSV row of counts and predictions per window to this file.
+    #[arg(long)]
+    pub per_window: Option<PathBuf>,
     /// Directory for profile.json, profile.md and the SVG figures.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -236,6 +241,9 @@ pub fn profile(args: &Args) -> anyhow::Result<ProfileOutput> {
         encoder.name()
     );
     let run = run_encoder(&network, encoder.as_ref(), &set)?;
+    if let Some(path) = &args.per_window {
+        write_text(path, &run.per_window_csv(&ds.y))?;
+    }
     let report = ProfileReport::new(
         &run,
         ReportInputs {
@@ -270,8 +278,11 @@ pub fn profile(args: &Args) -> anyhow::Result<ProfileOutput> {
     Ok(ProfileOutput { report, sweep })
 }
 
-/// Writes a text file atomically.
+/// Writes a text file atomically (creating its directory).
 pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     spikelane_datasets::io::write_atomic::<spikelane_datasets::DataError>(path, |w| {
         w.write_all(text.as_bytes())
             .map_err(|e| spikelane_datasets::DataError::io(path, e))

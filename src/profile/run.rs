@@ -103,7 +103,33 @@ impl EncoderRun {
     pub fn agreement(&self) -> f64 {
         fraction_equal(&self.predicted_event, &self.predicted_dense)
     }
+
+    /// One CSV row per window (labels `y`), header [`PER_WINDOW_HEADER`].
+    pub fn per_window_csv(&self, y: &[u8]) -> String {
+        let mut out = String::from(PER_WINDOW_HEADER);
+        out.push('\n');
+        for (i, w) in self.per_window.iter().enumerate() {
+            out.push_str(&format!(
+                "{i},{},{},{},{},{},{},{},{},{},{}\n",
+                y.get(i).copied().unwrap_or_default(),
+                self.predicted_event[i],
+                self.predicted_dense[i],
+                w.input_events,
+                w.events,
+                w.effective_macs,
+                w.effective_acs,
+                w.membrane_updates,
+                w.spikes,
+                w.queue_ops
+            ));
+        }
+        out
+    }
 }
+
+/// Columns of [`EncoderRun::per_window_csv`]: the window's index in the profiled set, its label,
+/// both executors' predicted classes and the event executor's counts.
+pub const PER_WINDOW_HEADER: &str = "window,label,predicted_event,predicted_dense,input_events,events,effective_macs,effective_acs,membrane_updates,spikes,queue_ops";
 
 /// Mean recall over the classes present in `y` (scikit-learn's balanced accuracy).
 pub fn balanced_accuracy(predicted: &[u8], y: &[u8]) -> f64 {
@@ -202,5 +228,47 @@ mod tests {
         let p = [0, 1, 0, 2];
         assert!((balanced_accuracy(&p, &y) - (2.0 / 3.0 + 1.0) / 2.0).abs() < 1e-12);
         assert_eq!(fraction_equal(&p, &y), 0.75);
+    }
+
+    #[test]
+    fn per_window_csv_has_a_row_per_window() {
+        let mut b = spikelane_engine::NetworkBuilder::new();
+        let x = b.input("x", 1, spikelane_engine::InputKind::Real);
+        let p = b.population("p", 1, spikelane_engine::LifParams::default());
+        b.projection(
+            "w",
+            spikelane_engine::Source::Input(x),
+            p,
+            vec![1.0],
+            vec![0.0],
+        );
+        b.readout(
+            "r",
+            p,
+            spikelane_engine::ReadoutKind::SpikeRate,
+            vec![1.0],
+            vec![0.0],
+        );
+        let run = EncoderRun {
+            network: b.build().unwrap(),
+            steps: 1,
+            event: OpCounts::default(),
+            dense: OpCounts::default(),
+            per_window: vec![
+                WindowCounts {
+                    events: 7,
+                    ..WindowCounts::default()
+                },
+                WindowCounts::default(),
+            ],
+            predicted_event: vec![1, 0],
+            predicted_dense: vec![1, 2],
+        };
+        let csv = run.per_window_csv(&[1, 2]);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 3);
+        assert_eq!(lines[0], PER_WINDOW_HEADER);
+        assert_eq!(lines[1], "0,1,1,1,0,7,0,0,0,0,0");
+        assert_eq!(lines[2], "1,2,0,2,0,0,0,0,0,0,0");
     }
 }

@@ -11,7 +11,8 @@ fn pct(part: f64, whole: f64) -> f64 {
     }
 }
 
-/// The verdict of `r`; `samples` is the number of samples per window.
+/// The verdict of `r`; `samples` is the number of samples per window. The hidden-layer
+/// sentence assumes the paper's shape (one population feeding the readout) and is only said then.
 pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
     let mut out = Vec::new();
     let n = r.windows.max(1) as f64;
@@ -31,7 +32,8 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
         first.event.effective_acs as f64 / n,
         first.event.dense_synops as f64 / n,
     ));
-    out.push(format!(
+    if r.layers.len() == 2 {
+        out.push(format!(
         "Hidden layer: {:.2} spikes per window, activation sparsity {:.1} %. Its spikes feed only the readout '{}', computed once per window on spike rates: {:.1} effective MACs per window of {:.0} dense, so hidden-layer sparsity can save at most {:.0} MACs per window, against the first layer's {:.1}.",
         first.event.spikes as f64 / n,
         100.0 * first.activation_sparsity.unwrap_or(1.0),
@@ -41,6 +43,7 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
         readout.event.dense_synops as f64 / n,
         (first.event.effective_macs + first.event.effective_acs) as f64 / n,
     ));
+    }
     for p in &r.energy {
         let w = &p.per_window_pj;
         let baselines = match (w.esn, w.lstm) {
