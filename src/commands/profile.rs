@@ -278,16 +278,12 @@ pub fn profile(args: &Args) -> anyhow::Result<ProfileOutput> {
     Ok(ProfileOutput { report, sweep })
 }
 
-/// Writes a text file atomically (creating its directory).
-pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+/// Writes a text file atomically ([`crate::output::write_text`]), creating its directory.
+fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    spikelane_datasets::io::write_atomic::<spikelane_datasets::DataError>(path, |w| {
-        w.write_all(text.as_bytes())
-            .map_err(|e| spikelane_datasets::DataError::io(path, e))
-    })
-    .with_context(|| format!("writing {}", path.display()))
+    crate::output::write_text(path, text)
 }
 
 /// Writes `profile.json`, `profile.md`, the figures and the sweep into `dir`.
