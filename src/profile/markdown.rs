@@ -3,6 +3,9 @@
 use super::report::{CountSummary, ProfileReport};
 use std::fmt::Write;
 
+/// Picks one count of a summary.
+type Count = fn(&CountSummary) -> u64;
+
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
@@ -36,9 +39,11 @@ pub fn render(r: &ProfileReport) -> String {
     let _ = writeln!(md, "## Accuracy\n");
     let _ = writeln!(
         md,
-        "Event executor {}, dense executor {}; the executors agree on {:.4} of the windows. {}.\n",
+        "Event executor {} (balanced {}), dense executor {} (balanced {}); the executors agree on {:.4} of the windows. {}.\n",
         opt(a.event, 4),
+        opt(a.balanced_event, 4),
         opt(a.dense, 4),
+        opt(a.balanced_dense, 4),
         a.executors_agree,
         a.note
     );
@@ -48,7 +53,7 @@ pub fn render(r: &ProfileReport) -> String {
         "| count | event / window | dense / window | event total | dense total |"
     );
     let _ = writeln!(md, "|---|---:|---:|---:|---:|");
-    let rows: [(&str, fn(&CountSummary) -> u64); 10] = [
+    let rows: [(&str, Count); 10] = [
         ("input events", |c| c.input_events),
         ("events", |c| c.events),
         ("dense synaptic ops", |c| c.dense_synops),
@@ -136,7 +141,7 @@ pub fn render(r: &ProfileReport) -> String {
     }
     for p in &r.energy {
         let _ = writeln!(md, "\n### {} per layer (pJ per window)\n", p.preset);
-        let _ = writeln!(md, "Source: {}\n", p.source);
+        let _ = writeln!(md, "Source: {}\n", p.costs.source);
         let _ = writeln!(
             md,
             "| layer | event | dense | ANN | event: MACs | ACs | updates | idle | queue |"

@@ -44,8 +44,12 @@ pub struct EncoderInfo {
 /// fit the trained model (see `note`).
 #[derive(Clone, Debug, Serialize)]
 pub struct Accuracy {
+    /// Natural-distribution accuracy, event executor.
     pub event: Option<f64>,
     pub dense: Option<f64>,
+    /// Mean recall over the classes present, event executor.
+    pub balanced_event: Option<f64>,
+    pub balanced_dense: Option<f64>,
     /// Fraction of windows on which the event and dense executors predict the same class.
     pub executors_agree: f64,
     pub note: String,
@@ -205,7 +209,8 @@ impl Energies {
 #[derive(Clone, Debug, Serialize)]
 pub struct PresetEnergy {
     pub preset: String,
-    pub source: String,
+    /// The preset's costs per operation and their source.
+    pub costs: EnergyPreset,
     pub total_pj: Energies,
     pub per_window_pj: Energies,
     pub event_over_dense: f64,
@@ -279,6 +284,8 @@ impl ProfileReport {
         let accuracy = Accuracy {
             event: fits.then(|| run.accuracy_event(inputs.labels)),
             dense: fits.then(|| run.accuracy_dense(inputs.labels)),
+            balanced_event: fits.then(|| run.balanced_accuracy_event(inputs.labels)),
+            balanced_dense: fits.then(|| run.balanced_accuracy_dense(inputs.labels)),
             executors_agree: run.agreement(),
             note: if fits {
                 format!(
@@ -379,7 +386,7 @@ fn preset_energy(
     };
     PresetEnergy {
         preset: preset.name.clone(),
-        source: preset.source.clone(),
+        costs: preset.clone(),
         total_pj: per_window.scaled(windows),
         event_over_dense: per_window.event / per_window.dense,
         event_over_ann: per_window.event / per_window.ann,

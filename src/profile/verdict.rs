@@ -11,7 +11,8 @@ fn pct(part: f64, whole: f64) -> f64 {
     }
 }
 
-/// The verdict of `r`; `samples` is the number of samples per window.
+/// The verdict of `r`; `samples` is the number of samples per window. The hidden-layer
+/// sentence assumes the paper's shape (one population feeding the readout) and is only said then.
 pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
     let mut out = Vec::new();
     let n = r.windows.max(1) as f64;
@@ -31,7 +32,8 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
         first.event.effective_acs as f64 / n,
         first.event.dense_synops as f64 / n,
     ));
-    out.push(format!(
+    if r.layers.len() == 2 {
+        out.push(format!(
         "Hidden layer: {:.2} spikes per window, activation sparsity {:.1} %. Its spikes feed only the readout '{}', computed once per window on spike rates: {:.1} effective MACs per window of {:.0} dense, so hidden-layer sparsity can save at most {:.0} MACs per window, against the first layer's {:.1}.",
         first.event.spikes as f64 / n,
         100.0 * first.activation_sparsity.unwrap_or(1.0),
@@ -41,6 +43,7 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
         readout.event.dense_synops as f64 / n,
         (first.event.effective_macs + first.event.effective_acs) as f64 / n,
     ));
+    }
     for p in &r.energy {
         let w = &p.per_window_pj;
         let baselines = match (w.esn, w.lstm) {
@@ -72,17 +75,20 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
                 pct(lr.event_pj, total),
             ));
         }
+        let overhead = overhead_per_window(r, p);
         let conclusion = if p.event_over_dense < 1.0 {
             format!(
-                "{}: event-driven execution saves {:.1} % of the dense run's energy for this model",
+                "{}: event-driven execution saves {:.1} % of the dense run's energy for this model (its own bookkeeping, crossing predictions and queue operations, costs {:.1} pJ per window)",
                 p.preset,
-                100.0 * (1.0 - p.event_over_dense)
+                100.0 * (1.0 - p.event_over_dense),
+                overhead
             )
         } else {
             format!(
-                "{}: event-driven execution does not save energy for this model: it costs {:.1} % more than the dense run (bookkeeping — crossing predictions and queue operations — outweighs the skipped work)",
+                "{}: event-driven execution does not save energy for this model: it costs {:.1} % more than the dense run, because its own bookkeeping (crossing predictions and queue operations, {:.1} pJ per window) outweighs the work it skips",
                 p.preset,
-                100.0 * (p.event_over_dense - 1.0)
+                100.0 * (p.event_over_dense - 1.0),
+                overhead
             )
         };
         let versus_ann = if p.event_over_ann < 1.0 {
@@ -92,11 +98,21 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
             )
         } else {
             format!(
-                "and {:.1} % more than the ANN-equivalent",
+                "and it costs {:.1} % more than the ANN-equivalent, which charges no neuron updates",
                 100.0 * (p.event_over_ann - 1.0)
             )
         };
         out.push(format!("{conclusion}, {versus_ann}."));
     }
     out
+}
+
+/// Energy per window of the event executor's own work under `p`: crossing predictions and
+/// queue operations.
+fn overhead_per_window(r: &ProfileReport, p: &super::report::PresetEnergy) -> f64 {
+    let e = &r.totals.event;
+    let n = r.windows.max(1) as f64;
+    (e.prediction_evals as f64 * p.costs.neuron_update_pj
+        + e.queue_ops as f64 * p.costs.queue_op_pj)
+        / n
 }
