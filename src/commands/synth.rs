@@ -2,6 +2,11 @@
 //! (`NN_tracks.csv`, `NN_tracksMeta.csv`, `NN_recordingMeta.csv`) and reports how many vehicles
 //! and lane changes each holds.
 //!
+//! `--config FILE` reads every [`SynthConfig`] field from a JSON object (missing fields keep
+//! their defaults, unknown ones are refused); the flags override it. A warning names recordings
+//! already in the output directory that this run did not write (a highD reader given the
+//! directory would read them too).
+//!
 //! With `--json`, stdout carries one JSON object: `seed`, `seconds` (wall time), `recordings`
 //! (per recording: `id`, `files`, `frames`, `vehicles`, `cars`, `trucks`, `lane_changes`) and
 //! `lane_changes` (the total); `lane_changes` objects have the keys `upper_left`, `upper_right`,
@@ -10,7 +15,7 @@
 use anyhow::Context;
 use serde::Serialize;
 use spikelane_datasets::synth::{self, LaneChangeCounts, SynthConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Flags of `spikelane synth`.
@@ -34,24 +39,53 @@ pub struct Args {
     /// Share of trucks, 0 to 1 [default: 0.2].
     #[arg(long)]
     pub truck_share: Option<f64>,
+    /// A JSON file of synthetic-highway settings (any `SynthConfig` field); flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Print a machine-readable summary on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
 impl Args {
-    /// The configuration: the defaults of [`SynthConfig`] with the given flags applied.
-    pub fn config(&self) -> SynthConfig {
-        let d = SynthConfig::default();
-        SynthConfig {
-            recordings: self.recordings.unwrap_or(d.recordings),
-            minutes: self.minutes.unwrap_or(d.minutes),
-            seed: self.seed.unwrap_or(d.seed),
-            flow_per_direction: self.flow.unwrap_or(d.flow_per_direction),
-            truck_share: self.truck_share.unwrap_or(d.truck_share),
-            ..d
+    /// The configuration: `--config` (or the defaults of [`SynthConfig`]) with the flags applied.
+    pub fn config(&self) -> anyhow::Result<SynthConfig> {
+        let base: SynthConfig = match &self.config {
+            None => SynthConfig::default(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?;
+                serde_json::from_str(&text).with_context(|| {
+                    format!("{}: not a synthetic-highway config", path.display())
+                })?
+            }
+        };
+        Ok(SynthConfig {
+            recordings: self.recordings.unwrap_or(base.recordings),
+            minutes: self.minutes.unwrap_or(base.minutes),
+            seed: self.seed.unwrap_or(base.seed),
+            flow_per_direction: self.flow.unwrap_or(base.flow_per_direction),
+            truck_share: self.truck_share.unwrap_or(base.truck_share),
+            ..base
+        })
+    }
+}
+
+/// Numbers of the highD recordings (`NN_tracks.csv`) in `dir`.
+fn recordings_in(dir: &Path) -> anyhow::Result<Vec<u32>> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))? {
+        let name = entry?.file_name();
+        if let Some(n) = name
+            .to_str()
+            .and_then(|n| n.strip_suffix("_tracks.csv"))
+            .and_then(|n| n.parse().ok())
+        {
+            found.push(n);
         }
     }
+    found.sort_unstable();
+    Ok(found)
 }
 
 /// What one recording holds.
@@ -77,7 +111,7 @@ struct Summary {
 
 /// Runs `spikelane synth`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = args.config();
+    let cfg = args.config()?;
     let started = Instant::now();
     let recordings = synth::generate(&cfg)?;
     let mut summary = Summary {
@@ -102,6 +136,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         });
     }
     summary.seconds = started.elapsed().as_secs_f64();
+    let stale: Vec<String> = recordings_in(&args.out)?
+        .into_iter()
+        .filter(|n| !recordings.iter().any(|r| r.meta.id == *n))
+        .map(|n| format!("{n:02}"))
+        .collect();
+    if !stale.is_empty() {
+        tracing::warn!(
+            "{} also holds recording(s) {} not written by this run",
+            args.out.display(),
+            stale.join(", ")
+        );
+    }
     let c = summary.lane_changes;
     tracing::info!(
         "wrote {} recording(s) to {} in {:.1} s: {} lane changes",
@@ -146,9 +192,9 @@ mod tests {
     #[test]
     fn flags_default_to_the_library_defaults() {
         let cli = Cli::parse_from(["synth", "--out", "x"]);
-        assert_eq!(cli.args.config(), SynthConfig::default());
+        assert_eq!(cli.args.config().unwrap(), SynthConfig::default());
         let cli = Cli::parse_from(["synth", "--out", "x", "--minutes", "2", "--seed", "9"]);
-        let cfg = cli.args.config();
+        let cfg = cli.args.config().unwrap();
         assert_eq!((cfg.minutes, cfg.seed), (2.0, 9));
     }
 
@@ -162,6 +208,7 @@ mod tests {
             seed: None,
             flow: None,
             truck_share: Some(truck_share),
+            config: None,
             json: true,
         };
         run(args(0.2)).unwrap();
@@ -172,5 +219,26 @@ mod tests {
         }
         let err = run(args(2.0)).unwrap_err().to_string();
         assert!(err.contains("truck_share"), "{err}");
+        assert_eq!(recordings_in(dir.path()).unwrap(), [1, 2]);
+    }
+
+    #[test]
+    fn config_file_sets_any_field_and_flags_override_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("synth.json");
+        std::fs::write(
+            &path,
+            r#"{"lanes_per_direction": 4, "seed": 5, "position_noise": 0.05}"#,
+        )
+        .unwrap();
+        let p = path.to_str().unwrap();
+        let cli = Cli::parse_from(["synth", "--out", "x", "--config", p, "--seed", "6"]);
+        let cfg = cli.args.config().unwrap();
+        assert_eq!((cfg.lanes_per_direction, cfg.seed), (4, 6));
+        assert_eq!(cfg.position_noise, 0.05);
+        assert_eq!(cfg.minutes, SynthConfig::default().minutes);
+        std::fs::write(&path, r#"{"lanes": 4}"#).unwrap();
+        let err = format!("{:#}", cli.args.config().unwrap_err());
+        assert!(err.contains("unknown field `lanes`"), "{err}");
     }
 }
