@@ -40,59 +40,88 @@ pub(crate) struct Driver {
     pub wander: Wander,
 }
 
+/// The uniform ranges (and fixed values) of one vehicle class's parameters.
+struct ClassParams {
+    length: (f64, f64),
+    width: (f64, f64),
+    time_headway: (f64, f64),
+    max_acceleration: (f64, f64),
+    comfortable_deceleration: (f64, f64),
+    jam_distance: (f64, f64),
+    politeness: (f64, f64),
+    threshold: f64,
+    safe_deceleration: f64,
+}
+
+const CAR: ClassParams = ClassParams {
+    length: (3.8, 5.2),
+    width: (1.7, 2.1),
+    time_headway: (1.0, 1.8),
+    max_acceleration: (1.0, 2.0),
+    comfortable_deceleration: (1.5, 2.5),
+    jam_distance: (1.5, 2.5),
+    politeness: (0.1, 0.5),
+    threshold: 0.1,
+    safe_deceleration: 4.0,
+};
+
+const TRUCK: ClassParams = ClassParams {
+    length: (10.0, 18.5),
+    width: (2.4, 2.6),
+    time_headway: (1.5, 2.2),
+    max_acceleration: (0.4, 0.8),
+    comfortable_deceleration: (1.0, 2.0),
+    jam_distance: (2.5, 3.5),
+    politeness: (0.2, 0.6),
+    threshold: 0.2,
+    safe_deceleration: 3.0,
+};
+
+/// The keep-right bias of every driver (m/s²).
+const KEEP_RIGHT_BIAS: f64 = 0.3;
+
 impl Driver {
-    /// Draws a driver of `class`. Cars: length 3.8–5.2 m, width 1.7–2.1 m, `v0 ~ N(33, 3.5)` in
-    /// 28–40 m/s, `T` 1.0–1.8 s, `a_max` 1.0–2.0, `b` 1.5–2.5, `s0` 1.5–2.5 m, politeness 0.1–0.5.
-    /// Trucks: length 10–18.5 m, width 2.4–2.6 m, `v0` 22–25 m/s, `T` 1.5–2.2 s, `a_max` 0.4–0.8,
-    /// `b` 1.0–2.0, `s0` 2.5–3.5 m, politeness 0.2–0.6. All: `δ = 4`, `Δa_th` 0.1 m/s²
-    /// (trucks 0.2), keep-right bias 0.3 m/s², `b_safe` 4 m/s² (trucks 3).
+    /// Draws a driver of `class`, uniformly within its [`ClassParams`]. Desired speed: cars
+    /// `N(33, 3.5)` clipped to 28–40 m/s, trucks uniform in 22–25 m/s; `δ = 4` for all. Wander:
+    /// two components of amplitude up to `wander_amplitude`, periods 10–40 s, random phases.
     fn sample(
         rng: &mut ChaCha8Rng,
         class: VehicleClass,
         lanes: usize,
         wander_amplitude: f64,
     ) -> Driver {
-        let mut u = |lo: f64, hi: f64| rng.random_range(lo..=hi);
-        let (length, width, v0, t, a, b, s0, p, th, b_safe) = match class {
-            VehicleClass::Car => (
-                u(3.8, 5.2),
-                u(1.7, 2.1),
-                f64::NAN,
-                u(1.0, 1.8),
-                u(1.0, 2.0),
-                u(1.5, 2.5),
-                u(1.5, 2.5),
-                u(0.1, 0.5),
-                0.1,
-                4.0,
-            ),
-            VehicleClass::Truck => (
-                u(10.0, 18.5),
-                u(2.4, 2.6),
-                u(22.0, 25.0),
-                u(1.5, 2.2),
-                u(0.4, 0.8),
-                u(1.0, 2.0),
-                u(2.5, 3.5),
-                u(0.2, 0.6),
-                0.2,
-                3.0,
-            ),
+        let c = match class {
+            VehicleClass::Car => &CAR,
+            VehicleClass::Truck => &TRUCK,
         };
-        let v0 = if class == VehicleClass::Car {
-            let n: Normal<f64> = Normal::new(33.0, 3.5).expect("valid normal");
-            n.sample(rng).clamp(28.0, 40.0)
-        } else {
-            v0
+        let desired_speed = match class {
+            VehicleClass::Car => {
+                let n: Normal<f64> = Normal::new(33.0, 3.5).expect("valid normal");
+                n.sample(rng).clamp(28.0, 40.0)
+            }
+            VehicleClass::Truck => rng.random_range(22.0..=25.0),
         };
-        let mut u = |lo: f64, hi: f64| rng.random_range(lo..=hi);
+        let mut u = |(lo, hi): (f64, f64)| rng.random_range(lo..=hi);
+        let (length, width) = (u(c.length), u(c.width));
+        let idm = IdmParams {
+            desired_speed,
+            time_headway: u(c.time_headway),
+            max_acceleration: u(c.max_acceleration),
+            comfortable_deceleration: u(c.comfortable_deceleration),
+            jam_distance: u(c.jam_distance),
+            exponent: 4.0,
+        };
+        let mobil = MobilParams {
+            politeness: u(c.politeness),
+            threshold: c.threshold,
+            keep_right_bias: KEEP_RIGHT_BIAS,
+            safe_deceleration: c.safe_deceleration,
+        };
+        let tau = std::f64::consts::TAU;
         let wander = Wander {
-            amplitude: [u(0.0, wander_amplitude), u(0.0, wander_amplitude)],
-            angular_frequency: [
-                std::f64::consts::TAU / u(10.0, 40.0),
-                std::f64::consts::TAU / u(10.0, 40.0),
-            ],
-            phase: [u(0.0, std::f64::consts::TAU), u(0.0, std::f64::consts::TAU)],
+            amplitude: [u((0.0, wander_amplitude)), u((0.0, wander_amplitude))],
+            angular_frequency: [tau / u((10.0, 40.0)), tau / u((10.0, 40.0))],
+            phase: [u((0.0, tau)), u((0.0, tau))],
         };
         let lanes_allowed = if class == VehicleClass::Truck && lanes >= 3 {
             lanes - 1
@@ -103,20 +132,8 @@ impl Driver {
             class,
             length,
             width,
-            idm: IdmParams {
-                desired_speed: v0,
-                time_headway: t,
-                max_acceleration: a,
-                comfortable_deceleration: b,
-                jam_distance: s0,
-                exponent: 4.0,
-            },
-            mobil: MobilParams {
-                politeness: p,
-                threshold: th,
-                keep_right_bias: 0.3,
-                safe_deceleration: b_safe,
-            },
+            idm,
+            mobil,
             lanes_allowed,
             wander,
         }
