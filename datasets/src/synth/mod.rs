@@ -10,7 +10,9 @@
 //!   [`SynthConfig::manoeuvre_duration_range`]: 3–7 s, with the lower end raised so that the
 //!   peak lateral speed `15 w / (8 T)` is at most 1.5 m/s (so 4.69–7 s and 1.0–1.5 m/s for a
 //!   3.75 m lane). During the manoeuvre the vehicle occupies both lanes (followers in the target
-//!   lane react to it at once). `laneId` switches when the vehicle's centre crosses the marking.
+//!   lane react to it at once); no new change starts during one nor for 2–6 s after it.
+//!   `laneId` switches when the (written) centre crosses the marking. Not modelled: on-ramps,
+//!   the ban on overtaking on the right, aborted lane changes.
 //! - **Road**: `upstream_length` of road where vehicles enter (Poisson arrivals per direction,
 //!   queued until the gap allows), then the recorded `section_length` (400 m, highD's camera),
 //!   then `downstream_length` so that leaving vehicles still have traffic ahead. Recording starts
