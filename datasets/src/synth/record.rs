@@ -33,17 +33,18 @@ pub(crate) fn build(
     }
     let mut tracks = Vec::with_capacity(vehicles.len());
     let mut lane_changes = Vec::new();
-    for (n, s) in vehicles.iter().enumerate() {
+    // Each vehicle's samples are dropped once they are rows.
+    for (n, s) in vehicles.into_iter().enumerate() {
         let track_id = n as u32 + 1;
         let rows: Vec<TrackRow> = s
             .vehicle
             .samples
             .iter()
-            .map(|smp| row(&g, s, smp, track_id, &id_of_key))
+            .map(|smp| row(&g, &s, smp, track_id, &id_of_key))
             .collect();
-        lane_changes.extend(events(&g, s, track_id, warm_up_steps));
+        lane_changes.extend(events(&g, &s, track_id, warm_up_steps));
         tracks.push(Track {
-            meta: track_meta(s, &rows),
+            meta: track_meta(&s, &rows),
             rows,
         });
     }
