@@ -1,0 +1,102 @@
+//! Property tests of the synthetic highway over random seeds and settings: the invariants of a
+//! highD recording hold whatever the traffic (checked on the in-memory recording, which says
+//! exactly what the files say).
+
+use proptest::prelude::*;
+use spikelane_datasets::synth::{self, Recording, SynthConfig, TrackRow};
+use std::collections::{BTreeMap, HashMap};
+
+fn check(rec: &Recording, lanes: usize) {
+    let m = &rec.meta;
+    let n = lanes as u32;
+    let mut dir_of: HashMap<u32, u8> = HashMap::new();
+    let mut by_frame: BTreeMap<u32, Vec<&TrackRow>> = BTreeMap::new();
+    for t in &rec.tracks {
+        let dir = t.meta.driving_direction.code();
+        dir_of.insert(t.meta.id, dir);
+        assert_eq!(t.rows.len() as u32, t.meta.num_frames);
+        for (k, r) in t.rows.iter().enumerate() {
+            assert_eq!(
+                r.frame,
+                t.meta.initial_frame + k as u32,
+                "contiguous frames"
+            );
+            let y = r.y + r.height / 2.0;
+            // Direction 1: [m_k, m_k+1) of the upper markings; direction 2: (m_k, m_k+1] of the
+            // lower ones (a centre on a marking is in the lane on the driver's left).
+            let lane = if dir == 1 {
+                let u = &m.upper_lane_markings;
+                u.windows(2)
+                    .position(|w| y >= w[0] && y < w[1])
+                    .map(|k| k as u32 + 2)
+            } else {
+                let l = &m.lower_lane_markings;
+                l.windows(2)
+                    .position(|w| y > w[0] && y <= w[1])
+                    .map(|k| k as u32 + n + 3)
+            };
+            assert_eq!(lane, Some(r.lane_id), "{r:?}");
+            by_frame.entry(r.frame).or_default().push(r);
+        }
+    }
+    for rows in by_frame.values() {
+        let at: HashMap<u32, &TrackRow> = rows.iter().map(|r| (r.id, *r)).collect();
+        for r in rows {
+            let ids = [
+                r.preceding_id,
+                r.following_id,
+                r.left_preceding_id,
+                r.left_alongside_id,
+                r.left_following_id,
+                r.right_preceding_id,
+                r.right_alongside_id,
+                r.right_following_id,
+            ];
+            for id in ids.into_iter().filter(|&id| id != 0) {
+                let o = at.get(&id).expect("neighbour present in the frame");
+                assert_eq!(dir_of[&id], dir_of[&r.id]);
+                assert!(o.lane_id.abs_diff(r.lane_id) <= 1);
+            }
+            if r.preceding_id != 0 {
+                assert_eq!(at[&r.preceding_id].lane_id, r.lane_id);
+                assert_eq!(at[&r.preceding_id].following_id, r.id);
+                assert!(r.dhw > 0.0, "gap {}", r.dhw);
+            }
+        }
+    }
+    let (lo, hi) = (3.0, 7.0);
+    for e in &rec.lane_changes {
+        assert!((lo..=hi).contains(&e.duration));
+        assert!((0.5..=1.5).contains(&e.peak_lateral_speed));
+        let t = &rec.tracks[e.id as usize - 1];
+        let k = (e.frame - t.meta.initial_frame) as usize;
+        assert_eq!(t.rows[k].lane_id, e.to_lane_id);
+        assert_eq!(t.rows[k - 1].lane_id, e.from_lane_id);
+    }
+    let transitions: u32 = rec.tracks.iter().map(|t| t.meta.num_lane_changes).sum();
+    assert_eq!(transitions as usize, rec.lane_changes.len());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn recordings_are_consistent_for_any_seed_and_traffic(
+        seed in any::<u64>(),
+        flow in 1000.0..5000.0f64,
+        truck_share in 0.0..0.4f64,
+        lanes in 2usize..=4,
+    ) {
+        let cfg = SynthConfig {
+            seed,
+            flow_per_direction: flow,
+            truck_share,
+            lanes_per_direction: lanes,
+            minutes: 0.5,
+            warm_up_seconds: 45.0,
+            ..SynthConfig::default()
+        };
+        let rec = synth::generate(&cfg).unwrap().remove(0);
+        check(&rec, lanes);
+    }
+}
