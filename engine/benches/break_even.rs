@@ -7,7 +7,7 @@ mod workload;
 use spikelane_engine::*;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-use workload::{layer, paper, stimuli};
+use workload::{layer, paper, paper_sparse, stimuli};
 
 /// Fastest batch time per run over 9 batches filling about `budget` (the minimum is the
 /// estimate least disturbed by other load on a shared machine).
@@ -33,9 +33,16 @@ fn time_per_run(budget: Duration, mut run: impl FnMut(usize)) -> Duration {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let sizes: &[(usize, usize)] = if quick {
-        &[(5, 24), (256, 256), (1024, 1024)]
+        &[(5, 24), (5, 0), (256, 256), (1024, 1024)]
     } else {
-        &[(5, 24), (64, 256), (256, 256), (1024, 1024), (4096, 4096)]
+        &[
+            (5, 24),
+            (5, 0),
+            (64, 256),
+            (256, 256),
+            (1024, 1024),
+            (4096, 4096),
+        ]
     };
     let probabilities = [0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0];
     let budget = Duration::from_millis(if quick { 60 } else { 150 });
@@ -43,10 +50,15 @@ fn main() {
         "inputs x neurons, p(change), dense us, event us, dense/event, dense spikes/run, effective MACs event/dense"
     );
     for &(inputs, neurons) in sizes {
-        let net = if (inputs, neurons) == (5, 24) {
-            paper(7)
-        } else {
-            layer(inputs, neurons, 7)
+        // (5, 0) stands for the trained-like sparse 5-24-3 network.
+        let (net, neurons, label) = match (inputs, neurons) {
+            (5, 24) => (paper(7), 24, "5 x 24 random".to_string()),
+            (5, 0) => (paper_sparse(7), 24, "5 x 24 sparse".to_string()),
+            _ => (
+                layer(inputs, neurons, 7),
+                neurons,
+                format!("{inputs} x {neurons}"),
+            ),
         };
         let mut dense = DenseExecutor::new(&net, Float).expect("compiles");
         let mut event = EventExecutor::new(&net, Float).expect("compiles");
@@ -76,7 +88,7 @@ fn main() {
             }
             previous = Some((p, ratio));
             println!(
-                "{inputs} x {neurons}, {p:.2}, {:.3}, {:.3}, {ratio:.2}, {}, {}/{}",
+                "{label}, {p:.2}, {:.3}, {:.3}, {ratio:.2}, {}, {}/{}",
                 d.as_secs_f64() * 1e6,
                 e.as_secs_f64() * 1e6,
                 rd.counts.populations[0].spikes,
@@ -86,14 +98,14 @@ fn main() {
         }
         match break_even {
             Some(p) if p > 0.0 => println!(
-                "break-even {inputs} x {neurons}: event-driven is faster below p ≈ {p:.3} input changes per input and step"
+                "break-even {label}: event-driven is faster below p ≈ {p:.3} input changes per input and step"
             ),
             Some(_) => println!(
-                "break-even {inputs} x {neurons}: event-driven is slower at every probability measured, even p = 0"
+                "break-even {label}: event-driven is slower at every probability measured, even p = 0"
             ),
-            None => println!(
-                "break-even {inputs} x {neurons}: event-driven is faster at every probability measured"
-            ),
+            None => {
+                println!("break-even {label}: event-driven is faster at every probability measured")
+            }
         }
     }
 }

@@ -4,15 +4,16 @@
 //! - `paper_dense_frames`: dense f32 forward of one 12-step window of the 5-24-3 network (target < 1 µs);
 //! - `paper/{dense,event}/p`: the same network, inputs changing with probability p per step
 //!   (target: event ≥ 2x faster than dense at p ≤ 0.1);
+//! - `paper_sparse/{dense,event}/p`: the trained-like sparse 5-24-3 network, same target;
 //! - `layer1024/{dense,event}/p`: a 1,024 x 1,024 layer (target: event ≥ 10x faster at p = 0.05);
-//! - `scheduler/{calendar,priority_queue}`: the two schedulers on the paper network at p = 0.1.
+//! - `scheduler/{active_set,calendar,priority_queue}`: the three strategies on the paper network at p = 0.1.
 
 mod workload;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use spikelane_engine::*;
 use std::hint::black_box;
-use workload::{STEPS, layer, paper, stimuli};
+use workload::{STEPS, layer, paper, paper_sparse, stimuli};
 
 fn paper_dense_frames(c: &mut Criterion) {
     let net = paper(3);
@@ -52,6 +53,7 @@ fn sweep(c: &mut Criterion, name: &str, net: &Network, inputs: usize, probabilit
 
 fn paper_sweep(c: &mut Criterion) {
     sweep(c, "paper", &paper(3), 5, &[0.0, 0.05, 0.1, 0.5, 1.0]);
+    sweep(c, "paper_sparse", &paper_sparse(3), 5, &[0.05, 0.1]);
 }
 
 fn layer_sweep(c: &mut Criterion) {
@@ -63,6 +65,7 @@ fn schedulers(c: &mut Criterion) {
     let stims = stimuli(5, 0.1, 16, 9);
     let mut group = c.benchmark_group("scheduler");
     for (name, kind) in [
+        ("active_set", SchedulerKind::ActiveSet),
         ("calendar", SchedulerKind::Calendar),
         ("priority_queue", SchedulerKind::PriorityQueue),
     ] {

@@ -54,3 +54,19 @@ pub fn stimuli(inputs: usize, p: f64, count: usize, seed: u64) -> Vec<(Stimulus,
         })
         .collect()
 }
+
+/// A "trained-like" 5-24-3 network with sparse activity: weights uniform in ±0.6, biases in
+/// [-0.15, 0.05] (below θ = 1 even at their asymptote `b / (1 - β) ≤ 0.5`), so a neuron fires
+/// only while its inputs drive it (about 5-15 % of neuron-steps under [`stimuli`]).
+pub fn paper_sparse(seed: u64) -> Network {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut b = NetworkBuilder::new();
+    let x = b.input("x", 5, InputKind::Real);
+    let h = b.population("lif", 24, LifParams::default());
+    let w: Vec<f32> = (0..5 * 24).map(|_| rng.random_range(-0.6..0.6)).collect();
+    let bias: Vec<f32> = (0..24).map(|_| rng.random_range(-0.15..0.05)).collect();
+    b.projection("fc1", Source::Input(x), h, w, bias);
+    let w2: Vec<f32> = (0..3 * 24).map(|_| rng.random_range(-1.0..1.0)).collect();
+    b.readout("fc2", h, ReadoutKind::SpikeRate, w2, vec![0.0; 3]);
+    b.build().expect("benchmark network is valid")
+}

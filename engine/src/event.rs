@@ -52,7 +52,15 @@ struct PopulationState<P: Precision> {
     stepped: Vec<u32>,
     /// Neurons that spiked at the current step, ascending.
     step_spikes: Vec<u32>,
-    scheduler: Scheduler,
+    /// The crossing queue; `None` with [`SchedulerKind::ActiveSet`].
+    scheduler: Option<Scheduler>,
+    /// [`SchedulerKind::ActiveSet`]: neurons that can still cross under their current and are
+    /// stepped every step (bit set).
+    active: Vec<u64>,
+    /// Neurons that can cross from rest under their bias alone within a run of
+    /// `initial_active_steps` steps (the initial `active`, computed once per run length).
+    initial_active: Vec<u64>,
+    initial_active_steps: Option<u32>,
     /// Crossings predicted from the resting state for a run of `initial_steps` steps, and the
     /// evaluations that took (computed once, counted in every run so counts do not depend on
     /// what ran before).
@@ -106,6 +114,9 @@ impl<P: Precision> EventExecutor<P> {
                     stepped: Vec::with_capacity(n),
                     step_spikes: Vec::with_capacity(n),
                     scheduler: Scheduler::new(kind, n),
+                    active: vec![0; n.div_ceil(64)],
+                    initial_active: vec![0; n.div_ceil(64)],
+                    initial_active_steps: None,
                     initial: Vec::new(),
                     initial_steps: 0,
                     initial_evals: 0,
@@ -211,9 +222,26 @@ impl<P: Precision> EventExecutor<P> {
             state.pulse.fill(P::Acc::default());
             state.touched.fill(0);
             state.due.fill(0);
-            state.scheduler.reset(steps);
             state.pending.clear();
             state.stepped.clear();
+            if state.initial_active_steps != Some(steps) {
+                state.initial_active.fill(0);
+                for (i, &b) in pop.bias.iter().enumerate() {
+                    let current = c.precision.current(b);
+                    let rest = P::Value::default();
+                    if c.precision
+                        .can_cross(&pop.lif, &pop.decay, rest, false, current, steps)
+                    {
+                        state.initial_active[i / 64] |= 1 << (i % 64);
+                    }
+                }
+                state.initial_active_steps = Some(steps);
+            }
+            state.active.copy_from_slice(&state.initial_active);
+            let Some(scheduler) = &mut state.scheduler else {
+                continue;
+            };
+            scheduler.reset(steps);
             let counts = &mut self.record.counts.populations[p];
             // Crossings from rest under the bias alone; the same for every run of this length.
             if state.initial_steps != steps || state.initial.len() != pop.size {
@@ -236,7 +264,7 @@ impl<P: Precision> EventExecutor<P> {
             counts.prediction_evals += state.initial_evals;
             for (n, k) in state.initial.iter().enumerate() {
                 if let Some(k) = k {
-                    counts.queue_ops += state.scheduler.schedule(n as u32, k - 1);
+                    counts.queue_ops += scheduler.schedule(n as u32, k - 1);
                 }
             }
         }
@@ -308,14 +336,19 @@ impl<P: Precision> EventExecutor<P> {
     /// Then a touched neuron is caught up to the start of `t` under its segment current and
     /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
     fn step_population(&mut self, t: u32, steps: u32, p: usize) {
+        if self.pops[p].scheduler.is_none() {
+            self.step_active(t, steps, p);
+            return;
+        }
         let c = &self.compiled;
         let pop = &c.populations[p];
         let state = &mut self.pops[p];
         let counts = &mut self.record.counts.populations[p];
+        let Some(scheduler) = state.scheduler.as_mut() else {
+            return;
+        };
         let due = &mut state.due;
-        counts.queue_ops += state
-            .scheduler
-            .pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
+        counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
         for &n in &state.pending {
             let i = n as usize;
             if state.touched[i / 64] & (1 << (i % 64)) != 0 {
@@ -328,7 +361,7 @@ impl<P: Precision> EventExecutor<P> {
             counts.prediction_evals += evals;
             match next {
                 Some(1) => state.due[i / 64] |= 1 << (i % 64),
-                Some(k) => counts.queue_ops += state.scheduler.schedule(n, t + k - 1),
+                Some(k) => counts.queue_ops += scheduler.schedule(n, t + k - 1),
                 None => {}
             }
         }
@@ -357,7 +390,7 @@ impl<P: Precision> EventExecutor<P> {
                     (u, s) = c.precision.step(&pop.lif, u, s, current);
                     counts.membrane_updates += 1;
                     state.segment_current[i] = c.precision.current(state.held[i]);
-                    counts.queue_ops += state.scheduler.cancel(i as u32);
+                    counts.queue_ops += scheduler.cancel(i as u32);
                 } else {
                     let k = t + 1 - state.done[i];
                     (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
@@ -380,6 +413,66 @@ impl<P: Precision> EventExecutor<P> {
             }
         }
         std::mem::swap(&mut state.pending, &mut state.stepped);
+    }
+
+    /// [`SchedulerKind::ActiveSet`]: steps every touched or active neuron of population `p` at
+    /// step `t`, in ascending order. A touched neuron that was left alone is first caught up to
+    /// the start of `t` under its segment current; each then takes one step with `held + pulse`
+    /// and stays active only if it can cross under `held` in the steps left
+    /// ([`Precision::can_cross`]).
+    fn step_active(&mut self, t: u32, steps: u32, p: usize) {
+        let c = &self.compiled;
+        let pop = &c.populations[p];
+        let state = &mut self.pops[p];
+        let counts = &mut self.record.counts.populations[p];
+        state.step_spikes.clear();
+        let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
+        let (mut updates, mut evals) = (0, 0);
+        for word in 0..state.touched.len() {
+            let mut bits = std::mem::take(&mut state.touched[word]) | state.active[word];
+            let mut active = 0u64;
+            while bits != 0 {
+                let bit = bits.trailing_zeros();
+                bits &= bits - 1;
+                let i = word * 64 + bit as usize;
+                let (mut u, mut s) = (state.u0[i], state.spiked0[i]);
+                let k = t - state.done[i];
+                if k > 0 {
+                    let segment = state.segment_current[i];
+                    (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
+                    updates += P::advance_cost(k);
+                }
+                let current = c
+                    .precision
+                    .current(c.precision.add(state.held[i], state.pulse[i]));
+                state.pulse[i] = P::Acc::default();
+                (u, s) = c.precision.step(&pop.lif, u, s, current);
+                let held = c.precision.current(state.held[i]);
+                state.segment_current[i] = held;
+                if c.precision
+                    .can_cross(&pop.lif, &pop.decay, u, s, held, steps - t - 1)
+                {
+                    active |= 1 << bit;
+                }
+                updates += 1;
+                evals += 1;
+                state.u0[i] = u;
+                state.spiked0[i] = s;
+                state.done[i] = t + 1;
+                if s {
+                    state.step_spikes.push(i as u32);
+                    spikes.push(Spike {
+                        step: t,
+                        neuron: i as u32,
+                    });
+                    spike_counts[i] += 1;
+                }
+            }
+            state.active[word] = active;
+        }
+        counts.membrane_updates += updates;
+        counts.prediction_evals += evals;
+        counts.spikes += state.step_spikes.len() as u64;
     }
 
     fn finish(&mut self, steps: u32) {

@@ -41,19 +41,21 @@
 //! [`EventExecutor`] does work only where events are. A changed real input `j` adds
 //! `W[:, j] Δx_j` to its targets' held currents; a spike adds `W[:, j]` to a one-step pulse
 //! current. Each neuron keeps a segment (state after `done` steps and the current held since)
-//! and is advanced lazily: only when an event touches it, or when its predicted threshold
-//! crossing is due. The crossings sit in a per-population scheduler keyed by neuron whose step is
-//! changed in place ([`SchedulerKind`]: a calendar of per-step buckets with lazy deletion, the
-//! default because it measured 2 to 8x faster than the `priority-queue` crate's
-//! `PriorityQueue` on the paper's network; both give identical results). A neuron with no input
-//! and a decaying membrane has no crossing and costs nothing.
+//! and is advanced lazily: only when an event touches it, or while it can still cross θ.
+//! [`SchedulerKind`] says how the latter are found. The default, `ActiveSet`, keeps a bit set of
+//! the neurons that can cross under their present current within the steps left (an O(1)
+//! closed-form bound, [`Precision::can_cross`]) and steps those every step without a queue; it
+//! measured fewer instructions than predicting and queueing crossings on 12-step windows.
+//! `Calendar` (per-step buckets with lazy deletion) and `PriorityQueue` (the `priority-queue`
+//! crate) instead predict each neuron's next crossing and pop it when due; all three give the
+//! same spikes. A neuron with no input and a decaying membrane costs nothing in all three.
 //!
 //! **Same-step order** (deterministic): at step `t`, (1) input events in `(group, index)` order;
 //! (2) populations in build order; for each, (a) this step's spikes (spike inputs, earlier
-//! populations) are delivered, (b) neurons stepped at `t - 1` and not touched now get their next
-//! crossing predicted (deferred one step so that a neuron touched every step never pays for a
-//! prediction), (c) due crossings are popped, (d) touched and due neurons are stepped in
-//! ascending index, and their spikes (ascending) go to later populations. Spike lists in a
+//! populations) are delivered, (b) with a queue: neurons stepped at `t - 1` and not touched now
+//! get their next crossing predicted (deferred one step so that a neuron touched every step
+//! never pays for a prediction), (c) due crossings are popped, (d) touched and due (or active)
+//! neurons are stepped in ascending index, and their spikes (ascending) go to later populations. Spike lists in a
 //! [`RunRecord`] are in `(step, neuron)` order in both executors.
 //!
 //! Both executors are reusable: build once, then `run` any number of times; scratch state is
@@ -79,7 +81,9 @@
 //! dense synaptic ops (`in x out` per projection call), effective MACs (real-valued input:
 //! NeuroBench's `x ≠ 0 ∧ w ≠ 0` in the dense executor, the performed `w Δx` updates with
 //! `Δx ≠ 0 ∧ w ≠ 0` in the event executor), effective ACs (spike `∧ w ≠ 0`), membrane updates,
-//! prediction evaluations, events and queue operations. Membrane updates in the event executor:
+//! prediction evaluations (closed-form trajectory evaluations of a crossing prediction, or one
+//! `can_cross` bound per stepped neuron with `ActiveSet`), events and queue operations.
+//! Membrane updates in the event executor:
 //! one per stepped neuron plus one per closed-form catch-up of `k` skipped steps (f32); in fixed
 //! point a catch-up replays and costs `k`. Definitions in [`counts`].
 //!

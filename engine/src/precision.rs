@@ -138,6 +138,18 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
         i: Self::Value,
         k: u32,
     ) -> (Self::Value, bool);
+    /// Whether a neuron in state `(u, spiked)` under the constant current `i` might cross θ
+    /// within the next `max_k` steps: `false` only when no crossing is possible (a conservative
+    /// O(1) bound; a neuron that just spiked always counts as able to).
+    fn can_cross(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        decay: &Decay,
+        u: Self::Value,
+        spiked: bool,
+        i: Self::Value,
+        max_k: u32,
+    ) -> bool;
     /// Membrane updates that [`advance`](Self::advance) by `k` steps costs.
     fn advance_cost(k: u32) -> u64;
     /// The smallest `k` in `1..=max_k` at which [`advance`](Self::advance) spikes, and the number
@@ -288,6 +300,33 @@ impl Precision for Float {
     ) -> (f32, bool) {
         let (base, offset) = Self::origin(lif, u0, spiked0, i);
         Self::finish(lif, Self::closed_form(decay, base, i, k - offset))
+    }
+
+    /// Without a spike, `u_k = A + β^k (u - A)` with `A = I/(1-β)` moves monotonically from `u`
+    /// towards `A`, so `max_{1≤k≤K} u_k ≤ max(u, β^K u + I Σ_{m<K} β^m)` (also for β = 1); no
+    /// crossing when that bound plus a rounding margin of `1e-4 (|u| + |I Σβ^m| + θ)` (the
+    /// crate's f32 tolerance) stays at or below θ.
+    #[inline(always)]
+    fn can_cross(
+        &self,
+        lif: &QuantLif<f32>,
+        decay: &Decay,
+        u: f32,
+        spiked: bool,
+        i: f32,
+        max_k: u32,
+    ) -> bool {
+        if spiked {
+            return true;
+        }
+        if max_k == 0 || (u <= lif.theta && i <= 0.0) {
+            return false;
+        }
+        let (pow, sum) = decay.at(max_k);
+        let (u, drive) = (f64::from(u), f64::from(sum) * f64::from(i));
+        let end = f64::from(pow) * u + drive;
+        let margin = 1e-4 * (u.abs() + drive.abs() + f64::from(lif.theta));
+        u.max(end) + margin > f64::from(lif.theta)
     }
 
     fn advance_cost(_k: u32) -> u64 {
@@ -477,6 +516,38 @@ impl Precision for Fixed {
             (u, spiked) = self.step(lif, u, spiked, i);
         }
         (u, spiked)
+    }
+
+    /// `round(β u) ≤ b u + 1/2` with `b = β·2^-F ∈ [0, 1]`, so without a spike
+    /// `u_k ≤ b^k u + (I + 1/2) Σ_{m<k} b^m`, a sequence monotone in `k`: within `K` steps the
+    /// membrane stays at or below `max(u, b^K u + (I + 1/2) Σ_{m<K} b^m)` (raw units, plus 1
+    /// for the f64 arithmetic of the bound), and no crossing is possible when that is `≤ θ`.
+    fn can_cross(
+        &self,
+        lif: &QuantLif<i32>,
+        _decay: &Decay,
+        u: i32,
+        spiked: bool,
+        i: i32,
+        max_k: u32,
+    ) -> bool {
+        if spiked {
+            return true;
+        }
+        if max_k == 0 || (u <= lif.theta && i <= 0) {
+            return false;
+        }
+        let b = f64::from(lif.beta) / f64::from(1u32 << self.frac_bits);
+        let k = max_k.min(i32::MAX as u32) as i32;
+        let pow = b.powi(k);
+        let sum = if b < 1.0 {
+            (1.0 - pow) / (1.0 - b)
+        } else {
+            f64::from(k)
+        };
+        let u = f64::from(u);
+        let end = pow * u + (f64::from(i) + 0.5) * sum;
+        u.max(end) + 1.0 > f64::from(lif.theta)
     }
 
     fn advance_cost(k: u32) -> u64 {

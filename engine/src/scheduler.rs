@@ -1,7 +1,9 @@
 //! Per-neuron predicted threshold crossings: at most one pending entry per neuron, whose step
 //! is changed in place when the neuron's current changes.
 //!
-//! Two interchangeable implementations (same pops, same order, same op counts):
+//! [`SchedulerKind::ActiveSet`] (the default) keeps no queue at all; see its docs.
+//!
+//! Two interchangeable queue implementations (same pops, same order, same op counts):
 //! - [`SchedulerKind::PriorityQueue`]: a `priority_queue::PriorityQueue` keyed by neuron with
 //!   priority `Reverse((step, neuron))`; rescheduling is `push` on an existing item.
 //! - [`SchedulerKind::Calendar`]: because time is a bounded discrete step, a bucket per step
@@ -20,8 +22,15 @@ use std::cmp::Reverse;
 /// Which scheduler an [`EventExecutor`](crate::EventExecutor) uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum SchedulerKind {
-    /// Bucket per step with lazy deletion (default).
+    /// No queue (default): a neuron that can still cross θ under its present current
+    /// ([`Precision::can_cross`](crate::Precision::can_cross), an O(1) bound) stays in an
+    /// *active* bit set and is stepped every step until it cannot; a neuron that cannot cross
+    /// costs nothing until an event touches it. On windows of a few steps a predicted crossing
+    /// is rarely further away than the steps it would save, so predicting and queueing
+    /// measured slower than stepping (see the benches).
     #[default]
+    ActiveSet,
+    /// Bucket per step with lazy deletion.
     Calendar,
     /// `priority_queue::PriorityQueue` keyed by neuron.
     PriorityQueue,
@@ -38,13 +47,17 @@ pub(crate) enum Scheduler {
 }
 
 impl Scheduler {
-    pub fn new(kind: SchedulerKind, neurons: usize) -> Self {
+    /// The queue of `kind`; `None` for [`SchedulerKind::ActiveSet`], which has no queue.
+    pub fn new(kind: SchedulerKind, neurons: usize) -> Option<Self> {
         match kind {
-            SchedulerKind::Calendar => Scheduler::Calendar {
+            SchedulerKind::ActiveSet => None,
+            SchedulerKind::Calendar => Some(Scheduler::Calendar {
                 due: vec![NONE; neurons],
                 buckets: Vec::new(),
-            },
-            SchedulerKind::PriorityQueue => Scheduler::Queue(PriorityQueue::with_capacity(neurons)),
+            }),
+            SchedulerKind::PriorityQueue => {
+                Some(Scheduler::Queue(PriorityQueue::with_capacity(neurons)))
+            }
         }
     }
 

@@ -2,6 +2,32 @@
 
 use spikelane_engine::*;
 
+/// The default active-set strategy on [`real_input_case`] (`max_k` = steps left after `t`).
+/// No neuron is active at rest (zero bias). t0: n0, n2 touched: n0 = 1.2 spikes (active);
+/// n2 = 0.3, bound over the 3 steps left `max(0.3, 0.5^3·0.3 + 1.75·0.3 = 0.5625) < 1`: quiet.
+/// t1: n0 active: 0.6 + 1.2 - 1 = 0.8, bound `0.25·0.8 + 1.5·1.2 = 2 > 1`: stays active.
+/// t2: x0 = 0 touches n0, n2: n0 steps to 0.4 (I = 0: quiet); n2 is caught up one step
+/// (0.45, one closed-form update) and steps to 0.225 (quiet). t3: nothing to do.
+#[test]
+fn real_input_active_set_counts() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let rec = event.run(&stim).unwrap().clone();
+    assert_eq!(rec.logits, vec![0.25, 0.0]);
+    assert_eq!(rec.spikes[0], vec![Spike { step: 0, neuron: 0 }]);
+    let h = &rec.counts.populations[0];
+    // Updates: t0 2, t1 1, t2 1 + (1 catch-up + 1). One bound evaluation per stepped neuron.
+    assert_eq!((h.membrane_updates, h.prediction_evals), (6, 5));
+    assert_eq!((h.queue_ops, h.crossing_events, h.spikes), (0, 0, 1));
+    assert_eq!(rec.counts.projections[0].effective_macs, 4);
+    assert_eq!(rec.counts.events(), 3 + 1);
+    let m = event.membranes(0);
+    assert!(
+        (m[0] - 0.2).abs() < 1e-7 && m[1] == 0.0 && (m[2] - 0.1125).abs() < 1e-7,
+        "{m:?}"
+    );
+}
+
 /// 2 real inputs -> 3 LIF (β = 0.5, θ = 1) -> rate readout 2 x 3, four steps:
 /// x0 = 1 at t = 0, x1 = 0 at t = 0 (no change), x0 = 0 at t = 2.
 /// Currents: n0 = 1.2 x0, n1 = 0, n2 = 0.3 x0 - 0.2 x1.
@@ -60,10 +86,11 @@ fn real_input_dense_counts() {
     );
 }
 
+/// The queued (calendar) strategy on [`real_input_case`].
 #[test]
 fn real_input_event_counts() {
     let (net, stim) = real_input_case();
-    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let mut event = EventExecutor::with_scheduler(&net, Float, SchedulerKind::Calendar).unwrap();
     let rec = event.run(&stim).unwrap().clone();
     assert_eq!(rec.logits, vec![0.25, 0.0]);
     assert_eq!(rec.spikes[0], vec![Spike { step: 0, neuron: 0 }]);
@@ -93,6 +120,32 @@ fn real_input_event_counts() {
         (m[0] - 0.2).abs() < 1e-7 && m[1] == 0.0 && (m[2] - 0.1125).abs() < 1e-7,
         "{m:?}"
     );
+}
+
+/// The default active-set strategy on [`spike_input_case`]. t0: a0 (1.5) and a1 (1.2) are
+/// touched and spike, so both stay active; b0 (2) spikes, active. t1: a1 touched by s1, a0 active:
+/// a0 resets to 0 with I = 0 (quiet), a1 resets to zero and takes 0.6 with held current 0
+/// (quiet); b0 resets to 0 (quiet). t2: nothing to do.
+#[test]
+fn spike_input_active_set_counts() {
+    let (net, stim) = spike_input_case();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let e = event.run(&stim).unwrap().clone();
+    assert_eq!(
+        e.spikes[0],
+        vec![Spike { step: 0, neuron: 0 }, Spike { step: 0, neuron: 1 }]
+    );
+    assert_eq!(e.spikes[1], vec![Spike { step: 0, neuron: 0 }]);
+    let (a, b) = (&e.counts.populations[0], &e.counts.populations[1]);
+    assert_eq!(
+        (a.membrane_updates, a.prediction_evals, a.queue_ops),
+        (4, 4, 0)
+    );
+    assert_eq!(
+        (b.membrane_updates, b.prediction_evals, b.queue_ops),
+        (2, 2, 0)
+    );
+    assert_eq!(e.counts.projections[0].effective_acs, 4);
 }
 
 /// Spike input (2) -> a (2, β = 0, reset to zero) -> b (1, same) -> rate readout, three steps:
@@ -126,7 +179,7 @@ fn spike_input_counts_dense_and_event() {
     let (net, stim) = spike_input_case();
     let mut dense = DenseExecutor::new(&net, Float).unwrap();
     let d = dense.run(&stim).unwrap().clone();
-    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let mut event = EventExecutor::with_scheduler(&net, Float, SchedulerKind::Calendar).unwrap();
     let e = event.run(&stim).unwrap().clone();
     for rec in [&d, &e] {
         assert_eq!(
@@ -203,7 +256,7 @@ fn serde_json_like(counts: &OpCounts) -> String {
 #[test]
 fn energy_report_by_hand() {
     let (net, stim) = real_input_case();
-    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let mut event = EventExecutor::with_scheduler(&net, Float, SchedulerKind::Calendar).unwrap();
     let counts = event.run(&stim).unwrap().counts.clone();
     let fp32 = EnergyPreset::builtin("cmos45-fp32").unwrap();
     let report = EnergyReport::new(&counts, &fp32);

@@ -76,15 +76,22 @@ proptest! {
         for p in 0..net.populations().len() {
             prop_assert_eq!(dense.membranes(p), event.membranes(p));
         }
+        // The queued strategies: the same spikes, and the same work as each other except
+        // scheduler bookkeeping (the calendar also counts skipped stale entries).
+        let mut calendar = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::Calendar).unwrap();
+        let cal = calendar.run(&stim).unwrap().clone();
+        prop_assert_eq!(&cal.spikes, &e.spikes);
+        for p in 0..net.populations().len() {
+            prop_assert_eq!(dense.membranes(p), calendar.membranes(p));
+        }
         let mut queue = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::PriorityQueue).unwrap();
         let q = queue.run(&stim).unwrap();
         prop_assert_eq!(&q.spikes, &e.spikes);
-        // Same work except scheduler bookkeeping: the calendar also counts skipped stale entries.
         let mut qc = q.counts.clone();
-        for (a, b) in qc.populations.iter_mut().zip(&e.counts.populations) {
+        for (a, b) in qc.populations.iter_mut().zip(&cal.counts.populations) {
             a.queue_ops = b.queue_ops;
         }
-        prop_assert_eq!(&qc, &e.counts);
+        prop_assert_eq!(&qc, &cal.counts);
     }
 
     #[test]
