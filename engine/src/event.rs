@@ -418,8 +418,9 @@ impl<P: Precision> EventExecutor<P> {
     /// [`SchedulerKind::ActiveSet`]: steps every touched or active neuron of population `p` at
     /// step `t`, in ascending order. A touched neuron that was left alone is first caught up to
     /// the start of `t` under its segment current; each then takes one step with `held + pulse`
-    /// and stays active only if it can cross under `held` in the steps left
-    /// ([`Precision::can_cross`]).
+    /// and stays active if it spiked, or, when it was touched or has just reset, if it can cross
+    /// under `held` in the steps left ([`Precision::can_cross`], one prediction evaluation); an
+    /// untouched active neuron keeps its current, so it stays active without a new bound.
     fn step_active(&mut self, t: u32, steps: u32, p: usize) {
         let c = &self.compiled;
         let pop = &c.populations[p];
@@ -429,8 +430,9 @@ impl<P: Precision> EventExecutor<P> {
         let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
         let (mut updates, mut evals) = (0, 0);
         for word in 0..state.touched.len() {
-            let mut bits = std::mem::take(&mut state.touched[word]) | state.active[word];
-            let mut active = 0u64;
+            let touched = std::mem::take(&mut state.touched[word]);
+            let mut bits = touched | state.active[word];
+            let mut active = state.active[word];
             while bits != 0 {
                 let bit = bits.trailing_zeros();
                 bits &= bits - 1;
@@ -446,16 +448,22 @@ impl<P: Precision> EventExecutor<P> {
                     .precision
                     .current(c.precision.add(state.held[i], state.pulse[i]));
                 state.pulse[i] = P::Acc::default();
+                let spiked_before = s;
                 (u, s) = c.precision.step(&pop.lif, u, s, current);
                 let held = c.precision.current(state.held[i]);
                 state.segment_current[i] = held;
-                if c.precision
-                    .can_cross(&pop.lif, &pop.decay, u, s, held, steps - t - 1)
-                {
-                    active |= 1 << bit;
-                }
                 updates += 1;
-                evals += 1;
+                // An untouched active neuron keeps its current and stays active (conservative)
+                // unless it just left a spike behind; only then, or when touched, is it bounded.
+                if s {
+                    active |= 1 << bit;
+                } else if spiked_before || touched & (1 << bit) != 0 {
+                    evals += 1;
+                    let can =
+                        c.precision
+                            .can_cross(&pop.lif, &pop.decay, u, s, held, steps - t - 1);
+                    active = active & !(1 << bit) | u64::from(can) << bit;
+                }
                 state.u0[i] = u;
                 state.spiked0[i] = s;
                 state.done[i] = t + 1;

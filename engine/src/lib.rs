@@ -81,8 +81,8 @@
 //! dense synaptic ops (`in x out` per projection call), effective MACs (real-valued input:
 //! NeuroBench's `x ≠ 0 ∧ w ≠ 0` in the dense executor, the performed `w Δx` updates with
 //! `Δx ≠ 0 ∧ w ≠ 0` in the event executor), effective ACs (spike `∧ w ≠ 0`), membrane updates,
-//! prediction evaluations (closed-form trajectory evaluations of a crossing prediction, or one
-//! `can_cross` bound per stepped neuron with `ActiveSet`), events and queue operations.
+//! prediction evaluations (closed-form trajectory evaluations of a crossing prediction, or the
+//! `can_cross` bounds evaluated with `ActiveSet`), events and queue operations.
 //! Membrane updates in the event executor:
 //! one per stepped neuron plus one per closed-form catch-up of `k` skipped steps (f32); in fixed
 //! point a catch-up replays and costs `k`. Definitions in [`counts`].

@@ -16,8 +16,10 @@ fn real_input_active_set_counts() {
     assert_eq!(rec.logits, vec![0.25, 0.0]);
     assert_eq!(rec.spikes[0], vec![Spike { step: 0, neuron: 0 }]);
     let h = &rec.counts.populations[0];
-    // Updates: t0 2, t1 1, t2 1 + (1 catch-up + 1). One bound evaluation per stepped neuron.
-    assert_eq!((h.membrane_updates, h.prediction_evals), (6, 5));
+    // Updates: t0 2, t1 1, t2 1 + (1 catch-up + 1). Bounds are evaluated for a stepped neuron
+    // that did not spike and was touched or has just reset: n2 at t0, n0 at t1 (after its
+    // spike), n0 and n2 at t2; n0's spike at t0 keeps it active without one.
+    assert_eq!((h.membrane_updates, h.prediction_evals), (6, 4));
     assert_eq!((h.queue_ops, h.crossing_events, h.spikes), (0, 0, 1));
     assert_eq!(rec.counts.projections[0].effective_macs, 4);
     assert_eq!(rec.counts.events(), 3 + 1);
@@ -137,13 +139,15 @@ fn spike_input_active_set_counts() {
     );
     assert_eq!(e.spikes[1], vec![Spike { step: 0, neuron: 0 }]);
     let (a, b) = (&e.counts.populations[0], &e.counts.populations[1]);
+    // Bounds: none at t0 (every stepped neuron spiked); at t1 a0 and b0 have just reset and
+    // a1 was touched: 2 in a, 1 in b.
     assert_eq!(
         (a.membrane_updates, a.prediction_evals, a.queue_ops),
-        (4, 4, 0)
+        (4, 2, 0)
     );
     assert_eq!(
         (b.membrane_updates, b.prediction_evals, b.queue_ops),
-        (2, 2, 0)
+        (2, 1, 0)
     );
     assert_eq!(e.counts.projections[0].effective_acs, 4);
 }
