@@ -423,64 +423,68 @@ impl<P: Precision> EventExecutor<P> {
     /// untouched active neuron keeps its current, so it stays active without a new bound.
     fn step_active(&mut self, t: u32, steps: u32, p: usize) {
         let c = &self.compiled;
-        let pop = &c.populations[p];
+        let (precision, pop) = (&c.precision, &c.populations[p]);
         let state = &mut self.pops[p];
         let counts = &mut self.record.counts.populations[p];
+        let spike_counts = &mut self.record.spike_counts[p][..];
         state.step_spikes.clear();
-        let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
+        // Plain slices hoisted out of the loop, so their bounds are loaded once.
+        let (u0, spiked0, done) = (
+            &mut state.u0[..],
+            &mut state.spiked0[..],
+            &mut state.done[..],
+        );
+        let (segment_current, held, pulse) = (
+            &mut state.segment_current[..],
+            &state.held[..],
+            &mut state.pulse[..],
+        );
+        let step_spikes = &mut state.step_spikes;
+        let max_k = steps - t - 1;
         let (mut updates, mut evals) = (0, 0);
-        for word in 0..state.touched.len() {
-            let touched = std::mem::take(&mut state.touched[word]);
-            let mut bits = touched | state.active[word];
-            let mut active = state.active[word];
+        for (word, (touched, active)) in state.touched.iter_mut().zip(&mut state.active).enumerate()
+        {
+            let touched = std::mem::take(touched);
+            let mut bits = touched | *active;
+            let mut next = *active;
             while bits != 0 {
                 let bit = bits.trailing_zeros();
                 bits &= bits - 1;
                 let i = word * 64 + bit as usize;
-                let (mut u, mut s) = (state.u0[i], state.spiked0[i]);
-                let k = t - state.done[i];
+                let (mut u, mut s) = (u0[i], spiked0[i]);
+                let k = t - done[i];
                 if k > 0 {
-                    let segment = state.segment_current[i];
-                    (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
+                    (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment_current[i], k);
                     updates += P::advance_cost(k);
                 }
-                let current = c
-                    .precision
-                    .current(c.precision.add(state.held[i], state.pulse[i]));
-                state.pulse[i] = P::Acc::default();
+                let current = precision.current(precision.add(held[i], pulse[i]));
+                pulse[i] = P::Acc::default();
                 let spiked_before = s;
-                (u, s) = c.precision.step(&pop.lif, u, s, current);
-                let held = c.precision.current(state.held[i]);
-                state.segment_current[i] = held;
+                (u, s) = precision.step(&pop.lif, u, s, current);
+                let segment = precision.current(held[i]);
+                segment_current[i] = segment;
                 updates += 1;
                 // An untouched active neuron keeps its current and stays active (conservative)
                 // unless it just left a spike behind; only then, or when touched, is it bounded.
                 if s {
-                    active |= 1 << bit;
+                    next |= 1 << bit;
+                    step_spikes.push(i as u32);
+                    spike_counts[i] += 1;
                 } else if spiked_before || touched & (1 << bit) != 0 {
                     evals += 1;
-                    let can =
-                        c.precision
-                            .can_cross(&pop.lif, &pop.decay, u, s, held, steps - t - 1);
-                    active = active & !(1 << bit) | u64::from(can) << bit;
+                    let can = precision.can_cross(&pop.lif, &pop.decay, u, s, segment, max_k);
+                    next = next & !(1 << bit) | u64::from(can) << bit;
                 }
-                state.u0[i] = u;
-                state.spiked0[i] = s;
-                state.done[i] = t + 1;
-                if s {
-                    state.step_spikes.push(i as u32);
-                    spikes.push(Spike {
-                        step: t,
-                        neuron: i as u32,
-                    });
-                    spike_counts[i] += 1;
-                }
+                u0[i] = u;
+                spiked0[i] = s;
+                done[i] = t + 1;
             }
-            state.active[word] = active;
+            *active = next;
         }
         counts.membrane_updates += updates;
         counts.prediction_evals += evals;
-        counts.spikes += state.step_spikes.len() as u64;
+        counts.spikes += step_spikes.len() as u64;
+        self.record.spikes[p].extend(step_spikes.iter().map(|&neuron| Spike { step: t, neuron }));
     }
 
     fn finish(&mut self, steps: u32) {
