@@ -78,6 +78,8 @@ pub struct EventExecutor<P: Precision = Float> {
     /// Spike inputs of the current step, per group.
     input_spikes: Vec<Vec<u32>>,
     pops: Vec<PopulationState<P>>,
+    /// Whether a population has an incoming projection fed by spikes (else no pulses to deliver).
+    spike_fed: Vec<bool>,
     rates: Vec<f32>,
     record: RunRecord,
 }
@@ -124,7 +126,17 @@ impl<P: Precision> EventExecutor<P> {
             })
             .collect();
         let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
+        let spike_fed = compiled
+            .populations
+            .iter()
+            .map(|pop| {
+                pop.incoming
+                    .iter()
+                    .any(|&k| !compiled.projections[k].real_valued)
+            })
+            .collect();
         Ok(Self {
+            spike_fed,
             held_inputs: network
                 .inputs()
                 .iter()
@@ -193,7 +205,9 @@ impl<P: Precision> EventExecutor<P> {
                 }
             }
             for p in 0..self.pops.len() {
-                self.deliver_spikes(p);
+                if self.spike_fed[p] {
+                    self.deliver_spikes(p);
+                }
                 self.step_population(t, steps, p);
             }
             for spikes in &mut self.input_spikes {
