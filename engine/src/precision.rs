@@ -322,11 +322,12 @@ impl Precision for Float {
         if max_k == 0 || (u <= lif.theta && i <= 0.0) {
             return false;
         }
+        // f32 rounding of these few operations (~1e-7 relative) is far inside the margin.
         let (pow, sum) = decay.at(max_k);
-        let (u, drive) = (f64::from(u), f64::from(sum) * f64::from(i));
-        let end = f64::from(pow) * u + drive;
-        let margin = 1e-4 * (u.abs() + drive.abs() + f64::from(lif.theta));
-        u.max(end) + margin > f64::from(lif.theta)
+        let drive = sum * i;
+        let end = pow * u + drive;
+        let margin = 1e-4 * (u.abs() + drive.abs() + lif.theta);
+        u.max(end) + margin > lif.theta
     }
 
     fn advance_cost(_k: u32) -> u64 {
