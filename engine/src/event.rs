@@ -52,7 +52,15 @@ struct PopulationState<P: Precision> {
     stepped: Vec<u32>,
     /// Neurons that spiked at the current step, ascending.
     step_spikes: Vec<u32>,
-    scheduler: Scheduler,
+    /// The crossing queue; `None` with [`SchedulerKind::ActiveSet`].
+    scheduler: Option<Scheduler>,
+    /// [`SchedulerKind::ActiveSet`]: neurons that can still cross under their current and are
+    /// stepped every step (bit set).
+    active: Vec<u64>,
+    /// Neurons that can cross from rest under their bias alone within a run of
+    /// `initial_active_steps` steps (the initial `active`, computed once per run length).
+    initial_active: Vec<u64>,
+    initial_active_steps: Option<u32>,
     /// Crossings predicted from the resting state for a run of `initial_steps` steps, and the
     /// evaluations that took (computed once, counted in every run so counts do not depend on
     /// what ran before).
@@ -70,6 +78,8 @@ pub struct EventExecutor<P: Precision = Float> {
     /// Spike inputs of the current step, per group.
     input_spikes: Vec<Vec<u32>>,
     pops: Vec<PopulationState<P>>,
+    /// Whether a population has an incoming projection fed by spikes (else no pulses to deliver).
+    spike_fed: Vec<bool>,
     rates: Vec<f32>,
     record: RunRecord,
 }
@@ -106,6 +116,9 @@ impl<P: Precision> EventExecutor<P> {
                     stepped: Vec::with_capacity(n),
                     step_spikes: Vec::with_capacity(n),
                     scheduler: Scheduler::new(kind, n),
+                    active: vec![0; n.div_ceil(64)],
+                    initial_active: vec![0; n.div_ceil(64)],
+                    initial_active_steps: None,
                     initial: Vec::new(),
                     initial_steps: 0,
                     initial_evals: 0,
@@ -113,7 +126,17 @@ impl<P: Precision> EventExecutor<P> {
             })
             .collect();
         let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
+        let spike_fed = compiled
+            .populations
+            .iter()
+            .map(|pop| {
+                pop.incoming
+                    .iter()
+                    .any(|&k| !compiled.projections[k].real_valued)
+            })
+            .collect();
         Ok(Self {
+            spike_fed,
             held_inputs: network
                 .inputs()
                 .iter()
@@ -182,7 +205,9 @@ impl<P: Precision> EventExecutor<P> {
                 }
             }
             for p in 0..self.pops.len() {
-                self.deliver_spikes(p);
+                if self.spike_fed[p] {
+                    self.deliver_spikes(p);
+                }
                 self.step_population(t, steps, p);
             }
             for spikes in &mut self.input_spikes {
@@ -211,9 +236,26 @@ impl<P: Precision> EventExecutor<P> {
             state.pulse.fill(P::Acc::default());
             state.touched.fill(0);
             state.due.fill(0);
-            state.scheduler.reset(steps);
             state.pending.clear();
             state.stepped.clear();
+            if state.initial_active_steps != Some(steps) {
+                state.initial_active.fill(0);
+                for (i, &b) in pop.bias.iter().enumerate() {
+                    let current = c.precision.current(b);
+                    let rest = P::Value::default();
+                    if c.precision
+                        .can_cross(&pop.lif, &pop.decay, rest, false, current, steps)
+                    {
+                        state.initial_active[i / 64] |= 1 << (i % 64);
+                    }
+                }
+                state.initial_active_steps = Some(steps);
+            }
+            state.active.copy_from_slice(&state.initial_active);
+            let Some(scheduler) = &mut state.scheduler else {
+                continue;
+            };
+            scheduler.reset(steps);
             let counts = &mut self.record.counts.populations[p];
             // Crossings from rest under the bias alone; the same for every run of this length.
             if state.initial_steps != steps || state.initial.len() != pop.size {
@@ -236,7 +278,7 @@ impl<P: Precision> EventExecutor<P> {
             counts.prediction_evals += state.initial_evals;
             for (n, k) in state.initial.iter().enumerate() {
                 if let Some(k) = k {
-                    counts.queue_ops += state.scheduler.schedule(n as u32, k - 1);
+                    counts.queue_ops += scheduler.schedule(n as u32, k - 1);
                 }
             }
         }
@@ -308,14 +350,19 @@ impl<P: Precision> EventExecutor<P> {
     /// Then a touched neuron is caught up to the start of `t` under its segment current and
     /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
     fn step_population(&mut self, t: u32, steps: u32, p: usize) {
+        if self.pops[p].scheduler.is_none() {
+            self.step_active(t, steps, p);
+            return;
+        }
         let c = &self.compiled;
         let pop = &c.populations[p];
         let state = &mut self.pops[p];
         let counts = &mut self.record.counts.populations[p];
+        let Some(scheduler) = state.scheduler.as_mut() else {
+            return;
+        };
         let due = &mut state.due;
-        counts.queue_ops += state
-            .scheduler
-            .pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
+        counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
         for &n in &state.pending {
             let i = n as usize;
             if state.touched[i / 64] & (1 << (i % 64)) != 0 {
@@ -328,7 +375,7 @@ impl<P: Precision> EventExecutor<P> {
             counts.prediction_evals += evals;
             match next {
                 Some(1) => state.due[i / 64] |= 1 << (i % 64),
-                Some(k) => counts.queue_ops += state.scheduler.schedule(n, t + k - 1),
+                Some(k) => counts.queue_ops += scheduler.schedule(n, t + k - 1),
                 None => {}
             }
         }
@@ -357,7 +404,7 @@ impl<P: Precision> EventExecutor<P> {
                     (u, s) = c.precision.step(&pop.lif, u, s, current);
                     counts.membrane_updates += 1;
                     state.segment_current[i] = c.precision.current(state.held[i]);
-                    counts.queue_ops += state.scheduler.cancel(i as u32);
+                    counts.queue_ops += scheduler.cancel(i as u32);
                 } else {
                     let k = t + 1 - state.done[i];
                     (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
@@ -380,6 +427,78 @@ impl<P: Precision> EventExecutor<P> {
             }
         }
         std::mem::swap(&mut state.pending, &mut state.stepped);
+    }
+
+    /// [`SchedulerKind::ActiveSet`]: steps every touched or active neuron of population `p` at
+    /// step `t`, in ascending order. A touched neuron that was left alone is first caught up to
+    /// the start of `t` under its segment current; each then takes one step with `held + pulse`
+    /// and stays active if it spiked, or, when it was touched or has just reset, if it can cross
+    /// under `held` in the steps left ([`Precision::can_cross`], one prediction evaluation); an
+    /// untouched active neuron keeps its current, so it stays active without a new bound.
+    fn step_active(&mut self, t: u32, steps: u32, p: usize) {
+        let c = &self.compiled;
+        let (precision, pop) = (&c.precision, &c.populations[p]);
+        let state = &mut self.pops[p];
+        let counts = &mut self.record.counts.populations[p];
+        let spike_counts = &mut self.record.spike_counts[p][..];
+        state.step_spikes.clear();
+        // Plain slices hoisted out of the loop, so their bounds are loaded once.
+        let (u0, spiked0, done) = (
+            &mut state.u0[..],
+            &mut state.spiked0[..],
+            &mut state.done[..],
+        );
+        let (segment_current, held, pulse) = (
+            &mut state.segment_current[..],
+            &state.held[..],
+            &mut state.pulse[..],
+        );
+        let step_spikes = &mut state.step_spikes;
+        let max_k = steps - t - 1;
+        let (mut updates, mut evals) = (0, 0);
+        for (word, (touched, active)) in state.touched.iter_mut().zip(&mut state.active).enumerate()
+        {
+            let touched = std::mem::take(touched);
+            let mut bits = touched | *active;
+            let mut next = *active;
+            while bits != 0 {
+                let bit = bits.trailing_zeros();
+                bits &= bits - 1;
+                let i = word * 64 + bit as usize;
+                let (mut u, mut s) = (u0[i], spiked0[i]);
+                let k = t - done[i];
+                if k > 0 {
+                    (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment_current[i], k);
+                    updates += P::advance_cost(k);
+                }
+                let current = precision.current(precision.add(held[i], pulse[i]));
+                pulse[i] = P::Acc::default();
+                let spiked_before = s;
+                (u, s) = precision.step(&pop.lif, u, s, current);
+                let segment = precision.current(held[i]);
+                segment_current[i] = segment;
+                updates += 1;
+                // An untouched active neuron keeps its current and stays active (conservative)
+                // unless it just left a spike behind; only then, or when touched, is it bounded.
+                if s {
+                    next |= 1 << bit;
+                    step_spikes.push(i as u32);
+                    spike_counts[i] += 1;
+                } else if spiked_before || touched & (1 << bit) != 0 {
+                    evals += 1;
+                    let can = precision.can_cross(&pop.lif, &pop.decay, u, s, segment, max_k);
+                    next = next & !(1 << bit) | u64::from(can) << bit;
+                }
+                u0[i] = u;
+                spiked0[i] = s;
+                done[i] = t + 1;
+            }
+            *active = next;
+        }
+        counts.membrane_updates += updates;
+        counts.prediction_evals += evals;
+        counts.spikes += step_spikes.len() as u64;
+        self.record.spikes[p].extend(step_spikes.iter().map(|&neuron| Spike { step: t, neuron }));
     }
 
     fn finish(&mut self, steps: u32) {
