@@ -134,9 +134,8 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     anyhow::ensure!(!sets.val.is_empty(), "no window in split val");
 
     let mut models = Vec::new();
-    let snn_train = cfg.train.clone();
     let mut snn = Snn::new(cfg.snn, cfg.train.seed);
-    models.push(fit("snn", &mut snn, &sets, &snn_train)?);
+    models.push(fit("snn", &mut snn, &sets, &cfg.train)?);
 
     let mut esn = Esn::new(&cfg.esn).context("building the ESN")?;
     esn.cache_states(&sets.train.x);
@@ -146,7 +145,7 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     let mut lstm: Lstm = Lstm::new(&cfg.lstm).context("building the LSTM")?;
     let lstm_train = TrainConfig {
         epochs: cfg.lstm_epochs,
-        ..cfg.train.clone()
+        ..cfg.train
     };
     models.push(fit("lstm", &mut lstm, &sets, &lstm_train)?);
 

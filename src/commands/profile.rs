@@ -24,8 +24,7 @@ use spikelane_datasets::{N_CLASSES, N_FEATURES, Split, WINDOW_STEPS, read_window
 use spikelane_encoders::{Direct, Encoder, Latency, Population, Rate, SendOnDelta};
 use spikelane_engine::{EnergyPreset, Network};
 use spikelane_models::dataset::Dataset;
-use spikelane_models::model_file::Architecture;
-use spikelane_models::{Esn, EsnConfig, LstmConfig, ModelFile, Snn};
+use spikelane_models::{Esn, EsnConfig, LstmConfig, ModelFile};
 use std::path::{Path, PathBuf};
 
 /// Balanced-accuracy loss the sweep's verdict accepts for fewer events.
@@ -169,11 +168,7 @@ pub fn presets_of(args: &Args) -> anyhow::Result<Vec<EnergyPreset>> {
 /// The trained SNN of a model file, as an engine network.
 pub fn load_network(path: &Path) -> anyhow::Result<(ModelFile, Network)> {
     let file = ModelFile::load(path)?;
-    let model = file.model(path)?;
-    let snn = match &file.architecture {
-        Architecture::Snn(arch) => Snn::from_params(arch.neuron, model.params().to_vec())
-            .context("parameter count does not match the SNN")?,
-    };
+    let snn = file.snn(path)?;
     let network = snn
         .to_network()
         .with_context(|| format!("{}: cannot run on the engine", path.display()))?;

@@ -38,6 +38,9 @@ pub struct Args {
     /// Minutes of synthetic traffic (default: the generator's default).
     #[arg(long)]
     pub minutes: Option<f64>,
+    /// Intention horizon H in seconds (windows ending in `[t_s − H, t_c)` get the direction).
+    #[arg(long, default_value_t = ExtractConfig::default().window.horizon_s)]
+    pub horizon: f64,
     /// Maximum epochs of the SNN and the ESN.
     #[arg(long, default_value_t = 300)]
     pub epochs: usize,
@@ -74,6 +77,8 @@ impl Args {
         };
         let mut extract = ExtractConfig::default();
         extract.split.seed = self.seed;
+        extract.window.horizon_s = self.horizon;
+        extract.window.margin_s = self.horizon + 3.0;
         Ok(StudyConfig {
             data,
             extract,
