@@ -45,7 +45,11 @@
 //! [`SchedulerKind`] says how the latter are found. The default, `ActiveSet`, keeps a bit set of
 //! the neurons that can cross under their present current within the steps left (an O(1)
 //! closed-form bound, [`Precision::can_cross`]) and steps those every step without a queue; it
-//! measured fewer instructions than predicting and queueing crossings on 12-step windows.
+//! measured fewer instructions than predicting and queueing crossings on 12-step windows
+//! (callgrind, `examples/workload_probe.rs`, per 12-step run of the 5-24-3 network at 10 %
+//! input changes: 21.9k instructions vs 38.2k with the calendar; the dense executor takes
+//! 12.4k, so on this shape, where any input change touches all 24 neurons, event-driven
+//! execution is still slower than dense; on a 1,024 x 1,024 layer at 5 % it takes 9.4x fewer).
 //! `Calendar` (per-step buckets with lazy deletion) and `PriorityQueue` (the `priority-queue`
 //! crate) instead predict each neuron's next crossing and pop it when due; all three give the
 //! same spikes. A neuron with no input and a decaying membrane costs nothing in all three.
