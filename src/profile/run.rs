@@ -4,7 +4,9 @@
 //! executor did.
 
 use spikelane_encoders::{Encoder, Samples, adapt_network};
-use spikelane_engine::{DenseExecutor, EventExecutor, Float, InputId, Network, OpCounts, Stimulus};
+use spikelane_engine::{
+    DenseExecutor, EventExecutor, Float, InputId, Network, OpCounts, SchedulerKind, Stimulus,
+};
 
 /// Normalised windows, step-major per window (`x[(i · steps + t) · features + f]`), with labels.
 #[derive(Clone, Copy, Debug)]
@@ -188,7 +190,11 @@ pub fn run_encoder(
         return Err(RunFailure::NoWindows);
     }
     let adapted = adapt_network(network, encoder)?;
-    let mut event_exec = EventExecutor::new(&adapted, Float)?;
+    // The profile counts DESIGN §4's event semantics: lazy closed-form advances and predicted
+    // threshold crossings held in a queue (the calendar scheduler), so that queue operations
+    // and crossing events are real counts; the engine's faster default (the active set) does
+    // the same arithmetic with different bookkeeping.
+    let mut event_exec = EventExecutor::with_scheduler(&adapted, Float, SchedulerKind::Calendar)?;
     let mut dense_exec = DenseExecutor::new(&adapted, Float)?;
     let mut stimulus = Stimulus::default();
     let (mut event, mut dense) = (OpCounts::default(), OpCounts::default());
