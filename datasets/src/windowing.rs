@@ -17,6 +17,7 @@
 //!   margin; nothing is known beyond the trajectory's ends, and nothing there is assumed;
 //! - otherwise the window is dropped (counted).
 
+use crate::features::FrameState;
 use crate::lanechange::LaneEvents;
 use crate::track::Trajectory;
 use crate::{Label, N_FEATURES, Split, WINDOW_STEPS, Window};
@@ -62,17 +63,58 @@ fn frames_per_step(step_s: f64, rate: f64) -> f64 {
     (step_s * rate * 1e9).round() / 1e9
 }
 
-/// The state at fractional frame `p` (inside the trajectory): the five features.
-fn sample(traj: &Trajectory, p: f64) -> [f32; N_FEATURES] {
-    let first = traj.first_frame();
-    let f0 = (p + EPS).floor();
-    let i0 = (f0 as i64 - first) as usize;
-    let frac = (p - f0).max(0.0);
-    let a = &traj.frames[i0];
-    if frac < EPS || i0 + 1 >= traj.frames.len() {
-        return a.features().map(|v| v as f32);
+/// The grid of window steps on a recording's frame clock: step `k` lies at fractional frame
+/// `p_k = k × fps`. Shared by the offline windows and the streaming predictor, so both sample
+/// the same points the same way.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepGrid {
+    /// Frames per step.
+    pub fps: f64,
+}
+
+impl StepGrid {
+    /// The grid of steps of `step_s` seconds at `frame_rate` Hz.
+    pub fn new(step_s: f64, frame_rate: f64) -> StepGrid {
+        StepGrid {
+            fps: frames_per_step(step_s, frame_rate),
+        }
     }
-    let b = &traj.frames[i0 + 1];
+
+    /// The fractional frame `p_k` of step `k`.
+    pub fn position(&self, k: i64) -> f64 {
+        k as f64 * self.fps
+    }
+
+    /// The first step at or after `frame`.
+    pub fn first_step_from(&self, frame: i64) -> i64 {
+        (frame as f64 / self.fps - EPS).ceil() as i64
+    }
+
+    /// The last step at or before `frame`.
+    pub fn last_step_to(&self, frame: i64) -> i64 {
+        (frame as f64 / self.fps + EPS).floor() as i64
+    }
+
+    /// The newest frame step `k` needs: `⌈p_k⌉` (the window's `end_frame` when `k` ends it).
+    pub fn needs_frame(&self, k: i64) -> i64 {
+        (self.position(k) - EPS).ceil() as i64
+    }
+
+    /// `(f0, frac)`: step `k` lies `frac ∈ [0, 1)` of the way from frame `f0` to `f0 + 1`.
+    pub fn split(&self, k: i64) -> (i64, f64) {
+        let p = self.position(k);
+        let f0 = (p + EPS).floor();
+        (f0 as i64, (p - f0).max(0.0))
+    }
+}
+
+/// The five features `frac` of the way from state `a` to the next frame's state `b`: linear
+/// interpolation of every quantity, `dy` against the centre of the nearer frame's lane; `a`'s
+/// features when `frac < 1e-9` or there is no `b`.
+pub fn interpolate(a: &FrameState, b: Option<&FrameState>, frac: f64) -> [f32; N_FEATURES] {
+    let Some(b) = b.filter(|_| frac >= EPS) else {
+        return a.features().map(|v| v as f32);
+    };
     let lerp = |x: f64, y: f64| x + frac * (y - x);
     let centre = if frac < 0.5 {
         a.lane_centre
@@ -87,6 +129,13 @@ fn sample(traj: &Trajectory, p: f64) -> [f32; N_FEATURES] {
         lerp(a.ay, b.ay),
     ]
     .map(|v| v as f32)
+}
+
+/// The state at step `k` of `grid` (inside the trajectory): the five features.
+fn sample(traj: &Trajectory, grid: &StepGrid, k: i64) -> [f32; N_FEATURES] {
+    let (f0, frac) = grid.split(k);
+    let i0 = (f0 - traj.first_frame()) as usize;
+    interpolate(&traj.frames[i0], traj.frames.get(i0 + 1), frac)
 }
 
 /// The label of a window spanning fractional frames `[p0, pe]`, or `None` if it is dropped.
@@ -137,12 +186,11 @@ pub fn windows_into(
     let Some(warm) = traj.frames.iter().position(|f| f.warm) else {
         return;
     };
-    let fps = frames_per_step(p.step_s, traj.frame_rate);
+    let grid = StepGrid::new(p.step_s, traj.frame_rate);
+    let fps = grid.fps;
     let span = (WINDOW_STEPS - 1) as i64;
-    let first_warm = traj.frames[warm].frame as f64;
-    let last = traj.last_frame() as f64;
-    let k_min = (first_warm / fps - EPS).ceil() as i64 + span;
-    let k_max = (last / fps + EPS).floor() as i64;
+    let k_min = grid.first_step_from(traj.frames[warm].frame) + span;
+    let k_max = grid.last_step_to(traj.last_frame());
     let stride = p.stride.max(1) as i64;
     let horizon = p.horizon_s * traj.frame_rate;
     let margin = p.margin_s * traj.frame_rate;
@@ -159,13 +207,13 @@ pub fn windows_into(
         };
         let mut x = [[0f32; N_FEATURES]; WINDOW_STEPS];
         for (j, step) in x.iter_mut().enumerate() {
-            *step = sample(traj, (k - span + j as i64) as f64 * fps);
+            *step = sample(traj, &grid, k - span + j as i64);
         }
         out.push(Window {
             split: Split::Train,
             source: traj.source.clone(),
             vehicle: traj.vehicle.clone(),
-            end_frame: (pe - EPS).ceil() as i64,
+            end_frame: grid.needs_frame(k),
             label,
             x,
         });
@@ -175,7 +223,6 @@ pub fn windows_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::features::FrameState;
     use crate::lanechange::{LaneChangeParams, detect};
 
     /// A trajectory at `rate` Hz from frame `first`: lat = 0.01·frame, lane 1 then lane 0 from

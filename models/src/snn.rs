@@ -227,6 +227,68 @@ impl Snn {
     }
 }
 
+/// One input current or membrane row of the 24 hidden neurons.
+pub type HiddenRow = [f32; HIDDEN];
+
+/// The f32 forward pass of an [`Snn`] with its parameters unpacked once, for callers that run
+/// many single windows (streaming), split into its stages so that a caller holding the input
+/// currents of the last 12 steps computes each `I_t = W1 x_t + b1` once:
+/// `proba_from_currents(current(x_0), …, current(x_11))` is, bit for bit,
+/// [`Classifier::predict_proba`] of the window `x` (the same kernel code, in the same order).
+#[derive(Debug, Clone)]
+pub struct SnnForward {
+    kernel: Kernel<f32>,
+}
+
+impl Snn {
+    /// The prepared forward pass of this model.
+    pub fn forward(&self) -> SnnForward {
+        SnnForward {
+            kernel: Kernel::new(&self.params, &self.config),
+        }
+    }
+}
+
+impl SnnForward {
+    /// `I_t = W1 x_t + b1` of one normalised step.
+    #[inline]
+    pub fn current(&self, x_t: &[f32; N_FEATURES]) -> HiddenRow {
+        self.kernel.current(x_t)
+    }
+
+    /// One LIF step from the state `(u, s)` of the previous step (`u_0 = s_0 = 0`).
+    #[inline]
+    pub fn step(&self, current: &HiddenRow, u: &mut HiddenRow, s: &mut HiddenRow) {
+        self.kernel.membrane_step(current, u, s);
+    }
+
+    /// `softmax(W2 rate + b2)`.
+    #[inline]
+    pub fn proba_from_rate(&self, rate: &HiddenRow) -> [f32; N_CLASSES] {
+        softmax(&self.kernel.logits(rate))
+    }
+
+    /// The class probabilities of the window whose 12 input currents are given, oldest first
+    /// (the neurons start at rest; `rate = (1/12) Σ_t s_t`).
+    #[inline]
+    pub fn proba_from_currents<'a>(
+        &self,
+        currents: impl IntoIterator<Item = &'a HiddenRow>,
+    ) -> [f32; N_CLASSES] {
+        let mut u = [0f32; HIDDEN];
+        let mut s = [0f32; HIDDEN];
+        let mut count = [0f32; HIDDEN];
+        for current in currents {
+            self.kernel.membrane_step(current, &mut u, &mut s);
+            for h in 0..HIDDEN {
+                count[h] += s[h];
+            }
+        }
+        let steps = WINDOW_STEPS as f32;
+        self.proba_from_rate(&count.map(|c| c / steps))
+    }
+}
+
 /// Why an SNN cannot run on the engine.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
@@ -351,6 +413,7 @@ pub(crate) fn loss_grad_generic<T: Real>(
 }
 
 /// The parameters unpacked into compute-friendly layouts (W1 transposed to `[f][h]`).
+#[derive(Debug, Clone)]
 struct Kernel<T> {
     w1t: [[T; HIDDEN]; N_FEATURES],
     b1: [T; HIDDEN],
@@ -506,6 +569,42 @@ impl<T: Real> Kernel<T> {
         }
     }
 
+    /// `I_t = W1 x_t + b1`, accumulated from `b1` in feature order.
+    #[inline(always)]
+    fn current(&self, xt: &[f32]) -> [T; HIDDEN] {
+        let mut current = self.b1;
+        for (f, &xf) in xt.iter().enumerate() {
+            let xf: T = lit(xf);
+            for h in 0..HIDDEN {
+                current[h] = current[h] + self.w1t[f][h] * xf;
+            }
+        }
+        current
+    }
+
+    /// One LIF step: `u ← β u + I − s θ` (or the configured reset), then `s ← S(u − θ)`.
+    #[inline(always)]
+    fn membrane_step(&self, current: &[T; HIDDEN], u: &mut [T; HIDDEN], s: &mut [T; HIDDEN]) {
+        match self.reset {
+            Reset::Subtract => {
+                for h in 0..HIDDEN {
+                    u[h] = self.beta * u[h] + current[h] - s[h] * self.theta;
+                }
+            }
+            Reset::Zero => {
+                for h in 0..HIDDEN {
+                    u[h] = self.beta * (T::one() - s[h]) * u[h] + current[h];
+                }
+            }
+            Reset::None => {
+                for h in 0..HIDDEN {
+                    u[h] = self.beta * u[h] + current[h];
+                }
+            }
+        }
+        self.spike_row(u, s);
+    }
+
     /// Runs the 12 steps of window `x` (`x[t * 5 + f]`); stores `u_t` and `s_t`, returns the
     /// spike rate.
     #[inline]
@@ -519,31 +618,8 @@ impl<T: Real> Kernel<T> {
         let mut s = [T::zero(); HIDDEN];
         let mut count = [T::zero(); HIDDEN];
         for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
-            let mut current = self.b1;
-            for (f, &xf) in xt.iter().enumerate() {
-                let xf: T = lit(xf);
-                for h in 0..HIDDEN {
-                    current[h] = current[h] + self.w1t[f][h] * xf;
-                }
-            }
-            match self.reset {
-                Reset::Subtract => {
-                    for h in 0..HIDDEN {
-                        u[h] = self.beta * u[h] + current[h] - s[h] * self.theta;
-                    }
-                }
-                Reset::Zero => {
-                    for h in 0..HIDDEN {
-                        u[h] = self.beta * (T::one() - s[h]) * u[h] + current[h];
-                    }
-                }
-                Reset::None => {
-                    for h in 0..HIDDEN {
-                        u[h] = self.beta * u[h] + current[h];
-                    }
-                }
-            }
-            self.spike_row(&u, &mut s);
+            let current = self.current(xt);
+            self.membrane_step(&current, &mut u, &mut s);
             for h in 0..HIDDEN {
                 count[h] = count[h] + s[h];
             }
@@ -698,6 +774,31 @@ mod tests {
         let y = (0..n).map(|_| rng.random_range(0..3u8)).collect();
         let w = (0..n).map(|_| rng.random_range(0.5f32..2.0)).collect();
         (x, y, w)
+    }
+
+    #[test]
+    fn prepared_forward_matches_predict_proba_bit_for_bit() {
+        for (reset, seed) in [(Reset::Subtract, 1), (Reset::Zero, 2), (Reset::None, 3)] {
+            let config = SnnConfig {
+                reset,
+                ..SnnConfig::default()
+            };
+            let mut snn = Snn::new(config, seed);
+            let (x, _, _) = random_batch(16, seed);
+            let mut expected = vec![0f32; 16 * N_CLASSES];
+            snn.predict_proba(&x, &mut expected);
+            let fwd = snn.forward();
+            for (xi, want) in x
+                .chunks_exact(WINDOW_LEN)
+                .zip(expected.chunks_exact(N_CLASSES))
+            {
+                let currents: Vec<HiddenRow> = xi
+                    .chunks_exact(N_FEATURES)
+                    .map(|xt| fwd.current(xt.try_into().unwrap()))
+                    .collect();
+                assert_eq!(fwd.proba_from_currents(&currents), want);
+            }
+        }
     }
 
     /// Parameters scaled so that neurons cross threshold often (a real test of the reset paths).
