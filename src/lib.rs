@@ -8,3 +8,4 @@ pub mod commands;
 pub mod logging;
 pub mod plot;
 pub mod progress;
+pub mod stream;

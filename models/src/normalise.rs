@@ -61,10 +61,14 @@ impl Normalisation {
     /// Writes window `w` normalised into `out[t * 5 + f]` (length 60).
     pub fn apply(&self, w: &Window, out: &mut [f32]) {
         for (step, dst) in w.x.iter().zip(out.chunks_exact_mut(N_FEATURES)) {
-            for f in 0..N_FEATURES {
-                dst[f] = (step[f] - self.mean[f]) / self.std[f];
-            }
+            dst.copy_from_slice(&self.apply_step(step));
         }
+    }
+
+    /// One step normalised: `(x_f − mean_f) / std_f`.
+    #[inline]
+    pub fn apply_step(&self, x: &[f32; N_FEATURES]) -> [f32; N_FEATURES] {
+        std::array::from_fn(|f| (x[f] - self.mean[f]) / self.std[f])
     }
 
     /// A description of what is wrong (non-finite values, std ≤ 0), if anything.

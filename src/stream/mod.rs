@@ -1,0 +1,303 @@
+//! Streaming intention prediction (DESIGN §6): vehicle states in, one update per vehicle per
+//! model step out.
+//!
+//! A [`Streamer`] receives states one at a time, in any interleaving of vehicles, each vehicle's
+//! frames in order: either computed [`FrameState`]s (a replayed recording, whose states come
+//! from the same readers and causal [`spikelane_datasets::features::FeatureTracker`] as the
+//! offline extraction, or the five features of a JSON line) or raw [`Observation`]s, which the
+//! streamer runs through a per-vehicle `FeatureTracker` itself (the same code as offline).
+//!
+//! Resampling is the offline one ([`StepGrid`], [`windowing::interpolate`]): step `k` of the
+//! model's grid lies at fractional frame `k × fps` and is sampled when its newer frame
+//! arrives, from that frame and the one before; steps are taken only from warm states, as
+//! offline windows are. Each step is z-scored with the model's statistics and fed to the
+//! vehicle's [`Predictor`] state; from the 12th step on, every step gives an [`Update`]. In
+//! windowed mode, the update of step `k` is exactly `spikelane eval` on the window ending at `k`
+//! (its `end_frame` is the update's `frame`).
+//!
+//! Bad order is counted and skipped, never fatal: a frame equal to the vehicle's last one is a
+//! *duplicate*, an earlier one *out of order*; a jump forward is a *gap*, after which the
+//! vehicle starts afresh (offline, the reader splits the trajectory there too). Vehicles unseen
+//! for `evict_after_s` are evicted ([`state`]).
+
+pub mod predictor;
+pub mod source;
+pub mod state;
+pub mod summary;
+
+pub use predictor::{Mode, NetState, Predictor};
+pub use state::{VehicleState, VehicleTable};
+pub use summary::{Latency, Scorer, StreamSummary};
+
+use serde::Serialize;
+use spikelane_datasets::features::{FeatureTracker, FrameState, Observation, slope_samples};
+use spikelane_datasets::windowing::{self, StepGrid};
+use spikelane_datasets::{Label, N_CLASSES};
+use spikelane_models::metrics::argmax;
+use spikelane_models::{Normalisation, Snn};
+use std::hash::Hash;
+use std::time::Instant;
+
+/// Parameters of a stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StreamConfig {
+    pub mode: Mode,
+    /// Frames per second of the incoming states.
+    pub frame_rate: f64,
+    /// The model's step (s), from its file.
+    pub step_s: f64,
+    /// Vehicles unseen for longer than this are evicted (s). Default 2.
+    pub evict_after_s: f64,
+    /// Window of the causal differentiator for raw observations (s), as in extraction. 0.6.
+    pub slope_window_s: f64,
+}
+
+impl StreamConfig {
+    /// Windowed mode, 2 s eviction, the extraction's 0.6 s differentiator.
+    pub fn new(frame_rate: f64, step_s: f64) -> StreamConfig {
+        StreamConfig {
+            mode: Mode::Windowed,
+            frame_rate,
+            step_s,
+            evict_after_s: 2.0,
+            slope_window_s: 0.6,
+        }
+    }
+}
+
+/// One intention update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Update<'a, K> {
+    pub vehicle: &'a K,
+    /// The frame whose arrival produced it (the window's `end_frame`).
+    pub frame: i64,
+    /// The grid step it is for; its time is `step × step_s`.
+    pub step: i64,
+    pub time_s: f64,
+    /// Probabilities of keep, left, right.
+    pub probs: [f32; N_CLASSES],
+    pub label: Label,
+}
+
+/// What the stream received and did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct StreamCounts {
+    /// States received (accepted or not).
+    pub states: u64,
+    pub updates: u64,
+    /// Vehicles that appeared (including reappearances after eviction).
+    pub vehicles: u64,
+    pub duplicates: u64,
+    pub out_of_order: u64,
+    /// Jumps forward in a vehicle's frames: its state restarts.
+    pub gaps: u64,
+    pub evicted: u64,
+    /// Most vehicles held at once.
+    pub peak_vehicles: u64,
+}
+
+/// The resampling and prediction shared by every vehicle.
+#[derive(Debug, Clone)]
+struct Stepper {
+    predictor: Predictor,
+    norm: Normalisation,
+    grid: StepGrid,
+    step_s: f64,
+}
+
+/// The streaming predictor (see the module docs).
+#[derive(Debug)]
+pub struct Streamer<K> {
+    stepper: Stepper,
+    table: VehicleTable<K>,
+    slope_window: usize,
+    frame_rate: f64,
+    counts: StreamCounts,
+    latency: Latency,
+}
+
+impl<K: Hash + Eq + Clone> Streamer<K> {
+    /// A stream running `snn` with the normalisation of its model file.
+    pub fn new(snn: &Snn, norm: Normalisation, cfg: &StreamConfig) -> Streamer<K> {
+        Streamer {
+            stepper: Stepper {
+                predictor: Predictor::new(snn.forward(), cfg.mode),
+                norm,
+                grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
+                step_s: cfg.step_s,
+            },
+            table: VehicleTable::new((cfg.evict_after_s * cfg.frame_rate).ceil() as i64),
+            slope_window: slope_samples(cfg.slope_window_s, cfg.frame_rate),
+            frame_rate: cfg.frame_rate,
+            counts: StreamCounts::default(),
+            latency: Latency::new(),
+        }
+    }
+
+    /// A vehicle's computed state; updates go to `emit`.
+    #[inline]
+    pub fn push_state(&mut self, key: &K, state: &FrameState, emit: impl FnMut(Update<'_, K>)) {
+        let start = Instant::now();
+        let Some((v, _)) = locate(&mut self.table, &mut self.counts, key, state.frame) else {
+            return;
+        };
+        let n = self
+            .stepper
+            .advance(v, state, key, start, &mut self.latency, emit);
+        self.counts.updates += n;
+    }
+
+    /// A vehicle's raw observation (its features are computed here); updates go to `emit`.
+    pub fn push_observation(
+        &mut self,
+        key: &K,
+        obs: &Observation,
+        emit: impl FnMut(Update<'_, K>),
+    ) {
+        let start = Instant::now();
+        let (window, dt) = (self.slope_window, 1.0 / self.frame_rate);
+        let Some((v, fresh)) = locate(&mut self.table, &mut self.counts, key, obs.frame) else {
+            return;
+        };
+        if fresh || v.tracker.is_none() {
+            v.tracker = Some(FeatureTracker::new(window, dt));
+        }
+        let state = v
+            .tracker
+            .as_mut()
+            .map(|t| t.push(obs))
+            .expect("tracker set above");
+        let n = self
+            .stepper
+            .advance(v, &state, key, start, &mut self.latency, emit);
+        self.counts.updates += n;
+    }
+
+    /// Counts so far.
+    pub fn counts(&self) -> StreamCounts {
+        let mut c = self.counts;
+        c.evicted = self.table.evicted();
+        c.peak_vehicles = self.table.peak() as u64;
+        c
+    }
+
+    /// The latency of the updates so far.
+    pub fn latency(&self) -> &Latency {
+        &self.latency
+    }
+
+    /// The vehicle table (for inspection: size, capacity).
+    pub fn table(&self) -> &VehicleTable<K> {
+        &self.table
+    }
+
+    /// Forgets every vehicle (a new recording with its own frame clock); counts are kept.
+    pub fn clear_vehicles(&mut self) {
+        self.table.note_size();
+        self.table.clear();
+    }
+}
+
+/// The vehicle's state ready for `frame`, and whether it starts afresh; `None` (counted) for
+/// a duplicate or out-of-order frame.
+#[inline]
+fn locate<'t, K: Hash + Eq + Clone>(
+    table: &'t mut VehicleTable<K>,
+    counts: &mut StreamCounts,
+    key: &K,
+    frame: i64,
+) -> Option<(&'t mut VehicleState, bool)> {
+    counts.states += 1;
+    table.advance(frame);
+    if table.get_mut(key).is_none() {
+        counts.vehicles += 1;
+        table.insert(key.clone(), fresh_vehicle(frame));
+        table.note_size();
+        return table.get_mut(key).map(|v| (v, true));
+    }
+    let v = table.get_mut(key).expect("present");
+    if frame == v.last_frame {
+        counts.duplicates += 1;
+        return None;
+    }
+    if frame < v.last_frame {
+        counts.out_of_order += 1;
+        return None;
+    }
+    let gap = frame > v.last_frame + 1;
+    if gap {
+        counts.gaps += 1;
+        v.net.reset();
+        v.next_step = None;
+    }
+    Some((v, gap))
+}
+
+fn fresh_vehicle(frame: i64) -> VehicleState {
+    VehicleState {
+        last_frame: frame,
+        prev: FrameState {
+            frame,
+            lat: 0.0,
+            lane: 0,
+            lane_centre: 0.0,
+            vx: 0.0,
+            ax: 0.0,
+            vy: 0.0,
+            ay: 0.0,
+            warm: false,
+        },
+        tracker: None,
+        next_step: None,
+        net: NetState::default(),
+    }
+}
+
+impl Stepper {
+    /// Samples every grid step that frame `state.frame` completes and runs the network on
+    /// each; returns the number of updates emitted.
+    #[inline]
+    fn advance<K>(
+        &self,
+        v: &mut VehicleState,
+        state: &FrameState,
+        key: &K,
+        start: Instant,
+        latency: &mut Latency,
+        mut emit: impl FnMut(Update<'_, K>),
+    ) -> u64 {
+        let f = state.frame;
+        let mut n = 0;
+        if state.warm {
+            let mut k = *v
+                .next_step
+                .get_or_insert_with(|| self.grid.first_step_from(f));
+            while self.grid.needs_frame(k) <= f {
+                let (f0, frac) = self.grid.split(k);
+                let x = if f0 >= f {
+                    windowing::interpolate(state, None, frac)
+                } else {
+                    windowing::interpolate(&v.prev, Some(state), frac)
+                };
+                let probs = self.predictor.step(&mut v.net, &self.norm.apply_step(&x));
+                if let Some(probs) = probs {
+                    latency.record(start.elapsed());
+                    n += 1;
+                    emit(Update {
+                        vehicle: key,
+                        frame: f,
+                        step: k,
+                        time_s: k as f64 * self.step_s,
+                        probs,
+                        label: Label::ALL[argmax(&probs)],
+                    });
+                }
+                k += 1;
+            }
+            v.next_step = Some(k);
+        }
+        v.prev = *state;
+        v.last_frame = f;
+        n
+    }
+}

@@ -1,0 +1,222 @@
+//! Vehicle states as JSON lines (one object per line; blank lines are ignored).
+//!
+//! ```text
+//! {"frame": 120, "vehicle": "31", "features": [dy, vx, ax, vy, ay]}
+//! {"t": 12.0, "vehicle": 31, "lat": 1.9, "lane": 1, "lane_centre": 1.85, "vx": 30.2}
+//! ```
+//!
+//! - time: `frame` (integer, the source's frame number) or `t` (seconds; the frame is
+//!   `round(t × frame_rate)`), exactly one of them;
+//! - `vehicle`: a string or a non-negative integer;
+//! - then either `features`: the five features in the driver's frame, SI units, as in the
+//!   windows CSV (`dy` m from the lane centre, left positive; `vx` m/s; `ax` m/s²; `vy` m/s,
+//!   left positive; `ay` m/s²), taken as warm;
+//! - or the raw fields of [`Observation`], SI units, driver's frame: `lat` (m, left positive),
+//!   `lane` (index, 0 = leftmost), `lane_centre` (m, same axis as `lat`), and optionally `lon`
+//!   (m along the road), `vx`, `ax`, `vy`, `ay`; missing derivatives are estimated causally as
+//!   in extraction (`vx` needs `vx` or `lon`).
+//!
+//! Unknown keys are errors (they are usually misspellings). Every error names its line.
+
+use serde::Deserialize;
+use spikelane_datasets::N_FEATURES;
+use spikelane_datasets::features::{FrameState, Observation};
+
+/// One parsed line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JsonState {
+    pub vehicle: String,
+    pub frame: i64,
+    pub input: StateInput,
+}
+
+/// What a line carries.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StateInput {
+    /// The five features, already computed.
+    Features(FrameState),
+    /// Raw positions and speeds, for the feature tracker.
+    Raw(Observation),
+}
+
+/// A malformed line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct LineError {
+    pub line: u64,
+    pub message: String,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum VehicleId {
+    Number(u64),
+    Text(String),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Line {
+    frame: Option<i64>,
+    t: Option<f64>,
+    vehicle: VehicleId,
+    features: Option<Vec<f64>>,
+    lat: Option<f64>,
+    lane: Option<u16>,
+    lane_centre: Option<f64>,
+    lon: Option<f64>,
+    vx: Option<f64>,
+    ax: Option<f64>,
+    vy: Option<f64>,
+    ay: Option<f64>,
+}
+
+/// Parses line number `line` (1-based) of a stream at `frame_rate` Hz; `Ok(None)` for a blank
+/// line.
+pub fn parse_line(text: &str, line: u64, frame_rate: f64) -> Result<Option<JsonState>, LineError> {
+    if text.trim().is_empty() {
+        return Ok(None);
+    }
+    let err = |message: String| LineError { line, message };
+    let l: Line = serde_json::from_str(text).map_err(|e| err(e.to_string()))?;
+    let frame = match (l.frame, l.t) {
+        (Some(f), None) => f,
+        (None, Some(t)) if t.is_finite() => (t * frame_rate).round() as i64,
+        (None, Some(t)) => return Err(err(format!("field `t` is {t}, not a finite time"))),
+        (Some(_), Some(_)) => return Err(err("give `frame` or `t`, not both".into())),
+        (None, None) => return Err(err("missing field `frame` (or `t`)".into())),
+    };
+    let vehicle = match l.vehicle {
+        VehicleId::Number(n) => n.to_string(),
+        VehicleId::Text(s) => s,
+    };
+    let finite = |name: &str, v: Option<f64>| match v {
+        Some(x) if !x.is_finite() => Err(err(format!("field `{name}` is {x}, not finite"))),
+        _ => Ok(v),
+    };
+    let raw = [
+        ("lat", l.lat),
+        ("lane_centre", l.lane_centre),
+        ("lon", l.lon),
+        ("vx", l.vx),
+        ("ax", l.ax),
+        ("vy", l.vy),
+        ("ay", l.ay),
+    ];
+    for (name, v) in raw {
+        finite(name, v)?;
+    }
+    let input = if let Some(f) = l.features {
+        if let Some((name, _)) = raw.iter().find(|(_, v)| v.is_some()) {
+            return Err(err(format!("`features` and `{name}` cannot be mixed")));
+        }
+        if f.len() != N_FEATURES {
+            return Err(err(format!(
+                "`features` has {} values, expected {N_FEATURES} (dy, vx, ax, vy, ay)",
+                f.len()
+            )));
+        }
+        if let Some(i) = f.iter().position(|v| !v.is_finite()) {
+            return Err(err(format!("features[{i}] is not finite")));
+        }
+        StateInput::Features(FrameState {
+            frame,
+            lat: f[0],
+            lane: 0,
+            lane_centre: 0.0,
+            vx: f[1],
+            ax: f[2],
+            vy: f[3],
+            ay: f[4],
+            warm: true,
+        })
+    } else {
+        let need = |name: &str| err(format!("missing field `{name}` (or give `features`)"));
+        let lat = l.lat.ok_or_else(|| need("lat"))?;
+        let lane = l.lane.ok_or_else(|| need("lane"))?;
+        let lane_centre = l.lane_centre.ok_or_else(|| need("lane_centre"))?;
+        if l.vx.is_none() && l.lon.is_none() {
+            return Err(need("vx` (or `lon"));
+        }
+        StateInput::Raw(Observation {
+            frame,
+            lat,
+            lane,
+            lane_centre,
+            lon: l.lon,
+            vx: l.vx,
+            ax: l.ax,
+            vy: l.vy,
+            ay: l.ay,
+        })
+    };
+    Ok(Some(JsonState {
+        vehicle,
+        frame,
+        input,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_forms_parse() {
+        let a = parse_line(
+            r#"{"frame": 5, "vehicle": "a", "features": [0.1, 30, 0, 0.2, 0]}"#,
+            1,
+            10.0,
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!(a.frame, 5);
+        assert!(matches!(a.input, StateInput::Features(s) if s.dy() == 0.1 && s.vy == 0.2));
+        let b = parse_line(
+            r#"{"t": 1.2, "vehicle": 31, "lat": 1.9, "lane": 1, "lane_centre": 1.85, "vx": 30.2}"#,
+            2,
+            10.0,
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!((b.vehicle.as_str(), b.frame), ("31", 12));
+        assert!(matches!(b.input, StateInput::Raw(o) if o.lane == 1 && o.vy.is_none()));
+        assert_eq!(parse_line("  ", 3, 10.0), Ok(None));
+    }
+
+    #[test]
+    fn errors_name_the_line_and_field() {
+        let cases = [
+            (
+                r#"{"frame": 1, "vehicle": "a", "features": [1, 2, 3]}"#,
+                "has 3 values",
+            ),
+            (
+                r#"{"vehicle": "a", "features": [1, 2, 3, 4, 5]}"#,
+                "missing field `frame`",
+            ),
+            (
+                r#"{"frame": 1, "t": 0.1, "vehicle": "a", "features": [1, 2, 3, 4, 5]}"#,
+                "not both",
+            ),
+            (
+                r#"{"frame": 1, "vehicle": "a", "lat": 1.0, "lane": 0, "vx": 3}"#,
+                "lane_centre",
+            ),
+            (
+                r#"{"frame": 1, "vehicle": "a", "speed": 3}"#,
+                "unknown field `speed`",
+            ),
+            (
+                r#"{"frame": 1, "vehicle": "a", "features": [1, 2, 3, 4, 5], "vy": 1}"#,
+                "mixed",
+            ),
+            ("{not json", "line 7"),
+        ];
+        for (text, want) in cases {
+            let e = parse_line(text, 7, 10.0).unwrap_err();
+            assert_eq!(e.line, 7);
+            assert!(e.to_string().contains(want), "{text}: {e}");
+        }
+    }
+}

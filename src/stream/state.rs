@@ -1,0 +1,116 @@
+//! The vehicle table: per-vehicle state with bounded memory.
+//!
+//! Vehicles are keyed by any `K` (a trajectory index when replaying a recording, the id string of
+//! a JSON stream). A vehicle not seen for more than `evict_after` frames of the stream clock (the
+//! newest frame seen) is evicted. Eviction is a periodic sweep: when the clock has advanced
+//! `max(1, evict_after / 2)` frames since the last sweep, every vehicle is checked once, so the
+//! sweep costs `O(1)` amortised per update while vehicles are updated every frame, and a vehicle
+//! is dropped at most `1.5 × evict_after` frames after it was last seen. The table holds at most
+//! the vehicles seen within the last `1.5 × evict_after` frames.
+
+use super::predictor::NetState;
+use spikelane_datasets::features::{FeatureTracker, FrameState};
+use std::collections::HashMap;
+use std::hash::Hash;
+
+/// Everything the stream keeps about one vehicle.
+#[derive(Debug, Clone)]
+pub struct VehicleState {
+    /// The newest frame received.
+    pub last_frame: i64,
+    /// The state of `last_frame` (interpolation needs the frame before a step).
+    pub prev: FrameState,
+    /// The causal feature tracker, for vehicles whose raw positions are streamed.
+    pub tracker: Option<FeatureTracker>,
+    /// The next grid step to sample, once the features are warm.
+    pub next_step: Option<i64>,
+    pub net: NetState,
+}
+
+/// The table of live vehicles (see the module docs).
+#[derive(Debug)]
+pub struct VehicleTable<K> {
+    vehicles: HashMap<K, VehicleState>,
+    evict_after: i64,
+    clock: i64,
+    next_sweep: i64,
+    evicted: u64,
+    peak: usize,
+}
+
+impl<K: Hash + Eq> VehicleTable<K> {
+    /// A table evicting vehicles unseen for more than `evict_after ≥ 1` frames.
+    pub fn new(evict_after: i64) -> Self {
+        VehicleTable {
+            vehicles: HashMap::new(),
+            evict_after: evict_after.max(1),
+            clock: i64::MIN,
+            next_sweep: i64::MIN,
+            evicted: 0,
+            peak: 0,
+        }
+    }
+
+    /// Advances the stream clock to `frame` (never backwards) and sweeps when due.
+    #[inline]
+    pub fn advance(&mut self, frame: i64) {
+        if frame <= self.clock {
+            return;
+        }
+        self.clock = frame;
+        if frame >= self.next_sweep {
+            let horizon = frame - self.evict_after;
+            let before = self.vehicles.len();
+            self.vehicles.retain(|_, v| v.last_frame >= horizon);
+            self.evicted += (before - self.vehicles.len()) as u64;
+            self.next_sweep = frame + (self.evict_after / 2).max(1);
+        }
+    }
+
+    #[inline]
+    pub fn get_mut(&mut self, key: &K) -> Option<&mut VehicleState> {
+        self.vehicles.get_mut(key)
+    }
+
+    /// Inserts a new vehicle (replacing any state of the same key).
+    pub fn insert(&mut self, key: K, state: VehicleState) {
+        self.vehicles.insert(key, state);
+    }
+
+    /// Peak of `len` so far (after sweeps and inserts).
+    pub fn peak(&self) -> usize {
+        self.peak.max(self.vehicles.len())
+    }
+
+    /// Records the current size into the peak.
+    #[inline]
+    pub fn note_size(&mut self) {
+        self.peak = self.peak.max(self.vehicles.len());
+    }
+
+    /// Live vehicles.
+    pub fn len(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.vehicles.is_empty()
+    }
+
+    /// Allocated slots of the map.
+    pub fn capacity(&self) -> usize {
+        self.vehicles.capacity()
+    }
+
+    /// Vehicles evicted so far.
+    pub fn evicted(&self) -> u64 {
+        self.evicted
+    }
+
+    /// Drops every vehicle (e.g. between recordings, whose frame clocks differ) and the clock.
+    pub fn clear(&mut self) {
+        self.vehicles.clear();
+        self.clock = i64::MIN;
+        self.next_sweep = i64::MIN;
+    }
+}

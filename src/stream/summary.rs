@@ -1,0 +1,336 @@
+//! What a stream reports at the end: counts, throughput, update latency, and against ground
+//! truth, anticipation time and false alarms (DESIGN §3.3).
+//!
+//! **Latency** of an update: from the arrival of the state (the call into the [`super::Streamer`])
+//! to its probabilities, measured with `Instant` (two clock reads, about 20–40 ns each on Linux,
+//! included in the figure), recorded in an HDR histogram (1 ns – 60 s, 3 significant digits).
+//!
+//! **Stable** prediction: the vehicle's last `k` updates (default 3 = 0.3 s at 0.1 s steps) all
+//! predicted the same label.
+//!
+//! **Anticipation** of a lane change (direction `d`, initiation `t_s`, crossing `t_c`, from
+//! [`spikelane_datasets::lanechange`] on the same trajectory): the first update at frame
+//! `u ∈ [t_s − H, t_c)` at which the prediction is stable on `d`; anticipation `= (t_c − u) / rate`
+//! seconds. A change with no such update is *missed*.
+//!
+//! **False alarm**: the onset of a stable left or right prediction (the update at which `k`
+//! consecutive updates first agree on it) at frame `u`, unless the vehicle has a lane change in
+//! that direction with `u ∈ [t_s − H, t_c + G]`, `G` the grace after the crossing (default 1 s,
+//! while the vehicle settles in its new lane). Rate per vehicle-hour: false alarms divided by the
+//! time covered by updates (`updates × step`), in hours.
+
+use super::StreamCounts;
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use spikelane_datasets::Label;
+use spikelane_datasets::lanechange::LaneChange;
+use std::collections::HashMap;
+use std::hash::Hash;
+use std::time::Duration;
+
+/// Update latencies (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Latency {
+    hist: Histogram<u64>,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Latency::new()
+    }
+}
+
+/// Latency quantiles in nanoseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LatencySummary {
+    pub p50_ns: u64,
+    pub p99_ns: u64,
+    pub max_ns: u64,
+    pub mean_ns: f64,
+}
+
+impl Latency {
+    pub fn new() -> Latency {
+        Latency {
+            hist: Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds"),
+        }
+    }
+
+    #[inline]
+    pub fn record(&mut self, d: Duration) {
+        self.hist.saturating_record(d.as_nanos().max(1) as u64);
+    }
+
+    /// Merges another histogram in.
+    pub fn add(&mut self, other: &Latency) {
+        self.hist
+            .add(&other.hist)
+            .expect("histograms of the same bounds merge");
+    }
+
+    pub fn summary(&self) -> LatencySummary {
+        if self.hist.is_empty() {
+            return LatencySummary::default();
+        }
+        LatencySummary {
+            p50_ns: self.hist.value_at_quantile(0.5),
+            p99_ns: self.hist.value_at_quantile(0.99),
+            max_ns: self.hist.max(),
+            mean_ns: self.hist.mean(),
+        }
+    }
+}
+
+/// Parameters of scoring against ground truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoreParams {
+    /// Consecutive agreeing updates that make a prediction stable. Default 3.
+    pub stable_updates: u32,
+    /// Intention horizon `H` (s). Default 3, as in extraction.
+    pub horizon_s: f64,
+    /// Grace `G` after the crossing (s). Default 1.
+    pub grace_s: f64,
+    /// Frames per second of the recording.
+    pub frame_rate: f64,
+}
+
+/// The result for one lane change.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Anticipation {
+    pub vehicle: String,
+    pub direction: Label,
+    pub start_frame: i64,
+    pub cross_frame: i64,
+    /// Seconds before `t_c` of the first stable correct prediction; `None` when missed.
+    pub anticipation_s: Option<f64>,
+}
+
+#[derive(Debug, Default)]
+struct VehicleScore {
+    changes: Vec<Anticipation>,
+    run_label: Option<Label>,
+    run_len: u32,
+    false_alarms: u64,
+}
+
+/// Scores a stream's updates against lane changes (see the module docs).
+#[derive(Debug)]
+pub struct Scorer<K> {
+    params: ScoreParams,
+    vehicles: HashMap<K, VehicleScore>,
+}
+
+impl<K: Hash + Eq> Scorer<K> {
+    pub fn new(params: ScoreParams) -> Scorer<K> {
+        Scorer {
+            params,
+            vehicles: HashMap::new(),
+        }
+    }
+
+    /// Declares vehicle `key` (named `name`) with its lane changes; only declared vehicles are
+    /// scored.
+    pub fn add_vehicle(&mut self, key: K, changes: &[LaneChange]) {
+        let changes = changes
+            .iter()
+            .map(|c| Anticipation {
+                vehicle: c.vehicle.clone(),
+                direction: c.direction,
+                start_frame: c.start_frame,
+                cross_frame: c.cross_frame,
+                anticipation_s: None,
+            })
+            .collect();
+        self.vehicles.insert(
+            key,
+            VehicleScore {
+                changes,
+                ..VehicleScore::default()
+            },
+        );
+    }
+
+    /// Scores one update of `key` at `frame` predicting `label`.
+    pub fn observe(&mut self, key: &K, frame: i64, label: Label) {
+        let p = self.params;
+        let Some(v) = self.vehicles.get_mut(key) else {
+            return;
+        };
+        if v.run_label == Some(label) {
+            v.run_len = v.run_len.saturating_add(1);
+        } else {
+            v.run_label = Some(label);
+            v.run_len = 1;
+        }
+        if v.run_len < p.stable_updates {
+            return;
+        }
+        let horizon = p.horizon_s * p.frame_rate;
+        let grace = p.grace_s * p.frame_rate;
+        let u = frame as f64;
+        for c in v.changes.iter_mut().filter(|c| c.direction == label) {
+            if c.anticipation_s.is_none()
+                && u >= c.start_frame as f64 - horizon
+                && frame < c.cross_frame
+            {
+                c.anticipation_s = Some((c.cross_frame - frame) as f64 / p.frame_rate);
+            }
+        }
+        let onset = v.run_len == p.stable_updates;
+        if onset && label != Label::Keep {
+            let explained = v.changes.iter().any(|c| {
+                c.direction == label
+                    && u >= c.start_frame as f64 - horizon
+                    && u <= c.cross_frame as f64 + grace
+            });
+            if !explained {
+                v.false_alarms += 1;
+            }
+        }
+    }
+
+    /// Every lane change with its anticipation, and the false alarms.
+    pub fn finish(self) -> (Vec<Anticipation>, u64) {
+        let mut changes = Vec::new();
+        let mut alarms = 0;
+        for v in self.vehicles.into_values() {
+            changes.extend(v.changes);
+            alarms += v.false_alarms;
+        }
+        changes.sort_by(|a, b| (a.cross_frame, &a.vehicle).cmp(&(b.cross_frame, &b.vehicle)));
+        (changes, alarms)
+    }
+}
+
+/// Scores against ground truth, summarised.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GroundTruthSummary {
+    pub stable_updates: u32,
+    pub lane_changes: usize,
+    pub anticipated: usize,
+    pub mean_anticipation_s: Option<f64>,
+    pub median_anticipation_s: Option<f64>,
+    pub false_alarms: u64,
+    pub vehicle_hours: f64,
+    pub false_alarms_per_vehicle_hour: Option<f64>,
+    pub per_lane_change: Vec<Anticipation>,
+}
+
+impl GroundTruthSummary {
+    /// The summary of `changes` and `false_alarms` over `updates` updates of `step_s` each.
+    pub fn new(
+        stable_updates: u32,
+        changes: Vec<Anticipation>,
+        false_alarms: u64,
+        updates: u64,
+        step_s: f64,
+    ) -> GroundTruthSummary {
+        let mut times: Vec<f64> = changes.iter().filter_map(|c| c.anticipation_s).collect();
+        times.sort_by(f64::total_cmp);
+        let mean = (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
+        let median = (!times.is_empty()).then(|| {
+            let n = times.len();
+            if n % 2 == 1 {
+                times[n / 2]
+            } else {
+                (times[n / 2 - 1] + times[n / 2]) / 2.0
+            }
+        });
+        let vehicle_hours = updates as f64 * step_s / 3600.0;
+        GroundTruthSummary {
+            stable_updates,
+            lane_changes: changes.len(),
+            anticipated: times.len(),
+            mean_anticipation_s: mean,
+            median_anticipation_s: median,
+            false_alarms,
+            vehicle_hours,
+            false_alarms_per_vehicle_hour: (vehicle_hours > 0.0)
+                .then(|| false_alarms as f64 / vehicle_hours),
+            per_lane_change: changes,
+        }
+    }
+}
+
+/// The final summary of `spikelane stream` (stable JSON keys).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StreamSummary {
+    pub mode: String,
+    pub counts: StreamCounts,
+    /// Malformed input lines skipped.
+    pub malformed_lines: u64,
+    pub seconds: f64,
+    pub updates_per_second: f64,
+    pub latency: LatencySummary,
+    /// Present for recordings (which carry lane changes).
+    pub ground_truth: Option<GroundTruthSummary>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn change(direction: Label, start: i64, cross: i64) -> LaneChange {
+        LaneChange {
+            source: "s".into(),
+            vehicle: "1".into(),
+            vehicle_id: 1,
+            direction,
+            from_lane: 1,
+            to_lane: 0,
+            start_frame: start,
+            cross_frame: cross,
+            split: None,
+        }
+    }
+
+    fn params() -> ScoreParams {
+        ScoreParams {
+            stable_updates: 3,
+            horizon_s: 3.0,
+            grace_s: 1.0,
+            frame_rate: 10.0,
+        }
+    }
+
+    #[test]
+    fn anticipation_is_the_first_stable_correct_update_in_the_interval() {
+        // Change: t_s = 100, t_c = 150; interval [70, 150). Left from frame 60 on, one update
+        // per frame: stable at 62 (before the interval: a false alarm), still stable at 70.
+        let mut s = Scorer::new(params());
+        s.add_vehicle(1u32, &[change(Label::Left, 100, 150)]);
+        for f in 50..60 {
+            s.observe(&1, f, Label::Keep);
+        }
+        for f in 60..170 {
+            s.observe(&1, f, Label::Left);
+        }
+        let (c, alarms) = s.finish();
+        assert_eq!(c[0].anticipation_s, Some(8.0));
+        assert_eq!(alarms, 1);
+    }
+
+    #[test]
+    fn flicker_is_not_stable_and_wrong_direction_is_missed_and_alarmed() {
+        let mut s = Scorer::new(params());
+        s.add_vehicle(1u32, &[change(Label::Left, 100, 150)]);
+        for f in 100..150 {
+            let l = if f % 2 == 0 { Label::Left } else { Label::Keep };
+            s.observe(&1, f, l);
+        }
+        for f in 150..155 {
+            s.observe(&1, f, Label::Right);
+        }
+        // Unknown vehicles are ignored.
+        for f in 0..10 {
+            s.observe(&2, f, Label::Right);
+        }
+        let (c, alarms) = s.finish();
+        assert_eq!(c[0].anticipation_s, None);
+        assert_eq!(alarms, 1);
+        let g = GroundTruthSummary::new(3, c, alarms, 36_000, 0.1);
+        assert_eq!(g.vehicle_hours, 1.0);
+        assert_eq!(g.false_alarms_per_vehicle_hour, Some(1.0));
+        assert_eq!(g.anticipated, 0);
+    }
+}
