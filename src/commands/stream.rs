@@ -121,7 +121,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         plot: args.plot.clone(),
         points: Vec::new(),
     };
-    let step_s = f64::from(file.step_seconds);
+    // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149), so that
+    // the step grid is the one the windows were extracted on.
+    let step_s: f64 = file.step_seconds.to_string().parse()?;
     let mut markers: Vec<(f64, String)> = Vec::new();
     let started = Instant::now();
     let (counts, latency, malformed, ground_truth) = if args.stdin {

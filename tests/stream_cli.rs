@@ -1,0 +1,153 @@
+//! `spikelane stream` end to end: a replayed US-101 recording with ground truth and a plot, and
+//! JSON lines with malformed lines (skipped and counted, or fatal with `--strict`).
+
+use spikelane_datasets::{ExtractConfig, extract_ngsim};
+use spikelane_models::model_file::{Provenance, SplitCounts};
+use spikelane_models::trainer::{StopReason, TrainConfig};
+use spikelane_models::{ModelFile, Normalisation, Snn, SnnConfig};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn fixture() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv")
+}
+
+fn write_model(dir: &Path) -> PathBuf {
+    let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    let norm = Normalisation::fit(&x.windows).unwrap();
+    let snn = Snn::new(SnnConfig::default(), 3);
+    let provenance = Provenance {
+        created_by: "test".into(),
+        windows_file: "us101-slice".into(),
+        windows_rows: x.windows.len(),
+        windows_fnv1a64: "0".repeat(16),
+        split_counts: SplitCounts::default(),
+        init_seed: 3,
+        train: TrainConfig::default(),
+        epochs: Vec::new(),
+        best_epoch: 0,
+        stop: StopReason::MaxEpochs,
+        training_seconds: 0.0,
+        peak_rss_bytes: None,
+    };
+    let path = dir.join("model.ron");
+    ModelFile::new(&snn, norm, 0.1, provenance)
+        .save(&path)
+        .unwrap();
+    path
+}
+
+fn spikelane() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spikelane"))
+}
+
+#[test]
+fn replayed_recording_gives_updates_summary_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let out = dir.path().join("updates.jsonl");
+    let svg = dir.path().join("v.svg");
+    // A vehicle of the fixture with a lane change (hand-checked list in datasets/tests/ngsim.rs).
+    let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    let vehicle = x.lane_changes[0].vehicle.clone();
+    let status = spikelane()
+        .args(["stream", "--model"])
+        .arg(&model)
+        .args(["--format", "ngsim", "--input"])
+        .arg(fixture())
+        .arg("--out")
+        .arg(&out)
+        .args(["--json", "--plot", &vehicle, "--plot-out"])
+        .arg(&svg)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(&out).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (summary, updates) = lines.split_last().unwrap();
+    let s = &summary["summary"];
+    assert_eq!(
+        s["counts"]["updates"].as_u64().unwrap() as usize,
+        updates.len()
+    );
+    assert_eq!(
+        s["counts"]["updates"].as_u64().unwrap(),
+        x.stats.windows.candidates
+    );
+    let gt = &s["ground_truth"];
+    assert_eq!(
+        gt["lane_changes"].as_u64().unwrap() as usize,
+        x.lane_changes.len()
+    );
+    assert!(s["latency"]["p99_ns"].as_u64().unwrap() >= s["latency"]["p50_ns"].as_u64().unwrap());
+    let u = &updates[0];
+    let p: Vec<f64> = serde_json::from_value(u["p"].clone()).unwrap();
+    assert_eq!(p.len(), 3);
+    assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-5);
+    assert!(["keep", "left", "right"].contains(&u["label"].as_str().unwrap()));
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("t_c"));
+}
+
+fn run_stdin(model: &Path, extra: &[&str], input: &str) -> (bool, String, String) {
+    let mut child = spikelane()
+        .args(["stream", "--model"])
+        .arg(model)
+        .args(["--stdin", "--json"])
+        .args(extra)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8(o.stdout).unwrap(),
+        String::from_utf8(o.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn json_lines_skip_or_stop_on_malformed_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let mut input = String::new();
+    for f in 0..15 {
+        input.push_str(&format!(
+            "{{\"frame\": {f}, \"vehicle\": \"a\", \"features\": [0.1, 30, 0, 0.2, 0]}}\n"
+        ));
+        if f == 4 {
+            input.push_str("{\"frame\": 5, \"vehicle\": \"a\", \"features\": [1, 2]}\n");
+            input.push_str(
+                "{\"frame\": 3, \"vehicle\": \"a\", \"features\": [0.1, 30, 0, 0.2, 0]}\n",
+            );
+        }
+    }
+    let (ok, stdout, stderr) = run_stdin(&model, &[], &input);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("line 6"), "{stderr}");
+    let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let s = &last["summary"];
+    assert_eq!(s["malformed_lines"], 1);
+    assert_eq!(s["counts"]["out_of_order"], 1);
+    assert_eq!(s["counts"]["updates"], 4, "frames 11..=14");
+    assert_eq!(stdout.lines().count(), 5);
+
+    let (ok, _, stderr) = run_stdin(&model, &["--strict"], &input);
+    assert!(!ok);
+    assert!(
+        stderr.contains("line 6") && stderr.contains("has 2 values"),
+        "{stderr}"
+    );
+}
