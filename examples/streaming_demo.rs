@@ -1,0 +1,63 @@
+//! Streaming intention prediction as a library: replay the US-101 test slice frame by frame
+//! through a [`Streamer`] and print the updates of one lane-changing vehicle, then the
+//! throughput and latency.
+//!
+//! `cargo run --release --example streaming_demo [MODEL.ron]` — without a model file, an
+//! untrained SNN with seeded weights is used (the numbers are then not meaningful predictions,
+//! but the mechanics are the same).
+
+use spikelane::stream::{StreamConfig, Streamer};
+use spikelane_datasets::lanechange::{self, LaneChangeParams};
+use spikelane_datasets::replay::{FrameOrder, ngsim_trajectories};
+use spikelane_datasets::{ExtractConfig, extract_ngsim};
+use spikelane_models::{Normalisation, Snn, SnnConfig};
+use std::path::PathBuf;
+
+fn main() -> anyhow::Result<()> {
+    let data =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let cfg = ExtractConfig::default();
+    let (snn, norm, step_s) = match std::env::args().nth(1) {
+        Some(path) => {
+            let (snn, file) = spikelane::commands::stream::load_snn(path.as_ref())?;
+            let step: f64 = file.step_seconds.to_string().parse()?;
+            (snn, file.normalisation, step)
+        }
+        None => {
+            let windows = extract_ngsim(std::slice::from_ref(&data), &cfg)?.windows;
+            let norm = Normalisation::fit(&windows).unwrap_or_else(Normalisation::identity);
+            (Snn::new(SnnConfig::default(), 1), norm, 0.1)
+        }
+    };
+    let trajectories = ngsim_trajectories(&data, &cfg)?;
+    // Show the first vehicle that changes lanes.
+    let shown = trajectories.iter().find_map(|t| {
+        let e = lanechange::detect(t, &LaneChangeParams::default());
+        e.changes.first().map(|c| (t.vehicle.clone(), c.clone()))
+    });
+    let mut stream: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, step_s));
+    for f in FrameOrder::new(&trajectories) {
+        stream.push_state(&f.trajectory.vehicle, &f.state, |u| {
+            if let Some((v, c)) = &shown
+                && v == u.vehicle
+                && u.frame % 5 == 0
+            {
+                println!(
+                    "t = {:6.1} s  vehicle {v}  p(keep, left, right) = {:.3?}  -> {:<5}  (t_c = {:.1} s, {})",
+                    u.time_s,
+                    u.probs,
+                    u.label.name(),
+                    c.cross_frame as f64 / 10.0,
+                    c.direction.name()
+                );
+            }
+        });
+    }
+    let c = stream.counts();
+    let l = stream.latency().summary();
+    println!(
+        "{} updates of {} vehicles; latency p50 {} ns, p99 {} ns, max {} ns",
+        c.updates, c.vehicles, l.p50_ns, l.p99_ns, l.max_ns
+    );
+    Ok(())
+}
