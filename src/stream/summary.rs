@@ -259,6 +259,9 @@ pub struct StreamSummary {
     pub counts: StreamCounts,
     /// Malformed input lines skipped.
     pub malformed_lines: u64,
+    /// Wall time of the command after loading the model: reading the input, streaming and
+    /// formatting the output lines (so `updates_per_second` is end to end, not the update alone;
+    /// the benchmark measures that).
     pub seconds: f64,
     pub updates_per_second: f64,
     pub latency: LatencySummary,
