@@ -151,3 +151,47 @@ fn duplicates_out_of_order_and_gaps_are_counted_and_skipped() {
         assert_eq!(updates, vec![11, 12]);
     }
 }
+
+#[test]
+fn windowed_stream_equals_eval_on_synthetic_highd_at_25_hz() {
+    // 25 Hz with a 0.1 s step: steps fall between frames, so this checks the interpolation.
+    use spikelane_datasets::extract_highd;
+    use spikelane_datasets::replay::highd_trajectories;
+    use spikelane_datasets::synth::{SynthConfig, generate, highd_csv::write_highd};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = SynthConfig {
+        minutes: 0.5,
+        seed: 9,
+        ..SynthConfig::default()
+    };
+    let rec = generate(&cfg).unwrap();
+    let files = write_highd(dir.path(), &rec[0]).unwrap();
+    let inputs = vec![files[0].clone()];
+    let x = extract_highd(&inputs, &ExtractConfig::default()).unwrap();
+    assert!(!x.windows.is_empty());
+    let norm = Normalisation::fit(&x.windows).unwrap();
+    let mut snn = Snn::new(SnnConfig::default(), 4);
+    let ds = Dataset::select(&x.windows, &norm, |_| true);
+    let mut offline = vec![0f32; ds.len() * 3];
+    snn.predict_proba(&ds.x, &mut offline);
+    let trajectories = highd_trajectories(&inputs).unwrap().remove(0);
+    let rate = trajectories[0].frame_rate;
+    assert_eq!(rate, 25.0);
+    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(rate, 0.1));
+    let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
+    for f in FrameOrder::new(&trajectories) {
+        s.push_state(&f.trajectory.vehicle, &f.state, |u| {
+            streamed.insert((u.vehicle.clone(), u.frame), u.probs);
+        });
+    }
+    assert_eq!(s.counts().updates, x.stats.windows.candidates);
+    for (i, w) in x.windows.iter().enumerate() {
+        assert_eq!(
+            streamed[&(w.vehicle.clone(), w.end_frame)],
+            offline[i * 3..i * 3 + 3],
+            "window {} @ {}",
+            w.vehicle,
+            w.end_frame
+        );
+    }
+}
