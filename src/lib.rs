@@ -11,4 +11,5 @@ pub mod plot;
 pub mod profile;
 pub mod progress;
 pub mod report;
+pub mod stream;
 pub mod study;
