@@ -42,6 +42,7 @@ pub fn render(r: &StudyResult) -> String {
     data_table(&mut md, r);
     table_one(&mut md, &r.models);
     honest_table(&mut md, &r.models);
+    energy_section(&mut md, r);
     let _ = writeln!(md, "## Figures\n");
     for f in &r.figures {
         let _ = writeln!(md, "![{f}]({f})");
@@ -69,6 +70,32 @@ pub fn render(r: &StudyResult) -> String {
          command again gives the same windows and the same models."
     );
     md
+}
+
+/// The profile of the trained SNN (the same text as `profile/profile.md`), its headings one
+/// level down so that it nests under this report's section.
+fn energy_section(md: &mut String, r: &StudyResult) {
+    let _ = writeln!(
+        md,
+        "## Operations and energy: the SNN on the engine
+"
+    );
+    let _ = writeln!(
+        md,
+        "The trained SNN (`{}`) run on the engine's event-driven and dense executors over the \
+         test split, direct encoding, every energy preset. The same profile is in \
+         `profile/profile.md` and `profile/profile.json`.\n",
+        r.snn_model
+    );
+    let profile = crate::profile::markdown::render(&r.profile.report);
+    for line in profile.lines().skip_while(|l| l.starts_with("# ")) {
+        if line.starts_with('#') {
+            let _ = writeln!(md, "#{line}");
+        } else {
+            let _ = writeln!(md, "{line}");
+        }
+    }
+    let _ = writeln!(md);
 }
 
 fn data_table(md: &mut String, r: &StudyResult) {

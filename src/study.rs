@@ -14,10 +14,11 @@ use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
 use spikelane_datasets::synth::{self, SynthConfig};
 use spikelane_datasets::{Split, Window};
 use spikelane_models::metrics::{RocCurve, class_roc};
+use spikelane_models::model_file::{Provenance, SplitCounts, fnv1a64_hex};
 use spikelane_models::trainer::{EpochRecord, StopReason, peak_rss_bytes};
 use spikelane_models::{
-    Balance, Classifier, Dataset, Esn, EsnConfig, Lstm, LstmConfig, Metrics, Normalisation, Snn,
-    SnnConfig, TrainConfig, train,
+    Balance, Classifier, Dataset, Esn, EsnConfig, Lstm, LstmConfig, Metrics, ModelFile,
+    Normalisation, Snn, SnnConfig, TrainConfig, train,
 };
 use std::path::{Path, PathBuf};
 
@@ -112,13 +113,18 @@ pub struct DataSummary {
 }
 
 /// What a study produced.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Serialize)]
 pub struct StudyResult {
     pub config: StudyConfig,
     pub data: DataSummary,
     pub models: Vec<ModelResult>,
     /// Figures written, relative to the output directory.
     pub figures: Vec<String>,
+    /// The trained SNN's model file, relative to the output directory.
+    pub snn_model: String,
+    /// The SNN run on the engine over the test split (direct encoding, every energy preset);
+    /// its files are in `profile/`.
+    pub profile: crate::commands::profile::ProfileOutput,
     pub seconds: f64,
 }
 
@@ -135,7 +141,18 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
 
     let mut models = Vec::new();
     let mut snn = Snn::new(cfg.snn, cfg.train.seed);
-    models.push(fit("snn", &mut snn, &sets, &cfg.train)?);
+    let snn_result = fit("snn", &mut snn, &sets, &cfg.train)?;
+    let snn_model = "snn.ron".to_string();
+    save_snn(
+        cfg,
+        &snn,
+        &norm,
+        &snn_result,
+        &data,
+        windows,
+        &cfg.out.join(&snn_model),
+    )?;
+    models.push(snn_result);
 
     let mut esn = Esn::new(&cfg.esn).context("building the ESN")?;
     esn.cache_states(&sets.train.x);
@@ -149,12 +166,20 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     };
     models.push(fit("lstm", &mut lstm, &sets, &lstm_train)?);
 
-    let figures = write_figures(&cfg.out, &models)?;
+    let mut figures = write_figures(&cfg.out, &models)?;
+    let profile = profile_snn(cfg, &cfg.out.join(&snn_model), &data.windows_csv)?;
+    figures.extend(
+        crate::profile::figures::render(&profile.report)?
+            .into_iter()
+            .map(|(stem, _)| format!("profile/{stem}.svg")),
+    );
     Ok(StudyResult {
         config: cfg.clone(),
         data,
         models,
         figures,
+        snn_model,
+        profile,
         seconds: started.elapsed().as_secs_f64(),
     })
 }
@@ -213,6 +238,76 @@ fn prepare_data(cfg: &StudyConfig) -> anyhow::Result<(Extraction, DataSummary)> 
         windows_csv: csv,
     };
     Ok((x, data))
+}
+
+/// Writes the trained SNN's model file (so that `spikelane eval`, `profile` and `stream` can
+/// use it), with the study's provenance.
+fn save_snn(
+    cfg: &StudyConfig,
+    snn: &Snn,
+    norm: &Normalisation,
+    result: &ModelResult,
+    data: &DataSummary,
+    windows: &[Window],
+    path: &Path,
+) -> anyhow::Result<()> {
+    let mut split_counts = SplitCounts::default();
+    for w in windows {
+        let row = match w.split {
+            Split::Train => &mut split_counts.train,
+            Split::Val => &mut split_counts.val,
+            Split::Test => &mut split_counts.test,
+        };
+        row[w.label.index()] += 1;
+    }
+    let provenance = Provenance {
+        created_by: format!("spikelane {} run", env!("CARGO_PKG_VERSION")),
+        windows_file: data.windows_csv.display().to_string(),
+        windows_rows: windows.len(),
+        windows_fnv1a64: fnv1a64_hex(
+            &std::fs::read(&data.windows_csv)
+                .with_context(|| format!("reading {}", data.windows_csv.display()))?,
+        ),
+        split_counts,
+        init_seed: cfg.train.seed,
+        train: cfg.train,
+        epochs: result.epochs.clone(),
+        best_epoch: result.epochs_to_converge,
+        stop: result.stop.clone(),
+        training_seconds: result.training_seconds,
+        peak_rss_bytes: result.peak_training_rss_bytes,
+        extract_meta: None,
+    };
+    let step = cfg.extract.window.step_s as f32;
+    ModelFile::new(snn, norm.clone(), step, provenance).save(path)?;
+    Ok(())
+}
+
+/// `spikelane profile` of the trained SNN on the test windows, written to `out/profile/`.
+fn profile_snn(
+    cfg: &StudyConfig,
+    model: &Path,
+    windows_csv: &Path,
+) -> anyhow::Result<crate::commands::profile::ProfileOutput> {
+    use clap::Parser;
+    /// The profile's own flags, so that the study profiles exactly as the command does.
+    #[derive(Parser)]
+    struct ProfileCli {
+        #[command(flatten)]
+        args: crate::commands::profile::Args,
+    }
+    let dir = cfg.out.join("profile");
+    let cli = ProfileCli::try_parse_from([
+        "profile".as_ref(),
+        "--model".as_ref(),
+        model.as_os_str(),
+        "--windows".as_ref(),
+        windows_csv.as_os_str(),
+    ])?;
+    tracing::info!("profiling the SNN on the engine (event-driven and dense)");
+    let output = crate::commands::profile::profile(&cli.args)?;
+    crate::commands::profile::write_outputs(&dir, &output)?;
+    Ok(output)
 }
 
 /// Resets the process's peak resident set (`VmHWM`) so that the next reading is the peak

@@ -78,6 +78,16 @@ fn tiny_run_writes_a_consistent_report() {
         assert_eq!(honest[3], f4(&m["test"]["balanced_accuracy"]));
         assert_eq!(honest[4], f4(&m["test"]["macro_f1"]));
     }
+    // The energy table of the report is the profile's, per preset.
+    for preset in summary["profile"]["energy"].as_array().unwrap() {
+        let name = preset["preset"].as_str().unwrap();
+        assert!(
+            report.contains(&format!("| {name} |")),
+            "no energy row for {name}"
+        );
+    }
+    assert!(out.join("snn.ron").exists() && out.join("profile/profile.json").exists());
+
     let test_rows = row(&report, "## Windows per split", "test");
     let test_windows: u64 = test_rows[1..4]
         .iter()

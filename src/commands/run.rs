@@ -1,6 +1,7 @@
 //! `spikelane run`: the whole study in one command (see [`crate::study`]): data (the embedded
 //! synthetic highway unless `--format/--input` name recordings), windows, the SNN, ESN and LSTM,
-//! their test metrics, figures, `OUT/REPORT.md` and `OUT/summary.json`.
+//! their test metrics, the SNN's operation and energy profile on the engine (`OUT/profile/`),
+//! figures, `OUT/REPORT.md` and `OUT/summary.json`.
 //!
 //! Default caps, chosen so that the default run takes a few minutes on 2 cores: training is
 //! class-balanced by undersampling the training split (`--balance undersample`; evaluation is
@@ -12,7 +13,8 @@
 //! lane changes per split), `models` (per model: `kind`, `n_params`, `weight_bytes`,
 //! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
 //! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`)),
-//! `figures` and `seconds`.
+//! `figures`, `snn_model` (the trained SNN's model file), `profile` (the SNN on the engine over
+//! the test split, as `spikelane profile --json` prints it) and `seconds`.
 
 use crate::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;
