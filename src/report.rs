@@ -43,6 +43,7 @@ pub fn render(r: &StudyResult) -> String {
     table_one(&mut md, &r.models);
     honest_table(&mut md, &r.models);
     energy_section(&mut md, r);
+    stream_section(&mut md, r);
     let _ = writeln!(md, "## Figures\n");
     for f in &r.figures {
         let _ = writeln!(md, "![{f}]({f})");
@@ -96,6 +97,53 @@ fn energy_section(md: &mut String, r: &StudyResult) {
         }
     }
     let _ = writeln!(md);
+}
+
+fn stream_section(md: &mut String, r: &StudyResult) {
+    let _ = writeln!(md, "## Streaming: real-time intention prediction\n");
+    let Some(st) = &r.stream else {
+        let _ = writeln!(
+            md,
+            "No test-split vehicle changes lane: nothing streamed.\n"
+        );
+        return;
+    };
+    let s = &st.summary;
+    let _ = writeln!(
+        md,
+        "The trained SNN streamed over the recordings ({} mode, one update per vehicle and \
+         step, `stream.jsonl`): {} updates of {} vehicles, {:.0} updates/s end to end \
+         (reading, updating, writing JSON), update latency p50 {} ns, p99 {} ns, max {} ns.",
+        s.mode,
+        s.counts.updates,
+        s.counts.vehicles,
+        s.updates_per_second,
+        s.latency.p50_ns,
+        s.latency.p99_ns,
+        s.latency.max_ns
+    );
+    if let Some(g) = &s.ground_truth {
+        let _ = writeln!(
+            md,
+            "\nAgainst the lane changes of the recordings (all vehicles, so mostly the training \
+             split's: in-sample): {} of {} anticipated by a prediction stable for {} updates, \
+             mean {} s, median {} s before the vehicle enters the new lane; {} false alarms in \
+             {:.2} vehicle-hours ({} per vehicle-hour).",
+            g.anticipated,
+            g.lane_changes,
+            g.stable_updates,
+            opt(g.mean_anticipation_s, 2),
+            opt(g.median_anticipation_s, 2),
+            g.false_alarms,
+            g.vehicle_hours,
+            opt(g.false_alarms_per_vehicle_hour, 1)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nSample case, test vehicle `{}` (lane change marked): ![{}]({})\n",
+        st.vehicle, st.figure, st.figure
+    );
 }
 
 fn data_table(md: &mut String, r: &StudyResult) {

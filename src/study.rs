@@ -8,6 +8,7 @@
 //! model (Linux), so it includes the windows held in memory but not earlier models' peaks.
 
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
+use crate::stream::summary::StreamSummary;
 use anyhow::Context;
 use serde::Serialize;
 use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
@@ -122,6 +123,9 @@ pub struct StudyResult {
     pub figures: Vec<String>,
     /// The trained SNN's model file, relative to the output directory.
     pub snn_model: String,
+    /// The trained SNN streamed over the recordings (windowed mode): throughput, latency,
+    /// anticipation time and false alarms; `None` when no test vehicle changes lane.
+    pub stream: Option<StreamResult>,
     /// The SNN run on the engine over the test split (direct encoding, every energy preset);
     /// its files are in `profile/`.
     pub profile: crate::commands::profile::ProfileOutput,
@@ -132,7 +136,7 @@ pub struct StudyResult {
 pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     let started = std::time::Instant::now();
     std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
-    let (extraction, data) = prepare_data(cfg)?;
+    let (extraction, data, recordings) = prepare_data(cfg)?;
     let windows = &extraction.windows;
     let norm = Normalisation::fit(windows.iter().filter(|w| w.split == Split::Train))
         .context("no window in split train")?;
@@ -173,8 +177,21 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
             .into_iter()
             .map(|(stem, _)| format!("profile/{stem}.svg")),
     );
+    let stream = match sample_vehicle(&extraction) {
+        Some(vehicle) => Some(stream_snn(
+            cfg,
+            &recordings,
+            &cfg.out.join(&snn_model),
+            &vehicle,
+        )?),
+        None => None,
+    };
+    if let Some(s) = &stream {
+        figures.push(s.figure.clone());
+    }
     Ok(StudyResult {
         config: cfg.clone(),
+        stream,
         data,
         models,
         figures,
@@ -201,8 +218,14 @@ impl Sets {
     }
 }
 
+/// Recordings as the readers take them: format and paths.
+struct Recordings {
+    format: String,
+    inputs: Vec<PathBuf>,
+}
+
 /// Generates (or reads) the recordings and extracts the windows, written to `out/windows.csv`.
-fn prepare_data(cfg: &StudyConfig) -> anyhow::Result<(Extraction, DataSummary)> {
+fn prepare_data(cfg: &StudyConfig) -> anyhow::Result<(Extraction, DataSummary, Recordings)> {
     let (format, inputs) = match &cfg.data {
         DataSource::Synthetic(synth_cfg) => {
             let dir = cfg.out.join("data");
@@ -237,7 +260,7 @@ fn prepare_data(cfg: &StudyConfig) -> anyhow::Result<(Extraction, DataSummary)> 
         summary: x.summary(),
         windows_csv: csv,
     };
-    Ok((x, data))
+    Ok((x, data, Recordings { format, inputs }))
 }
 
 /// Writes the trained SNN's model file (so that `spikelane eval`, `profile` and `stream` can
@@ -308,6 +331,65 @@ fn profile_snn(
     let output = crate::commands::profile::profile(&cli.args)?;
     crate::commands::profile::write_outputs(&dir, &output)?;
     Ok(output)
+}
+
+/// A streamed sample case and the summary of the whole stream.
+#[derive(Debug, Serialize)]
+pub struct StreamResult {
+    /// The plotted vehicle (a test-split vehicle with a lane change).
+    pub vehicle: String,
+    /// Its probability curves, relative to the output directory.
+    pub figure: String,
+    pub summary: StreamSummary,
+}
+
+/// The first test-split vehicle that changes lane (the sample case of the report).
+fn sample_vehicle(x: &Extraction) -> Option<String> {
+    x.lane_changes
+        .iter()
+        .find(|c| c.split == Some(Split::Test))
+        .map(|c| c.vehicle.clone())
+}
+
+/// `spikelane stream` of the trained SNN over the recordings, plotting `vehicle`; the updates
+/// go to `out/stream.jsonl`.
+fn stream_snn(
+    cfg: &StudyConfig,
+    recordings: &Recordings,
+    model: &Path,
+    vehicle: &str,
+) -> anyhow::Result<StreamResult> {
+    use clap::Parser;
+    /// The stream's own flags, so that the study streams exactly as the command does.
+    #[derive(Parser)]
+    struct StreamCli {
+        #[command(flatten)]
+        args: crate::commands::stream::Args,
+    }
+    let figure = format!("sample_{vehicle}.svg");
+    let mut argv: Vec<std::ffi::OsString> = vec![
+        "stream".into(),
+        "--model".into(),
+        model.into(),
+        "--format".into(),
+        recordings.format.clone().into(),
+        "--out".into(),
+        cfg.out.join("stream.jsonl").into(),
+        "--plot".into(),
+        vehicle.into(),
+        "--plot-out".into(),
+        cfg.out.join(&figure).into(),
+        "--input".into(),
+    ];
+    argv.extend(recordings.inputs.iter().map(|p| p.clone().into_os_string()));
+    let cli = StreamCli::try_parse_from(argv)?;
+    tracing::info!("streaming the recordings through the SNN (sample vehicle {vehicle})");
+    let summary = crate::commands::stream::stream(&cli.args)?;
+    Ok(StreamResult {
+        vehicle: vehicle.to_string(),
+        figure,
+        summary,
+    })
 }
 
 /// Resets the process's peak resident set (`VmHWM`) so that the next reading is the peak

@@ -87,6 +87,13 @@ fn tiny_run_writes_a_consistent_report() {
         );
     }
     assert!(out.join("snn.ron").exists() && out.join("profile/profile.json").exists());
+    // The streaming section quotes the stream's own summary.
+    let stream = &summary["stream"];
+    let updates = stream["summary"]["counts"]["updates"].as_u64().unwrap();
+    assert!(updates > 0);
+    assert!(report.contains(&format!("{updates} updates of")));
+    let figure = stream["figure"].as_str().unwrap();
+    assert!(out.join(figure).exists() && out.join("stream.jsonl").exists());
 
     let test_rows = row(&report, "## Windows per split", "test");
     let test_windows: u64 = test_rows[1..4]

@@ -14,7 +14,8 @@
 //! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
 //! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`)),
 //! `figures`, `snn_model` (the trained SNN's model file), `profile` (the SNN on the engine over
-//! the test split, as `spikelane profile --json` prints it) and `seconds`.
+//! the test split, as `spikelane profile --json` prints it), `stream` (`vehicle`, `figure`,
+//! `summary`: the stream's summary as `spikelane stream --json` prints it) and `seconds`.
 
 use crate::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;

@@ -106,6 +106,12 @@ impl Sink {
 
 /// Runs `spikelane stream`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    stream(&args).map(|_| ())
+}
+
+/// Streams as `spikelane stream` does (updates to stdout or `--out`, the plot) and returns the
+/// final summary.
+pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
     let (snn, file) = load_snn(&args.model)?;
     let mode = if args.continuous {
         Mode::Continuous
@@ -290,7 +296,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         write_svg(path, &render_line_chart(&chart)?)?;
         tracing::info!("wrote {}", path.display());
     }
-    Ok(())
+    Ok(summary)
 }
 
 fn config(mode: Mode, frame_rate: f64, step_s: f64, evict_after: f64) -> StreamConfig {
