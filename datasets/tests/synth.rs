@@ -212,7 +212,10 @@ fn headers_are_exactly_highd() {
     {
         assert_eq!(raw.lines().next().unwrap(), header);
     }
-    assert_eq!(synth::TRACKS_COLUMNS.join(","), TRACKS_HEADER);
+    assert_eq!(
+        spikelane_datasets::highd::TRACK_COLUMNS.join(","),
+        TRACKS_HEADER
+    );
 }
 
 #[test]

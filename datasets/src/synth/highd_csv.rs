@@ -1,80 +1,14 @@
 //! Writes a [`Recording`] as highD's three CSV files, `NN_tracks.csv`, `NN_tracksMeta.csv` and
 //! `NN_recordingMeta.csv`, each atomically. Numbers carry two decimals as in highD; tracks rows are
-//! sorted by id, then frame; lane markings are `;`-separated.
+//! sorted by id, then frame; lane markings are `;`-separated. The columns are the reader's
+//! ([`crate::highd`]), so writer and reader cannot drift apart.
 
 use super::recording::{Recording, RecordingMeta, Track};
 use crate::DataError;
+use crate::highd::{RECORDING_META_COLUMNS, TRACK_COLUMNS, TRACK_META_COLUMNS};
 use crate::io::write_atomic;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// Columns of `NN_tracks.csv`, in order.
-pub const TRACKS_COLUMNS: [&str; 25] = [
-    "frame",
-    "id",
-    "x",
-    "y",
-    "width",
-    "height",
-    "xVelocity",
-    "yVelocity",
-    "xAcceleration",
-    "yAcceleration",
-    "frontSightDistance",
-    "backSightDistance",
-    "dhw",
-    "thw",
-    "ttc",
-    "precedingXVelocity",
-    "precedingId",
-    "followingId",
-    "leftPrecedingId",
-    "leftAlongsideId",
-    "leftFollowingId",
-    "rightPrecedingId",
-    "rightAlongsideId",
-    "rightFollowingId",
-    "laneId",
-];
-
-/// Columns of `NN_tracksMeta.csv`, in order.
-pub const TRACKS_META_COLUMNS: [&str; 16] = [
-    "id",
-    "width",
-    "height",
-    "initialFrame",
-    "finalFrame",
-    "numFrames",
-    "class",
-    "drivingDirection",
-    "traveledDistance",
-    "minXVelocity",
-    "maxXVelocity",
-    "meanXVelocity",
-    "minDHW",
-    "minTHW",
-    "minTTC",
-    "numLaneChanges",
-];
-
-/// Columns of `NN_recordingMeta.csv`, in order.
-pub const RECORDING_META_COLUMNS: [&str; 15] = [
-    "id",
-    "frameRate",
-    "locationId",
-    "speedLimit",
-    "month",
-    "weekDay",
-    "startTime",
-    "duration",
-    "totalDrivenDistance",
-    "totalDrivenTime",
-    "numVehicles",
-    "numCars",
-    "numTrucks",
-    "upperLaneMarkings",
-    "lowerLaneMarkings",
-];
 
 /// The three files of recording `id` in `dir`: tracks, tracks meta, recording meta.
 pub fn highd_paths(dir: &Path, id: u32) -> [PathBuf; 3] {
@@ -116,7 +50,7 @@ impl std::fmt::Display for Cents {
 }
 
 fn write_tracks(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
-    writeln!(w, "{}", TRACKS_COLUMNS.join(","))?;
+    writeln!(w, "{}", TRACK_COLUMNS.join(","))?;
     for r in tracks.iter().flat_map(|t| &t.rows) {
         writeln!(
             w,
@@ -152,7 +86,7 @@ fn write_tracks(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
 }
 
 fn write_tracks_meta(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()> {
-    writeln!(w, "{}", TRACKS_META_COLUMNS.join(","))?;
+    writeln!(w, "{}", TRACK_META_COLUMNS.join(","))?;
     for t in tracks {
         let m = &t.meta;
         writeln!(

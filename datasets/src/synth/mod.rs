@@ -61,9 +61,7 @@ mod traffic;
 
 pub use config::{ConfigError, FRAME_PERIOD, FRAME_RATE, SynthConfig};
 pub use geometry::{DrivingDirection, Geometry};
-pub use highd_csv::{
-    RECORDING_META_COLUMNS, TRACKS_COLUMNS, TRACKS_META_COLUMNS, highd_paths, write_highd,
-};
+pub use highd_csv::{highd_paths, write_highd};
 pub use mobil::Side;
 pub use recording::{
     LaneChangeCounts, LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow,
