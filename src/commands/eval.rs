@@ -9,10 +9,10 @@
 //! a split without windows is an error. `--predictions` writes one
 //! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use serde::Serialize;
-use spikelane_datasets::{Split, read_windows_csv};
-use spikelane_models::dataset::{Dataset, write_predictions_csv};
+use spikelane_datasets::read_windows_csv;
+use spikelane_models::dataset::write_predictions_csv;
 use spikelane_models::engine_check::{EngineAgreement, compare_with_engine};
 use spikelane_models::{Metrics, ModelFile, ModelSummary};
 use std::path::PathBuf;
@@ -59,23 +59,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let file = ModelFile::load(&args.model)?;
     let mut model = file.model(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
-    let split: Option<Split> = match args.split.as_str() {
-        "all" => None,
-        s => Some(
-            s.parse()
-                .map_err(|e: String| anyhow::anyhow!("--split: {e}"))?,
-        ),
-    };
-    let ds = Dataset::select(&windows, &file.normalisation, |w| {
-        split.is_none_or(|s| w.split == s)
-    });
-    if ds.is_empty() {
-        bail!(
-            "{}: no window in split {} (windows extracted with --split none are all in test)",
-            args.windows.display(),
-            args.split
-        );
-    }
+    let ds = super::select_split(&args.windows, &windows, &file.normalisation, &args.split)?;
     tracing::info!(
         "evaluating {} on {} windows",
         args.model.display(),

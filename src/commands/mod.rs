@@ -31,3 +31,29 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
     anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
 }
+
+/// The windows of split `name` (`train`, `val`, `test` or `all`) of `windows`, normalised with
+/// `norm`; an error naming the file when there is none.
+pub(crate) fn select_split(
+    path: &std::path::Path,
+    windows: &[spikelane_datasets::Window],
+    norm: &spikelane_models::Normalisation,
+    name: &str,
+) -> anyhow::Result<spikelane_models::Dataset> {
+    let split: Option<spikelane_datasets::Split> = match name {
+        "all" => None,
+        s => Some(
+            s.parse()
+                .map_err(|e: String| anyhow::anyhow!("--split: {e}"))?,
+        ),
+    };
+    let ds =
+        spikelane_models::Dataset::select(windows, norm, |w| split.is_none_or(|s| w.split == s));
+    if ds.is_empty() {
+        anyhow::bail!(
+            "{}: no window in split {name} (windows extracted with --split none are all in test)",
+            path.display()
+        );
+    }
+    Ok(ds)
+}

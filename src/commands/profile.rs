@@ -20,10 +20,9 @@ use crate::profile::sweep::{self, DEFAULT_THRESHOLDS, SweepPoint};
 use crate::profile::{ProfileReport, WindowSet, figures, markdown, run_encoder};
 use anyhow::{Context, bail};
 use serde::Serialize;
-use spikelane_datasets::{N_CLASSES, N_FEATURES, Split, WINDOW_STEPS, read_windows_csv};
+use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS, read_windows_csv};
 use spikelane_encoders::{Direct, Encoder, Latency, Population, Rate, SendOnDelta};
 use spikelane_engine::{EnergyPreset, Network};
-use spikelane_models::dataset::Dataset;
 use spikelane_models::{Esn, EsnConfig, LstmConfig, ModelFile};
 use std::path::{Path, PathBuf};
 
@@ -206,23 +205,7 @@ pub fn profile(args: &Args) -> anyhow::Result<ProfileOutput> {
     let (encoder, encoder_config) = encoder_of(args)?;
     let presets = presets_of(args)?;
     let windows = read_windows_csv(&args.windows)?;
-    let split: Option<Split> = match args.split.as_str() {
-        "all" => None,
-        s => Some(
-            s.parse()
-                .map_err(|e: String| anyhow::anyhow!("--split: {e}"))?,
-        ),
-    };
-    let ds = Dataset::select(&windows, &file.normalisation, |w| {
-        split.is_none_or(|s| w.split == s)
-    });
-    if ds.is_empty() {
-        bail!(
-            "{}: no window in split {}",
-            args.windows.display(),
-            args.split
-        );
-    }
+    let ds = super::select_split(&args.windows, &windows, &file.normalisation, &args.split)?;
     let set = WindowSet {
         x: &ds.x,
         y: &ds.y,
