@@ -30,6 +30,10 @@ pub(crate) struct CompiledPopulation<P: Precision> {
     pub bias: Vec<P::Acc>,
     /// Incoming projections, in projection order.
     pub incoming: Vec<usize>,
+    /// The incoming projections fed by real-valued inputs, as `(input group, projection)`.
+    pub real_inputs: Vec<(usize, usize)>,
+    /// The incoming projections fed by spikes (spike inputs or earlier populations).
+    pub spike_inputs: Vec<usize>,
 }
 
 pub(crate) struct CompiledReadout {
@@ -51,8 +55,6 @@ pub(crate) struct Compiled<P: Precision> {
     pub projections: Vec<CompiledProjection<P>>,
     pub populations: Vec<CompiledPopulation<P>>,
     pub readout: CompiledReadout,
-    /// Real-valued projections fed by each input group.
-    pub real_fanout: Vec<Vec<usize>>,
 }
 
 fn column_major<T: Copy>(
@@ -86,17 +88,13 @@ impl<P: Precision> Compiled<P> {
             })
             .collect();
         let mut projections = Vec::new();
-        let mut real_fanout = vec![Vec::new(); network.inputs().len()];
-        for (k, spec) in network.projections().iter().enumerate() {
+        for spec in network.projections() {
             let n_in = network.source_size(spec.source);
             let n_out = spec.bias.len();
             let real_valued = match spec.source {
                 Source::Input(id) => network.inputs()[id.0].kind == InputKind::Real,
                 Source::Population(_) => false,
             };
-            if let (Source::Input(id), true) = (spec.source, real_valued) {
-                real_fanout[id.0].push(k);
-            }
             let w_col = column_major(&spec.weights, n_out, n_in, |w| precision.value(w));
             let nnz_col = nnz_columns(&w_col, n_out, P::is_zero);
             let words = n_out.div_ceil(64);
@@ -141,6 +139,18 @@ impl<P: Precision> Compiled<P> {
                 lif,
                 decay: Decay::new(spec.lif.beta, 64),
                 bias,
+                real_inputs: incoming
+                    .iter()
+                    .filter_map(|&k| match projections[k].source {
+                        Source::Input(id) if projections[k].real_valued => Some((id.0, k)),
+                        _ => None,
+                    })
+                    .collect(),
+                spike_inputs: incoming
+                    .iter()
+                    .copied()
+                    .filter(|&k| !projections[k].real_valued)
+                    .collect(),
                 incoming,
             });
         }
@@ -164,7 +174,6 @@ impl<P: Precision> Compiled<P> {
             projections,
             populations,
             readout,
-            real_fanout,
         };
         if P::EXACT {
             compiled.check_accumulator_bound()?;

@@ -3,38 +3,55 @@
 //! Each neuron keeps a *segment*: its state `(u0, s0)` after `done` steps and a held current
 //! `I = current(held)`, constant until an event changes it. Between events its trajectory is
 //! known ([`Precision::advance`]), so it is only materialised when an event touches it or when
-//! its predicted threshold crossing ([`Precision::next_crossing`], kept in the
-//! [scheduler](crate::SchedulerKind)) is due. A neuron with no input and a decaying membrane
-//! has no pending crossing and costs nothing.
+//! it may cross θ: with [`SchedulerKind::ActiveSet`] while [`Precision::can_cross`] says it can,
+//! with the queued schedulers when its predicted crossing ([`Precision::next_crossing`]) is due.
+//! A neuron with no input and a decaying membrane costs nothing.
 //!
 //! Order within step `t` (deterministic):
 //! 1. input events of step `t` in `(group, index)` order; a real-valued change `Δx_j` adds
-//!    `W[:, j] Δx_j` to the held currents of every target, a spike input is queued for step 2;
+//!    `W[:, j] Δx_j` to the held currents of every target, a spike input is kept for step 2;
 //! 2. populations in build order; for each: spikes of step `t` (spike inputs, earlier
-//!    populations' spikes of this step) add `W[:, j]` to a one-step pulse current; the
-//!    crossings due at `t` are popped; neurons stepped at `t - 1` and not touched now get their
-//!    next crossing predicted (due now, or scheduled in place); then every touched or due
-//!    neuron is stepped in ascending neuron order and its pending crossing, if any, cancelled.
+//!    populations' spikes of this step) add `W[:, j]` to a one-step pulse current; then the
+//!    touched neurons and those that may cross (active, or due) are stepped, their spikes
+//!    going to later populations at the same step.
 //!
-//! Predictions are deferred by one step so that a neuron touched at every step (a dense
-//! stream of input changes) never pays for one; the prediction made at `t + 1` from the state
-//! after `t` is the same as the one that would have been made at `t`.
+//! Because projections only feed later populations, with no delay, a population's step `t`
+//! depends on its own past and on step `t` of its sources only. The executor therefore runs
+//! the populations one after another over all steps (population-major), keeping each
+//! population's spikes of every step as bit sets for the next: every neuron performs exactly
+//! the operations, in exactly the order, of the step-by-step schedule above.
+//!
+//! With a queue, predictions are deferred by one step so that a neuron touched at every step
+//! (a dense stream of input changes) never pays for one; the prediction made at `t + 1` from
+//! the state after `t` is the same as the one that would have been made at `t`.
 //!
 //! A touched neuron is first caught up to the start of step `t` under its old current, then
 //! stepped once with `held + pulse`, exactly as the dense step function would.
 
-use crate::compiled::Compiled;
+use crate::compiled::{Compiled, CompiledPopulation, CompiledProjection};
+use crate::counts::{PopulationCounts, ProjectionCounts};
 use crate::error::{BuildError, RunError};
 use crate::network::{InputKind, Network, ReadoutKind, Source};
-use crate::precision::{Float, Precision};
+use crate::precision::{Bits, Float, LANES, Lanes, Precision, step_each};
 use crate::record::{RunRecord, Spike};
 use crate::scheduler::{Scheduler, SchedulerKind};
 use crate::stimulus::{EventKind, Stimulus};
 
+/// A real-valued input change of the run: `x_{group,j}` moves by `delta` at `step`.
+struct Change<D> {
+    step: u32,
+    group: usize,
+    j: usize,
+    delta: D,
+}
+
 /// Per-population state of the event executor.
 struct PopulationState<P: Precision> {
+    /// Membrane after `done` steps; this and the other per-neuron value arrays are padded
+    /// with idle lanes to a multiple of [`LANES`].
     u0: Vec<P::Value>,
-    spiked0: Vec<bool>,
+    /// Whether the neuron spiked at step `done - 1` (bit set).
+    spiked0: Vec<u64>,
     done: Vec<u32>,
     /// The current of the neuron's present segment (constant since step `done`).
     segment_current: Vec<P::Value>,
@@ -50,8 +67,12 @@ struct PopulationState<P: Precision> {
     pending: Vec<u32>,
     /// Neurons stepped at the current step (the next step's `pending`).
     stepped: Vec<u32>,
-    /// Neurons that spiked at the current step, ascending.
-    step_spikes: Vec<u32>,
+    /// The spikes of every step of the run, `[t * words + w]` (bit sets).
+    spikes: Vec<u64>,
+    /// [`SchedulerKind::ActiveSet`]: neurons stepped at the previous step (at the start of a
+    /// run, all), whose state is that of the start of the current step; `done` and
+    /// `segment_current` are exact for the others (bit set).
+    fresh: Vec<u64>,
     /// The crossing queue; `None` with [`SchedulerKind::ActiveSet`].
     scheduler: Option<Scheduler>,
     /// [`SchedulerKind::ActiveSet`]: neurons that can still cross under their current and are
@@ -69,19 +90,27 @@ struct PopulationState<P: Precision> {
     initial_evals: u64,
 }
 
+/// What the inputs of a population do to it at one step.
+struct Currents<'a, P: Precision> {
+    held: &'a mut [P::Acc],
+    pulse: &'a mut [P::Acc],
+    touched: &'a mut [u64],
+}
+
 /// Event-driven executor over precision `P`; reusable, with all scratch state allocated up front.
 pub struct EventExecutor<P: Precision = Float> {
     compiled: Compiled<P>,
     sizes: Vec<usize>,
     /// Held value of every real-valued input.
     held_inputs: Vec<Vec<P::Value>>,
-    /// Spike inputs of the current step, per group.
-    input_spikes: Vec<Vec<u32>>,
+    /// The run's real-valued input changes, in stimulus order (unchanged values dropped).
+    changes: Vec<Change<P::Delta>>,
+    /// Per spike-input group, the spikes of every step, `[t * words + w]` (bit sets).
+    input_spikes: Vec<Vec<u64>>,
     pops: Vec<PopulationState<P>>,
-    /// Whether a population has an incoming projection fed by spikes (else no pulses to deliver).
-    spike_fed: Vec<bool>,
     rates: Vec<f32>,
     record: RunRecord,
+    lanes: LanePolicy,
 }
 
 impl<P: Precision> EventExecutor<P> {
@@ -103,21 +132,23 @@ impl<P: Precision> EventExecutor<P> {
             .iter()
             .map(|pop| {
                 let n = pop.size;
+                let (padded, words) = (n.next_multiple_of(LANES), n.div_ceil(64));
                 PopulationState {
-                    u0: vec![P::Value::default(); n],
-                    spiked0: vec![false; n],
+                    u0: vec![P::Value::default(); padded],
+                    spiked0: vec![0; words],
                     done: vec![0; n],
-                    segment_current: vec![P::Value::default(); n],
-                    held: pop.bias.clone(),
-                    pulse: vec![P::Acc::default(); n],
-                    touched: vec![0; n.div_ceil(64)],
-                    due: vec![0; n.div_ceil(64)],
+                    segment_current: vec![P::Value::default(); padded],
+                    held: vec![P::Acc::default(); padded],
+                    pulse: vec![P::Acc::default(); padded],
+                    touched: vec![0; words],
+                    due: vec![0; words],
                     pending: Vec::with_capacity(n),
                     stepped: Vec::with_capacity(n),
-                    step_spikes: Vec::with_capacity(n),
+                    spikes: Vec::new(),
+                    fresh: vec![0; words],
                     scheduler: Scheduler::new(kind, n),
-                    active: vec![0; n.div_ceil(64)],
-                    initial_active: vec![0; n.div_ceil(64)],
+                    active: vec![0; words],
+                    initial_active: vec![0; words],
                     initial_active_steps: None,
                     initial: Vec::new(),
                     initial_steps: 0,
@@ -126,28 +157,20 @@ impl<P: Precision> EventExecutor<P> {
             })
             .collect();
         let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
-        let spike_fed = compiled
-            .populations
-            .iter()
-            .map(|pop| {
-                pop.incoming
-                    .iter()
-                    .any(|&k| !compiled.projections[k].real_valued)
-            })
-            .collect();
         Ok(Self {
-            spike_fed,
             held_inputs: network
                 .inputs()
                 .iter()
                 .map(|g| vec![P::Value::default(); g.size])
                 .collect(),
+            changes: Vec::new(),
             input_spikes: network.inputs().iter().map(|_| Vec::new()).collect(),
             rates: vec![0.0; compiled.readout.n_in],
             pops,
             sizes,
             compiled,
             record,
+            lanes: LanePolicy::Auto,
         })
     }
 
@@ -169,7 +192,11 @@ impl<P: Precision> EventExecutor<P> {
         let cp = &c.populations[pop];
         (0..cp.size)
             .map(|i| {
-                let k = steps - state.done[i];
+                let k = if bit(&state.fresh, i) {
+                    0
+                } else {
+                    steps - state.done[i]
+                };
                 let u = if k == 0 {
                     state.u0[i]
                 } else {
@@ -179,7 +206,7 @@ impl<P: Precision> EventExecutor<P> {
                             &cp.lif,
                             &cp.decay,
                             state.u0[i],
-                            state.spiked0[i],
+                            bit(&state.spiked0, i),
                             current,
                             k,
                         )
@@ -195,24 +222,10 @@ impl<P: Precision> EventExecutor<P> {
         self.compiled.validate(stimulus)?;
         let steps = stimulus.steps();
         self.reset(steps);
-        self.record.counts.input_events = stimulus.events().len() as u64;
-        let mut events = stimulus.events().iter().peekable();
-        for t in 0..steps {
-            while let Some(event) = events.next_if(|e| e.step == t) {
-                match event.kind {
-                    EventKind::Set(v) => self.input_change(event.group.0, event.index, v),
-                    EventKind::Spike => self.input_spikes[event.group.0].push(event.index as u32),
-                }
-            }
-            for p in 0..self.pops.len() {
-                if self.spike_fed[p] {
-                    self.deliver_spikes(p);
-                }
-                self.step_population(t, steps, p);
-            }
-            for spikes in &mut self.input_spikes {
-                spikes.clear();
-            }
+        self.read_inputs(stimulus);
+        for p in 0..self.pops.len() {
+            self.run_population(p, steps);
+            self.record_spikes(p);
         }
         self.finish(steps);
         Ok(&self.record)
@@ -225,11 +238,17 @@ impl<P: Precision> EventExecutor<P> {
             v.fill(P::Value::default());
         }
         let c = &self.compiled;
+        for (bits, group) in self.input_spikes.iter_mut().zip(c.network.inputs()) {
+            if group.kind == InputKind::Spike {
+                bits.clear();
+                bits.resize(steps as usize * group.size.div_ceil(64), 0);
+            }
+        }
         for (p, (state, pop)) in self.pops.iter_mut().zip(&c.populations).enumerate() {
             state.u0.fill(P::Value::default());
-            state.spiked0.fill(false);
+            state.spiked0.fill(0);
             state.done.fill(0);
-            state.held.copy_from_slice(&pop.bias);
+            state.held[..pop.size].copy_from_slice(&pop.bias);
             for (current, &b) in state.segment_current.iter_mut().zip(&pop.bias) {
                 *current = c.precision.current(b);
             }
@@ -238,21 +257,26 @@ impl<P: Precision> EventExecutor<P> {
             state.due.fill(0);
             state.pending.clear();
             state.stepped.clear();
-            if state.initial_active_steps != Some(steps) {
-                state.initial_active.fill(0);
-                for (i, &b) in pop.bias.iter().enumerate() {
-                    let current = c.precision.current(b);
-                    let rest = P::Value::default();
-                    if c.precision
-                        .can_cross(&pop.lif, &pop.decay, rest, false, current, steps)
-                    {
-                        state.initial_active[i / 64] |= 1 << (i % 64);
-                    }
-                }
-                state.initial_active_steps = Some(steps);
-            }
-            state.active.copy_from_slice(&state.initial_active);
+            state.spikes.clear();
+            state.spikes.resize(steps as usize * state.active.len(), 0);
             let Some(scheduler) = &mut state.scheduler else {
+                if state.initial_active_steps != Some(steps) {
+                    state.initial_active.fill(0);
+                    for (i, &b) in pop.bias.iter().enumerate() {
+                        let current = c.precision.current(b);
+                        let rest = P::Value::default();
+                        if c.precision
+                            .can_cross(&pop.lif, &pop.decay, rest, false, current, steps)
+                        {
+                            state.initial_active[i / 64] |= 1 << (i % 64);
+                        }
+                    }
+                    state.initial_active_steps = Some(steps);
+                }
+                state.active.copy_from_slice(&state.initial_active);
+                for (w, fresh) in state.fresh.iter_mut().enumerate() {
+                    *fresh = u64::MAX >> (64 - (pop.size - w * 64).min(64));
+                }
                 continue;
             };
             scheduler.reset(steps);
@@ -261,7 +285,7 @@ impl<P: Precision> EventExecutor<P> {
             if state.initial_steps != steps || state.initial.len() != pop.size {
                 state.initial.clear();
                 state.initial_evals = 0;
-                for &current in &state.segment_current {
+                for &current in &state.segment_current[..pop.size] {
                     let (k, evals) = c.precision.next_crossing(
                         &pop.lif,
                         &pop.decay,
@@ -284,221 +308,84 @@ impl<P: Precision> EventExecutor<P> {
         }
     }
 
-    /// Applies `x_{group,j} = value` at step `t`: `held += W[:, j] Δx_j` for every target.
-    fn input_change(&mut self, group: usize, j: usize, value: f32) {
-        let c = &self.compiled;
-        let new = c.precision.value(value);
-        let old = self.held_inputs[group][j];
-        if new == old {
-            return;
-        }
-        self.held_inputs[group][j] = new;
-        let delta = c.precision.delta(new, old);
-        for &k in &c.real_fanout[group] {
-            let proj = &c.projections[k];
-            let state = &mut self.pops[proj.target];
-            let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
-            for (h, &w) in state.held.iter_mut().zip(column) {
-                *h = c.precision.mac_delta(*h, w, delta);
+    /// Turns the stimulus into real-valued changes `Δx` (a `Set` to the held value is no
+    /// change) and per-step spike bit sets.
+    fn read_inputs(&mut self, stimulus: &Stimulus) {
+        let precision = &self.compiled.precision;
+        self.record.counts.input_events = stimulus.events().len() as u64;
+        self.changes.clear();
+        for event in stimulus.events() {
+            let (group, j) = (event.group.0, event.index);
+            match event.kind {
+                EventKind::Set(v) => {
+                    let new = precision.value(v);
+                    let old = std::mem::replace(&mut self.held_inputs[group][j], new);
+                    if new != old {
+                        self.changes.push(Change {
+                            step: event.step,
+                            group,
+                            j,
+                            delta: precision.delta(new, old),
+                        });
+                    }
+                }
+                EventKind::Spike => {
+                    let bits = &mut self.input_spikes[group];
+                    let words = bits.len() / stimulus.steps() as usize;
+                    bits[event.step as usize * words + j / 64] |= 1 << (j % 64);
+                }
             }
-            mark(
-                &mut state.touched,
-                &proj.masks[j * proj.words..(j + 1) * proj.words],
-            );
-            let counts = &mut self.record.counts.projections[k];
-            counts.effective_macs += proj.nnz_col[j];
-            counts.events += 1;
         }
     }
 
-    /// Adds the pulses of this step's source spikes to population `p`'s targets.
-    fn deliver_spikes(&mut self, p: usize) {
+    /// Runs population `p` over all steps, its inputs at each step coming from the input
+    /// changes, the spike inputs and the spikes of earlier populations.
+    fn run_population(&mut self, p: usize, steps: u32) {
         let c = &self.compiled;
         let (earlier, rest) = self.pops.split_at_mut(p);
         let state = &mut rest[0];
-        for &k in &c.populations[p].incoming {
-            let proj = &c.projections[k];
-            let spikes: &[u32] = match proj.source {
-                Source::Input(id) if c.network.inputs()[id.0].kind == InputKind::Spike => {
-                    &self.input_spikes[id.0]
-                }
-                Source::Input(_) => continue,
-                Source::Population(q) => &earlier[q.0].step_spikes,
-            };
-            let counts = &mut self.record.counts.projections[k];
-            for &j in spikes {
-                let j = j as usize;
-                let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
-                for (pulse, &w) in state.pulse.iter_mut().zip(column) {
-                    *pulse = c.precision.accumulate(*pulse, w);
-                }
-                mark(
-                    &mut state.touched,
-                    &proj.masks[j * proj.words..(j + 1) * proj.words],
-                );
-                counts.effective_acs += proj.nnz_col[j];
-                counts.events += 1;
-            }
-        }
-    }
-
-    /// Steps every touched or due neuron of population `p` at step `t`, in ascending order.
-    ///
-    /// First the neurons stepped at `t - 1` and not touched now get their next crossing
-    /// predicted (deferred by one step, so a neuron touched at every step never pays for a
-    /// prediction); a crossing at `t` itself makes the neuron due now, a later one is scheduled.
-    /// Then a touched neuron is caught up to the start of `t` under its segment current and
-    /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
-    fn step_population(&mut self, t: u32, steps: u32, p: usize) {
-        if self.pops[p].scheduler.is_none() {
-            self.step_active(t, steps, p);
-            return;
-        }
-        let c = &self.compiled;
-        let pop = &c.populations[p];
-        let state = &mut self.pops[p];
-        let counts = &mut self.record.counts.populations[p];
-        let Some(scheduler) = state.scheduler.as_mut() else {
-            return;
+        let counts = &mut self.record.counts;
+        let (projections, population) = (&mut counts.projections, &mut counts.populations[p]);
+        let mut feed = Feed {
+            compiled: c,
+            population: p,
+            changes: &self.changes,
+            cursor: 0,
+            input_spikes: &self.input_spikes,
+            earlier,
+            counts: projections,
         };
-        let due = &mut state.due;
-        counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
-        for &n in &state.pending {
-            let i = n as usize;
-            if state.touched[i / 64] & (1 << (i % 64)) != 0 {
-                continue;
+        let pop = &c.populations[p];
+        if state.scheduler.is_some() {
+            for t in 0..steps {
+                feed.apply(t, &mut state.currents());
+                state.step_queued(&c.precision, pop, t, steps, population);
             }
-            let (u, s, current) = (state.u0[i], state.spiked0[i], state.segment_current[i]);
-            let (next, evals) =
-                c.precision
-                    .next_crossing(&pop.lif, &pop.decay, u, s, current, steps - t);
-            counts.prediction_evals += evals;
-            match next {
-                Some(1) => state.due[i / 64] |= 1 << (i % 64),
-                Some(k) => counts.queue_ops += scheduler.schedule(n, t + k - 1),
-                None => {}
-            }
+        } else {
+            state.run_active(&c.precision, pop, steps, self.lanes, population, &mut feed);
         }
-        state.pending.clear();
-        state.step_spikes.clear();
-        let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
-        for word in 0..state.touched.len() {
-            let touched = std::mem::take(&mut state.touched[word]);
-            let mut bits = touched | std::mem::take(&mut state.due[word]);
-            while bits != 0 {
-                let bit = bits.trailing_zeros();
-                bits &= bits - 1;
-                let i = word * 64 + bit as usize;
-                let (mut u, mut s) = (state.u0[i], state.spiked0[i]);
-                let segment = state.segment_current[i];
-                if touched & (1 << bit) != 0 {
-                    let k = t - state.done[i];
-                    if k > 0 {
-                        (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
-                        counts.membrane_updates += P::advance_cost(k);
-                    }
-                    let current = c
-                        .precision
-                        .current(c.precision.add(state.held[i], state.pulse[i]));
-                    state.pulse[i] = P::Acc::default();
-                    (u, s) = c.precision.step(&pop.lif, u, s, current);
-                    counts.membrane_updates += 1;
-                    state.segment_current[i] = c.precision.current(state.held[i]);
-                    counts.queue_ops += scheduler.cancel(i as u32);
-                } else {
-                    let k = t + 1 - state.done[i];
-                    (u, s) = c.precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
-                    counts.membrane_updates += P::advance_cost(k);
-                    counts.crossing_events += 1;
-                }
-                state.u0[i] = u;
-                state.spiked0[i] = s;
-                state.done[i] = t + 1;
-                state.stepped.push(i as u32);
-                if s {
-                    state.step_spikes.push(i as u32);
-                    spikes.push(Spike {
-                        step: t,
-                        neuron: i as u32,
-                    });
-                    spike_counts[i] += 1;
-                    counts.spikes += 1;
-                }
-            }
-        }
-        std::mem::swap(&mut state.pending, &mut state.stepped);
     }
 
-    /// [`SchedulerKind::ActiveSet`]: steps every touched or active neuron of population `p` at
-    /// step `t`, in ascending order. A touched neuron that was left alone is first caught up to
-    /// the start of `t` under its segment current; each then takes one step with `held + pulse`
-    /// and stays active if it spiked, or, when it was touched or has just reset, if it can cross
-    /// under `held` in the steps left ([`Precision::can_cross`], one prediction evaluation); an
-    /// untouched active neuron keeps its current, so it stays active without a new bound.
-    fn step_active(&mut self, t: u32, steps: u32, p: usize) {
-        let c = &self.compiled;
-        let (precision, pop) = (&c.precision, &c.populations[p]);
-        let state = &mut self.pops[p];
-        let counts = &mut self.record.counts.populations[p];
-        let spike_counts = &mut self.record.spike_counts[p][..];
-        state.step_spikes.clear();
-        // Plain slices hoisted out of the loop, so their bounds are loaded once.
-        let (u0, spiked0, done) = (
-            &mut state.u0[..],
-            &mut state.spiked0[..],
-            &mut state.done[..],
-        );
-        let (segment_current, held, pulse) = (
-            &mut state.segment_current[..],
-            &state.held[..],
-            &mut state.pulse[..],
-        );
-        let step_spikes = &mut state.step_spikes;
-        let max_k = steps - t - 1;
-        let (mut updates, mut evals) = (0, 0);
-        for (word, (touched, active)) in state.touched.iter_mut().zip(&mut state.active).enumerate()
-        {
-            let touched = std::mem::take(touched);
-            let mut bits = touched | *active;
-            let mut next = *active;
-            while bits != 0 {
-                let bit = bits.trailing_zeros();
-                bits &= bits - 1;
-                let i = word * 64 + bit as usize;
-                let (mut u, mut s) = (u0[i], spiked0[i]);
-                let k = t - done[i];
-                if k > 0 {
-                    (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment_current[i], k);
-                    updates += P::advance_cost(k);
+    /// Appends population `p`'s spikes, in `(step, neuron)` order, to the record.
+    fn record_spikes(&mut self, p: usize) {
+        let state = &self.pops[p];
+        let words = state.active.len().max(1);
+        let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
+        let fired: u32 = state.spikes.iter().map(|w| w.count_ones()).sum();
+        self.record.counts.populations[p].spikes += u64::from(fired);
+        spikes.reserve(fired as usize);
+        for (t, row) in state.spikes.chunks_exact(words).enumerate() {
+            for (w, &bits) in row.iter().enumerate() {
+                for b in Bits(bits) {
+                    let neuron = w * 64 + b;
+                    spike_counts[neuron] += 1;
+                    spikes.push(Spike {
+                        step: t as u32,
+                        neuron: neuron as u32,
+                    });
                 }
-                let current = precision.current(precision.add(held[i], pulse[i]));
-                pulse[i] = P::Acc::default();
-                let spiked_before = s;
-                (u, s) = precision.step(&pop.lif, u, s, current);
-                let segment = precision.current(held[i]);
-                segment_current[i] = segment;
-                updates += 1;
-                // An untouched active neuron keeps its current and stays active (conservative)
-                // unless it just left a spike behind; only then, or when touched, is it bounded.
-                if s {
-                    next |= 1 << bit;
-                    step_spikes.push(i as u32);
-                    spike_counts[i] += 1;
-                } else if spiked_before || touched & (1 << bit) != 0 {
-                    evals += 1;
-                    let can = precision.can_cross(&pop.lif, &pop.decay, u, s, segment, max_k);
-                    next = next & !(1 << bit) | u64::from(can) << bit;
-                }
-                u0[i] = u;
-                spiked0[i] = s;
-                done[i] = t + 1;
             }
-            *active = next;
         }
-        counts.membrane_updates += updates;
-        counts.prediction_evals += evals;
-        counts.spikes += step_spikes.len() as u64;
-        self.record.spikes[p].extend(step_spikes.iter().map(|&neuron| Spike { step: t, neuron }));
     }
 
     fn finish(&mut self, steps: u32) {
@@ -523,6 +410,9 @@ impl<P: Precision> EventExecutor<P> {
                 let (state, pop) = (&mut self.pops[source], &c.populations[source]);
                 let counts = &mut self.record.counts.populations[source];
                 for (i, r) in self.rates.iter_mut().enumerate() {
+                    if bit(&state.fresh, i) {
+                        state.done[i] = steps;
+                    }
                     let k = steps - state.done[i];
                     if k > 0 {
                         let current = c.precision.current(state.held[i]);
@@ -532,7 +422,7 @@ impl<P: Precision> EventExecutor<P> {
                                 &pop.lif,
                                 &pop.decay,
                                 state.u0[i],
-                                state.spiked0[i],
+                                bit(&state.spiked0, i),
                                 current,
                                 k,
                             )
@@ -552,9 +442,385 @@ impl<P: Precision> EventExecutor<P> {
     }
 }
 
+/// The inputs of population `population` over a run, applied step by step.
+struct Feed<'a, P: Precision> {
+    compiled: &'a Compiled<P>,
+    population: usize,
+    changes: &'a [Change<P::Delta>],
+    /// The first change not applied yet.
+    cursor: usize,
+    input_spikes: &'a [Vec<u64>],
+    /// The populations before this one (their spikes of every step are known).
+    earlier: &'a [PopulationState<P>],
+    counts: &'a mut [ProjectionCounts],
+}
+
+impl<P: Precision> Feed<'_, P> {
+    /// Applies the input changes and delivers the spikes of step `t`.
+    #[inline(always)]
+    fn apply(&mut self, t: u32, currents: &mut Currents<'_, P>) {
+        let (c, pop) = (self.compiled, &self.compiled.populations[self.population]);
+        while let Some(change) = self.changes.get(self.cursor).filter(|ch| ch.step == t) {
+            self.cursor += 1;
+            for &(group, k) in &pop.real_inputs {
+                if group == change.group {
+                    apply_change(
+                        &c.precision,
+                        &c.projections[k],
+                        change,
+                        currents,
+                        &mut self.counts[k],
+                    );
+                }
+            }
+        }
+        for &k in &pop.spike_inputs {
+            let proj = &c.projections[k];
+            let (bits, words) = match proj.source {
+                Source::Input(id) => (&self.input_spikes[id.0], proj.n_in.div_ceil(64)),
+                Source::Population(q) => {
+                    let source = &self.earlier[q.0];
+                    (&source.spikes, source.active.len())
+                }
+            };
+            let row = &bits[t as usize * words..(t as usize + 1) * words];
+            deliver_spikes(&c.precision, proj, row, currents, &mut self.counts[k]);
+        }
+    }
+}
+
+/// `held += W[:, j] Δx_j` for a real-valued input change through projection `proj`.
+fn apply_change<P: Precision>(
+    precision: &P,
+    proj: &CompiledProjection<P>,
+    change: &Change<P::Delta>,
+    currents: &mut Currents<'_, P>,
+    counts: &mut ProjectionCounts,
+) {
+    let j = change.j;
+    let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
+    for (h, &w) in currents.held.iter_mut().zip(column) {
+        *h = precision.mac_delta(*h, w, change.delta);
+    }
+    mark(
+        currents.touched,
+        &proj.masks[j * proj.words..(j + 1) * proj.words],
+    );
+    counts.effective_macs += proj.nnz_col[j];
+    counts.events += 1;
+}
+
+/// `pulse += W[:, j]` for every spike `j` of `row` through projection `proj`.
+fn deliver_spikes<P: Precision>(
+    precision: &P,
+    proj: &CompiledProjection<P>,
+    row: &[u64],
+    currents: &mut Currents<'_, P>,
+    counts: &mut ProjectionCounts,
+) {
+    for j in ones(row) {
+        let column = &proj.w_col[j * proj.n_out..(j + 1) * proj.n_out];
+        for (pulse, &w) in currents.pulse.iter_mut().zip(column) {
+            *pulse = precision.accumulate(*pulse, w);
+        }
+        mark(
+            currents.touched,
+            &proj.masks[j * proj.words..(j + 1) * proj.words],
+        );
+        counts.effective_acs += proj.nnz_col[j];
+        counts.events += 1;
+    }
+}
+
+impl<P: Precision> PopulationState<P> {
+    fn currents(&mut self) -> Currents<'_, P> {
+        Currents {
+            held: &mut self.held,
+            pulse: &mut self.pulse,
+            touched: &mut self.touched,
+        }
+    }
+
+    /// [`SchedulerKind::ActiveSet`]: runs the population over all steps. At step `t`, after
+    /// `feed` has applied the step's inputs, every touched or active neuron steps, one
+    /// 64-neuron word of the bit sets at a time. A touched neuron that was left alone is
+    /// first caught up to the start of `t` under its segment current; each then takes one
+    /// step with `held + pulse` and stays active if it spiked, or, when it was touched or has
+    /// just reset, if it can cross under `held` in the steps left ([`Precision::can_cross`],
+    /// one prediction evaluation); an untouched active neuron keeps its current, so it stays
+    /// active without a new bound.
+    ///
+    /// A word in which at least one neuron in [`LANE_FRACTION`] steps goes through
+    /// [`Precision::step_lanes`] (every lane computed, SIMD for f32, results kept for the
+    /// stepped neurons only; the discarded lanes are CPU work, not counted), others neuron by
+    /// neuron ([`step_each`]). Both perform the same arithmetic for the stepped neurons, so
+    /// results and counts do not depend on the path.
+    #[allow(clippy::too_many_arguments)]
+    fn run_active(
+        &mut self,
+        precision: &P,
+        pop: &CompiledPopulation<P>,
+        steps: u32,
+        policy: LanePolicy,
+        counts: &mut PopulationCounts,
+        feed: &mut Feed<'_, P>,
+    ) {
+        let spike_fed = !pop.spike_inputs.is_empty();
+        let words = self.active.len();
+        let Self {
+            u0,
+            spiked0,
+            done,
+            segment_current,
+            held,
+            pulse,
+            touched,
+            spikes,
+            fresh,
+            active,
+            ..
+        } = self;
+        let (u0, spiked0, done, segment) = (
+            &mut u0[..],
+            &mut spiked0[..],
+            &mut done[..],
+            &mut segment_current[..],
+        );
+        let (active, fresh, spikes) = (&mut active[..], &mut fresh[..], &mut spikes[..]);
+        let (mut updates, mut evals) = (0, 0);
+        for t in 0..steps {
+            feed.apply(
+                t,
+                &mut Currents {
+                    held,
+                    pulse,
+                    touched,
+                },
+            );
+            let max_k = steps - t - 1;
+            for w in 0..words {
+                let touched_w = std::mem::take(&mut touched[w]);
+                let stepped = touched_w | active[w];
+                let fresh_w = std::mem::replace(&mut fresh[w], stepped);
+                // Neurons current as of `t` that are left alone from now on (not touched, so
+                // the current they keep is `held`).
+                for b in Bits(fresh_w & !stepped) {
+                    let i = w * 64 + b;
+                    done[i] = t;
+                    segment[i] = precision.current(held[i]);
+                }
+                if stepped == 0 {
+                    continue;
+                }
+                let mut before = spiked0[w];
+                for b in Bits(stepped & !fresh_w) {
+                    let i = w * 64 + b;
+                    let k = t - done[i];
+                    let spiked = before >> b & 1 != 0;
+                    let (u, s) =
+                        precision.advance(&pop.lif, &pop.decay, u0[i], spiked, segment[i], k);
+                    u0[i] = u;
+                    before = before & !(1 << b) | u64::from(s) << b;
+                    updates += P::advance_cost(k);
+                }
+                let lanes = w * 64..(w * 64 + 64).min(u0.len());
+                let use_lanes = match policy {
+                    LanePolicy::Auto => {
+                        stepped.count_ones() as usize * LANE_FRACTION >= lanes.len()
+                    }
+                    #[cfg(test)]
+                    LanePolicy::Always => true,
+                    #[cfg(test)]
+                    LanePolicy::Never => false,
+                };
+                let bound = stepped & (before | touched_w);
+                let word = Lanes {
+                    u: &mut u0[lanes.clone()],
+                    held: &held[lanes.clone()],
+                    pulse: spike_fed.then(|| &mut pulse[lanes]),
+                    spiked: before,
+                    stepped,
+                    bound,
+                    max_k,
+                };
+                let found = if use_lanes {
+                    precision.step_lanes(&pop.lif, &pop.decay, word)
+                } else {
+                    step_each(precision, &pop.lif, &pop.decay, word)
+                };
+                let fired = found.spiked & stepped;
+                let bounded = bound & !fired;
+                updates += u64::from(stepped.count_ones());
+                evals += u64::from(bounded.count_ones());
+                active[w] = stepped & (fired | !bounded | found.can);
+                spiked0[w] = before & !stepped | fired;
+                spikes[t as usize * words + w] = fired;
+            }
+        }
+        counts.membrane_updates += updates;
+        counts.prediction_evals += evals;
+    }
+
+    /// A queued scheduler: steps every touched or due neuron at step `t`, in ascending order.
+    ///
+    /// First the neurons stepped at `t - 1` and not touched now get their next crossing
+    /// predicted (deferred by one step, so a neuron touched at every step never pays for a
+    /// prediction); a crossing at `t` itself makes the neuron due now, a later one is scheduled.
+    /// Then a touched neuron is caught up to the start of `t` under its segment current and
+    /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
+    fn step_queued(
+        &mut self,
+        precision: &P,
+        pop: &CompiledPopulation<P>,
+        t: u32,
+        steps: u32,
+        counts: &mut PopulationCounts,
+    ) {
+        let words = self.active.len();
+        let Some(scheduler) = self.scheduler.as_mut() else {
+            return;
+        };
+        let due = &mut self.due;
+        counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
+        for &n in &self.pending {
+            let i = n as usize;
+            if bit(&self.touched, i) {
+                continue;
+            }
+            let (u, s, current) = (self.u0[i], bit(&self.spiked0, i), self.segment_current[i]);
+            let (next, evals) =
+                precision.next_crossing(&pop.lif, &pop.decay, u, s, current, steps - t);
+            counts.prediction_evals += evals;
+            match next {
+                Some(1) => self.due[i / 64] |= 1 << (i % 64),
+                Some(k) => counts.queue_ops += scheduler.schedule(n, t + k - 1),
+                None => {}
+            }
+        }
+        self.pending.clear();
+        for word in 0..words {
+            let touched = std::mem::take(&mut self.touched[word]);
+            let due = std::mem::take(&mut self.due[word]);
+            let (mut spiked, mut fired) = (self.spiked0[word], 0);
+            for b in Bits(touched | due) {
+                let i = word * 64 + b;
+                let (mut u, mut s) = (self.u0[i], spiked >> b & 1 != 0);
+                let segment = self.segment_current[i];
+                if touched & (1 << b) != 0 {
+                    let k = t - self.done[i];
+                    if k > 0 {
+                        (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
+                        counts.membrane_updates += P::advance_cost(k);
+                    }
+                    let current = precision.current(precision.add(self.held[i], self.pulse[i]));
+                    self.pulse[i] = P::Acc::default();
+                    (u, s) = precision.step(&pop.lif, u, s, current);
+                    counts.membrane_updates += 1;
+                    self.segment_current[i] = precision.current(self.held[i]);
+                    counts.queue_ops += scheduler.cancel(i as u32);
+                } else {
+                    let k = t + 1 - self.done[i];
+                    (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
+                    counts.membrane_updates += P::advance_cost(k);
+                    counts.crossing_events += 1;
+                }
+                self.u0[i] = u;
+                spiked = spiked & !(1 << b) | u64::from(s) << b;
+                fired |= u64::from(s) << b;
+                self.done[i] = t + 1;
+                self.stepped.push(i as u32);
+            }
+            self.spiked0[word] = spiked;
+            self.spikes[t as usize * words + word] = fired;
+        }
+        std::mem::swap(&mut self.pending, &mut self.stepped);
+    }
+}
+
+/// A word takes the lane path when at least one in `LANE_FRACTION` of its neurons steps.
+const LANE_FRACTION: usize = 8;
+
+/// How [`EventExecutor`] iterates a word of stepping neurons; only tests force a path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LanePolicy {
+    /// Lanes for busy words, neuron by neuron for quiet ones.
+    Auto,
+    #[cfg(test)]
+    Always,
+    #[cfg(test)]
+    Never,
+}
+
+/// Bit `i` of a bit set.
+fn bit(bits: &[u64], i: usize) -> bool {
+    bits[i / 64] >> (i % 64) & 1 != 0
+}
+
+/// The indices of the set bits of a bit set, ascending.
+fn ones(bits: &[u64]) -> impl Iterator<Item = usize> + '_ {
+    bits.iter()
+        .enumerate()
+        .flat_map(|(w, &word)| Bits(word).map(move |b| w * 64 + b))
+}
+
 /// `bits |= mask`, word by word.
 fn mark(bits: &mut [u64], mask: &[u64]) {
     for (b, m) in bits.iter_mut().zip(mask) {
         *b |= m;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The lane path and the neuron-by-neuron path of [`SchedulerKind::ActiveSet`] do the same
+    //! work: identical records (spikes, logits, counts) and membranes, in f32 and fixed point.
+
+    use super::*;
+    use crate::test_networks::{Case, InputPattern, network, stimulus};
+    use crate::{Fixed, ReadoutKind, ResetMode, ResetTiming};
+    use proptest::prelude::*;
+
+    fn runs<P: Precision>(
+        net: &Network,
+        precision: P,
+        stim: &Stimulus,
+    ) -> Vec<(RunRecord, Vec<Vec<f32>>)> {
+        [LanePolicy::Auto, LanePolicy::Always, LanePolicy::Never]
+            .into_iter()
+            .map(|lanes| {
+                let mut event = EventExecutor::new(net, precision.clone()).unwrap();
+                event.lanes = lanes;
+                let record = event.run(stim).unwrap().clone();
+                let membranes = (0..net.populations().len())
+                    .map(|p| event.membranes(p))
+                    .collect();
+                (record, membranes)
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn lanes_and_neurons_do_the_same_work(
+            seed in any::<u64>(),
+            inputs in 1usize..=16,
+            hidden in 1usize..=150,
+            second in proptest::option::of(1usize..=70),
+            steps in 1u32..=30,
+            pattern in prop_oneof![Just(InputPattern::Sparse), Just(InputPattern::Dense), Just(InputPattern::Spikes)],
+            reset in prop_oneof![Just(ResetMode::Subtract), Just(ResetMode::Zero), Just(ResetMode::None)],
+            timing in prop_oneof![Just(ResetTiming::Delayed), Just(ResetTiming::Immediate)],
+        ) {
+            let case = Case { seed, inputs, hidden, second, outputs: 3, steps, pattern, reset, timing, readout: ReadoutKind::MembraneFinal };
+            let (net, stim) = (network(&case), stimulus(&case));
+            let float = runs(&net, Float, &stim);
+            prop_assert_eq!(&float[0], &float[1]);
+            prop_assert_eq!(&float[0], &float[2]);
+            let fixed = runs(&net, Fixed::new(12).unwrap(), &stim);
+            prop_assert_eq!(&fixed[0], &fixed[1]);
+            prop_assert_eq!(&fixed[0], &fixed[2]);
+        }
     }
 }

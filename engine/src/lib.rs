@@ -138,6 +138,14 @@ pub mod record;
 pub mod scheduler;
 pub mod stimulus;
 
+/// The integration tests' random networks, for the unit tests (which name this crate as the
+/// integration tests do).
+#[cfg(test)]
+extern crate self as spikelane_engine;
+#[cfg(test)]
+#[path = "../tests/common/mod.rs"]
+mod test_networks;
+
 pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
 pub use dense::DenseExecutor;
 pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
@@ -148,7 +156,7 @@ pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
     ProjectionSpec, ReadoutKind, ReadoutSpec, Source,
 };
-pub use precision::{Fixed, Float, Precision};
+pub use precision::{Fixed, Float, LANES, LaneBits, Lanes, Precision, step_each};
 pub use record::{RunRecord, Spike, argmax, softmax};
 pub use scheduler::SchedulerKind;
 pub use stimulus::{EventKind, FrameEvents, InputEvent, Stimulus};

@@ -14,6 +14,7 @@
 
 use crate::lif::{LifParams, ResetMode, ResetTiming};
 use std::fmt::Debug;
+use wide::{CmpEq, CmpGt, f32x4, i32x4};
 
 /// LIF parameters converted to a precision's value type.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,6 +22,170 @@ pub struct QuantLif<V> {
     pub params: LifParams,
     pub beta: V,
     pub theta: V,
+}
+
+/// Lanes per SIMD chunk of [`Precision::step_lanes`]; the event executor pads its per-neuron
+/// arrays to a multiple of it.
+pub const LANES: usize = 4;
+
+/// One word (up to 64 neurons, [`LANES`]-padded) of the event executor's state for
+/// [`Precision::step_lanes`]; lane `b` is bit `b` of the bit sets.
+pub struct Lanes<'a, P: Precision> {
+    /// Membranes, updated in the lanes of `stepped`.
+    pub u: &'a mut [P::Value],
+    /// Held currents.
+    pub held: &'a [P::Acc],
+    /// This step's spike currents, consumed (zeroed); `None` when the population has no spike
+    /// input (they are all zero).
+    pub pulse: Option<&'a mut [P::Acc]>,
+    /// Whether each neuron spiked in its previous step.
+    pub spiked: u64,
+    /// The neurons that step.
+    pub stepped: u64,
+    /// The stepped neurons whose [`LaneBits::can`] is needed if they do not spike.
+    pub bound: u64,
+    /// Steps left after this one.
+    pub max_k: u32,
+}
+
+/// What [`Precision::step_lanes`] found, per lane: valid in the lanes of `stepped`, and `can`
+/// in the lanes of `bound` that did not spike.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LaneBits {
+    /// `s'`, whether the lane spiked.
+    pub spiked: u64,
+    /// [`Precision::can_cross`] of the lane's new state under `current(held)`.
+    pub can: u64,
+}
+
+/// [`Precision::step_lanes`] neuron by neuron, over the set bits of `stepped` only.
+pub fn step_each<P: Precision>(
+    precision: &P,
+    lif: &QuantLif<P::Value>,
+    decay: &Decay,
+    lanes: Lanes<'_, P>,
+) -> LaneBits {
+    let Lanes {
+        u,
+        held,
+        mut pulse,
+        spiked,
+        stepped,
+        bound,
+        max_k,
+    } = lanes;
+    let mut out = LaneBits::default();
+    for b in Bits(stepped) {
+        let pulse = pulse
+            .as_deref_mut()
+            .map_or(P::Acc::default(), |p| std::mem::take(&mut p[b]));
+        let current = precision.current(precision.add(held[b], pulse));
+        let (next, s) = precision.step(lif, u[b], spiked >> b & 1 != 0, current);
+        u[b] = next;
+        out.spiked |= u64::from(s) << b;
+        if bound >> b & 1 != 0 && !s {
+            let hold = precision.current(held[b]);
+            let can = precision.can_cross(lif, decay, next, s, hold, max_k);
+            out.can |= u64::from(can) << b;
+        }
+    }
+    out
+}
+
+/// [`Float`]'s [`Precision::step_lanes`] with the step function `lif_step(u, reset lanes,
+/// I) -> (u', spiked lanes)` of one reset mode.
+#[inline(always)]
+fn float_lanes(
+    lif: &QuantLif<f32>,
+    decay: &Decay,
+    lanes: Lanes<'_, Float>,
+    lif_step: impl Fn(f32x4, Option<f32x4>, f32x4) -> (f32x4, f32x4),
+) -> LaneBits {
+    let Lanes {
+        u,
+        held,
+        mut pulse,
+        spiked,
+        stepped,
+        bound,
+        max_k,
+    } = lanes;
+    let (theta, zero, margin) = (f32x4::splat(lif.theta), f32x4::ZERO, f32x4::splat(1e-4));
+    let (pow, sum) = decay.at(max_k);
+    let (pow, sum) = (f32x4::splat(pow), f32x4::splat(sum));
+    let mut out = LaneBits::default();
+    let u = &mut u[..held.len()];
+    for c in 0..held.len() / LANES {
+        let shift = c * LANES;
+        let step_bits = (stepped >> shift) as u8 & 0xF;
+        if step_bits == 0 {
+            continue;
+        }
+        let lanes = shift..shift + LANES;
+        let (u_old, hold) = (load(&u[lanes.clone()]), load(&held[lanes.clone()]));
+        let pulse = match pulse.as_deref_mut() {
+            Some(p) => {
+                let p = &mut p[lanes.clone()];
+                let v = load(p);
+                p.fill(0.0);
+                v
+            }
+            None => zero,
+        };
+        let reset_bits = (spiked >> shift) as u8 & 0xF;
+        let reset = (reset_bits != 0).then(|| lane_mask(reset_bits));
+        let (next, s) = lif_step(u_old, reset, hold + pulse);
+        let s_bits = s.move_mask() as u8;
+        let stored = if step_bits == 0xF {
+            next
+        } else {
+            lane_mask(step_bits).blend(next, u_old)
+        };
+        u[lanes].copy_from_slice(&stored.to_array());
+        out.spiked |= u64::from(s_bits) << shift;
+        if max_k > 0 && (bound >> shift) as u8 & 0xF & !s_bits != 0 {
+            let drive = sum * hold;
+            let end = pow * next + drive;
+            let slack = margin * (next.abs() + drive.abs() + theta);
+            let reachable = next.cmp_gt(theta) | hold.cmp_gt(zero);
+            let can = reachable & (next.fast_max(end) + slack).cmp_gt(theta);
+            out.can |= u64::from(can.move_mask() as u8) << shift;
+        }
+    }
+    out
+}
+
+/// Lane `b` of the result is all ones when bit `b` of `bits` is set.
+#[inline(always)]
+fn lane_mask(bits: u8) -> f32x4 {
+    const BITS: [i32; LANES] = [1, 2, 4, 8];
+    let lane_bits = i32x4::from(BITS);
+    let set = (i32x4::splat(i32::from(bits)) & lane_bits).cmp_eq(lane_bits);
+    bytemuck::cast(set)
+}
+
+/// The set bits of a word, ascending.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bits(pub u64);
+
+impl Iterator for Bits {
+    type Item = usize;
+    #[inline(always)]
+    fn next(&mut self) -> Option<usize> {
+        if self.0 == 0 {
+            return None;
+        }
+        let b = self.0.trailing_zeros() as usize;
+        self.0 &= self.0 - 1;
+        Some(b)
+    }
+}
+
+/// A chunk of [`LANES`] values.
+#[inline(always)]
+fn load(chunk: &[f32]) -> f32x4 {
+    let array: [f32; LANES] = chunk.try_into().expect("a chunk of LANES lanes");
+    f32x4::from(array)
 }
 
 /// Closed-form decay tables `pow[k] = β^k`, `sum[k] = Σ_{m<k} β^m` (computed in f64, stored f32),
@@ -150,6 +315,19 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
         i: Self::Value,
         max_k: u32,
     ) -> bool;
+    /// Steps one word of lanes, the event executor's whole-word path: for every lane `b` of
+    /// `stepped`, `(u', s') = step(u_b, spiked_b, current(held_b + pulse_b))` is stored and
+    /// reported, and for the lanes of `bound`, `can_cross(u', s', current(held_b), max_k)`;
+    /// pulses are consumed (zeroed). Slices are [`LANES`]-padded (see [`Lanes`]). The default
+    /// is [`step_each`]; an override must give the same results bit for bit.
+    fn step_lanes(
+        &self,
+        lif: &QuantLif<Self::Value>,
+        decay: &Decay,
+        lanes: Lanes<'_, Self>,
+    ) -> LaneBits {
+        step_each(self, lif, decay, lanes)
+    }
     /// Membrane updates that [`advance`](Self::advance) by `k` steps costs.
     fn advance_cost(k: u32) -> u64;
     /// The smallest `k` in `1..=max_k` at which [`advance`](Self::advance) spikes, and the number
@@ -289,6 +467,7 @@ impl Precision for Float {
         }
     }
 
+    #[inline(always)]
     fn advance(
         &self,
         lif: &QuantLif<f32>,
@@ -328,6 +507,50 @@ impl Precision for Float {
         let end = pow * u + drive;
         let margin = 1e-4 * (u.abs() + drive.abs() + lif.theta);
         u.max(end) + margin > lif.theta
+    }
+
+    /// Four lanes at a time in [`wide::f32x4`] with the scalar path's operations in the
+    /// scalar path's order (no fused multiply-add), so every lane equals
+    /// [`step`](Precision::step) and [`can_cross`](Precision::can_cross) bit for bit. A chunk
+    /// with no stepped lane is skipped, and the bound only evaluated where it is needed.
+    fn step_lanes(&self, lif: &QuantLif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
+        let (beta, theta) = (f32x4::splat(lif.beta), f32x4::splat(lif.theta));
+        let zero = f32x4::ZERO;
+        // `(u_{t-1}, reset lanes, I_t) -> u_t`, and whether `u_t` (delayed) or `v` (immediate)
+        // spiked, per reset mode; `reset` is `None` when no lane of the chunk just spiked.
+        match (lif.params.timing, lif.params.reset) {
+            (ResetTiming::Delayed, ResetMode::Subtract) => {
+                float_lanes(lif, decay, lanes, |u, reset, i| {
+                    let v = beta * u + i;
+                    let next = reset.map_or(v, |r| r.blend(v - theta, v));
+                    (next, next.cmp_gt(theta))
+                })
+            }
+            (ResetTiming::Delayed, ResetMode::Zero) => {
+                float_lanes(lif, decay, lanes, |u, reset, i| {
+                    let next = beta * reset.map_or(u, |r| r.blend(zero, u)) + i;
+                    (next, next.cmp_gt(theta))
+                })
+            }
+            (_, ResetMode::None) => float_lanes(lif, decay, lanes, |u, _, i| {
+                let next = beta * u + i;
+                (next, next.cmp_gt(theta))
+            }),
+            (ResetTiming::Immediate, ResetMode::Subtract) => {
+                float_lanes(lif, decay, lanes, |u, _, i| {
+                    let v = beta * u + i;
+                    let s = v.cmp_gt(theta);
+                    (s.blend(v - theta, v), s)
+                })
+            }
+            (ResetTiming::Immediate, ResetMode::Zero) => {
+                float_lanes(lif, decay, lanes, |u, _, i| {
+                    let v = beta * u + i;
+                    let s = v.cmp_gt(theta);
+                    (s.blend(zero, v), s)
+                })
+            }
+        }
     }
 
     fn advance_cost(_k: u32) -> u64 {

@@ -36,10 +36,10 @@ fn readout() -> impl Strategy<Value = ReadoutKind> {
 }
 
 prop_compose! {
-    fn case(timings: BoxedStrategy<ResetTiming>)(
+    fn sized_case(timings: BoxedStrategy<ResetTiming>, hidden: std::ops::RangeInclusive<usize>)(
         seed in any::<u64>(),
         inputs in 1usize..=64,
-        hidden in 1usize..=64,
+        hidden in hidden,
         second in proptest::option::of(1usize..=16),
         outputs in 1usize..=4,
         steps in 1u32..=50,
@@ -50,6 +50,11 @@ prop_compose! {
     ) -> Case {
         Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout }
     }
+}
+
+/// Networks of 1 to 64 inputs and neurons (the range).
+fn case(timings: BoxedStrategy<ResetTiming>) -> impl Strategy<Value = Case> {
+    sized_case(timings, 1..=64)
 }
 
 proptest! {
@@ -253,5 +258,43 @@ proptest! {
         dense.run(&second).unwrap();
         prop_assert_eq!(event.run(&first).unwrap(), &fresh_event);
         prop_assert_eq!(dense.run(&first).unwrap(), &fresh_dense);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// Populations of several 64-neuron words (bit sets, lanes and padding across words).
+    #[test]
+    fn wide_populations_agree(case in sized_case(timing().boxed(), 65..=200), frac_bits in 8u32..=16) {
+        let net = network(&case);
+        let stim = stimulus(&case);
+        let fixed = Fixed::new(frac_bits).unwrap();
+        let mut dense = DenseExecutor::new(&net, fixed).unwrap();
+        let mut event = EventExecutor::new(&net, fixed).unwrap();
+        let d = dense.run(&stim).unwrap().clone();
+        let e = event.run(&stim).unwrap().clone();
+        prop_assert_eq!(&d.spikes, &e.spikes);
+        prop_assert_eq!(&d.logits, &e.logits);
+        for p in 0..net.populations().len() {
+            prop_assert_eq!(dense.membranes(p), event.membranes(p));
+        }
+        let mut calendar = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::Calendar).unwrap();
+        prop_assert_eq!(&calendar.run(&stim).unwrap().spikes, &d.spikes);
+        if case.timing == ResetTiming::Delayed {
+            let mut dense = DenseExecutor::new(&net, Float).unwrap();
+            dense.set_trace(true);
+            let mut event = EventExecutor::new(&net, Float).unwrap();
+            let d = dense.run(&stim).unwrap().clone();
+            let e = event.run(&stim).unwrap().clone();
+            if first_divergence(&d, &e).is_none() {
+                let tolerance = F32_TOLERANCE * membrane_scale(&dense, &net);
+                for p in 0..net.populations().len() {
+                    for (a, b) in dense.membranes(p).iter().zip(event.membranes(p)) {
+                        prop_assert!((a - b).abs() <= tolerance, "membrane {a} vs {b}, tolerance {tolerance}");
+                    }
+                }
+            }
+        }
     }
 }
