@@ -5,7 +5,7 @@
 //! | `dense_synops` | synaptic operations of a dense execution: `in x out` per projection per step (per run for the readout), whatever the data |
 //! | `effective_macs` | multiply-accumulates actually needed with a real-valued input: dense executor, `x_j ≠ 0` and `w_ij ≠ 0` (NeuroBench); event executor, the updates `w_ij Δx_j` it performs (`Δx_j ≠ 0`, `w_ij ≠ 0`) |
 //! | `effective_acs` | accumulates with a spike input: spike `s_j = 1` and `w_ij ≠ 0` |
-//! | `membrane_updates` | LIF state computations: dense, one per neuron per step; event (f32), one per processed neuron-step plus one per closed-form catch-up (`k` skipped steps cost one update); event (fixed point), catch-ups replay every skipped step and cost `k` |
+//! | `membrane_updates` | LIF state computations: dense, one per neuron per step; event (f32), one per processed neuron-step (`ActiveSet`: every neuron of a stepped block of [`LANES`](crate::LANES)) plus one per closed-form catch-up (`k` skipped steps cost one update); event (fixed point), catch-ups replay every skipped step and cost `k` |
 //! | `prediction_evals` | event executor only: trajectory evaluations spent predicting the next threshold crossing (queued strategies), or `can_cross` bounds evaluated (`ActiveSet`: one per stepped neuron that did not spike and was touched or has just reset) |
 //! | `events` | input events received (projections: source events delivered; populations: spikes emitted and predicted crossings processed) |
 //! | `queue_ops` | event executor only: scheduler insertions, in-place reschedules, removals and pops |

@@ -32,7 +32,7 @@ use crate::compiled::{Compiled, CompiledPopulation, CompiledProjection};
 use crate::counts::{PopulationCounts, ProjectionCounts};
 use crate::error::{BuildError, RunError};
 use crate::network::{InputKind, Network, ReadoutKind, Source};
-use crate::precision::{Bits, Float, LANES, Lanes, Precision, step_each};
+use crate::precision::{Bits, Float, LANES, Lanes, Precision};
 use crate::record::{RunRecord, Spike};
 use crate::scheduler::{Scheduler, SchedulerKind};
 use crate::stimulus::{EventKind, Stimulus};
@@ -110,7 +110,6 @@ pub struct EventExecutor<P: Precision = Float> {
     pops: Vec<PopulationState<P>>,
     rates: Vec<f32>,
     record: RunRecord,
-    lanes: LanePolicy,
 }
 
 impl<P: Precision> EventExecutor<P> {
@@ -170,7 +169,6 @@ impl<P: Precision> EventExecutor<P> {
             sizes,
             compiled,
             record,
-            lanes: LanePolicy::Auto,
         })
     }
 
@@ -362,7 +360,7 @@ impl<P: Precision> EventExecutor<P> {
                 state.step_queued(&c.precision, pop, t, steps, population);
             }
         } else {
-            state.run_active(&c.precision, pop, steps, self.lanes, population, &mut feed);
+            state.run_active(&c.precision, pop, steps, population, &mut feed);
         }
     }
 
@@ -370,19 +368,23 @@ impl<P: Precision> EventExecutor<P> {
     fn record_spikes(&mut self, p: usize) {
         let state = &self.pops[p];
         let words = state.active.len().max(1);
-        let (spikes, spike_counts) = (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
         let fired: u32 = state.spikes.iter().map(|w| w.count_ones()).sum();
         self.record.counts.populations[p].spikes += u64::from(fired);
-        spikes.reserve(fired as usize);
+        let spikes = &mut self.record.spikes[p];
+        let start = spikes.len();
+        spikes.resize(start + fired as usize, Spike { step: 0, neuron: 0 });
+        let (out, spike_counts) = (&mut spikes[start..], &mut self.record.spike_counts[p][..]);
+        let mut k = 0;
         for (t, row) in state.spikes.chunks_exact(words).enumerate() {
             for (w, &bits) in row.iter().enumerate() {
                 for b in Bits(bits) {
                     let neuron = w * 64 + b;
                     spike_counts[neuron] += 1;
-                    spikes.push(Spike {
+                    out[k] = Spike {
                         step: t as u32,
                         neuron: neuron as u32,
-                    });
+                    };
+                    k += 1;
                 }
             }
         }
@@ -541,27 +543,20 @@ impl<P: Precision> PopulationState<P> {
         }
     }
 
-    /// [`SchedulerKind::ActiveSet`]: runs the population over all steps. At step `t`, after
-    /// `feed` has applied the step's inputs, every touched or active neuron steps, one
-    /// 64-neuron word of the bit sets at a time. A touched neuron that was left alone is
-    /// first caught up to the start of `t` under its segment current; each then takes one
-    /// step with `held + pulse` and stays active if it spiked, or, when it was touched or has
-    /// just reset, if it can cross under `held` in the steps left ([`Precision::can_cross`],
-    /// one prediction evaluation); an untouched active neuron keeps its current, so it stays
-    /// active without a new bound.
-    ///
-    /// A word in which at least one neuron in [`LANE_FRACTION`] steps goes through
-    /// [`Precision::step_lanes`] (every lane computed, SIMD for f32, results kept for the
-    /// stepped neurons only; the discarded lanes are CPU work, not counted), others neuron by
-    /// neuron ([`step_each`]). Both perform the same arithmetic for the stepped neurons, so
-    /// results and counts do not depend on the path.
-    #[allow(clippy::too_many_arguments)]
+    /// [`SchedulerKind::ActiveSet`]: runs the population over all steps, in blocks of
+    /// [`LANES`] neurons (one SIMD chunk of [`Precision::step_lanes`]). At step `t`, after
+    /// `feed` has applied the step's inputs, every block holding a touched or active neuron
+    /// steps as a whole. A neuron of it that was left alone is first caught up to the start of
+    /// `t` under its segment current; each then takes one step with `held + pulse`. It stays
+    /// active if it spiked; a touched or just-reset neuron stays active only if it can cross
+    /// under `held` in the steps left ([`Precision::can_cross`], one prediction evaluation);
+    /// any other neuron keeps its status (its current did not change, so neither did its
+    /// bound). A block with no such neuron costs nothing.
     fn run_active(
         &mut self,
         precision: &P,
         pop: &CompiledPopulation<P>,
         steps: u32,
-        policy: LanePolicy,
         counts: &mut PopulationCounts,
         feed: &mut Feed<'_, P>,
     ) {
@@ -600,7 +595,9 @@ impl<P: Precision> PopulationState<P> {
             let max_k = steps - t - 1;
             for w in 0..words {
                 let touched_w = std::mem::take(&mut touched[w]);
-                let stepped = touched_w | active[w];
+                let active_w = active[w];
+                let valid = u64::MAX >> (64 - (pop.size - w * 64).min(64));
+                let stepped = blocks_of(touched_w | active_w) & valid;
                 let fresh_w = std::mem::replace(&mut fresh[w], stepped);
                 // Neurons current as of `t` that are left alone from now on (not touched, so
                 // the current they keep is `held`).
@@ -623,36 +620,28 @@ impl<P: Precision> PopulationState<P> {
                     before = before & !(1 << b) | u64::from(s) << b;
                     updates += P::advance_cost(k);
                 }
+                // Active neurons keep stepping without a new bound unless touched or just reset.
+                let keep = active_w & !touched_w & !before;
+                let bound = stepped & (touched_w | before);
                 let lanes = w * 64..(w * 64 + 64).min(u0.len());
-                let use_lanes = match policy {
-                    LanePolicy::Auto => {
-                        stepped.count_ones() as usize * LANE_FRACTION >= lanes.len()
-                    }
-                    #[cfg(test)]
-                    LanePolicy::Always => true,
-                    #[cfg(test)]
-                    LanePolicy::Never => false,
-                };
-                let bound = stepped & (before | touched_w);
-                let word = Lanes {
-                    u: &mut u0[lanes.clone()],
-                    held: &held[lanes.clone()],
-                    pulse: spike_fed.then(|| &mut pulse[lanes]),
-                    spiked: before,
-                    stepped,
-                    bound,
-                    max_k,
-                };
-                let found = if use_lanes {
-                    precision.step_lanes(&pop.lif, &pop.decay, word)
-                } else {
-                    step_each(precision, &pop.lif, &pop.decay, word)
-                };
+                let found = precision.step_lanes(
+                    &pop.lif,
+                    &pop.decay,
+                    Lanes {
+                        u: &mut u0[lanes.clone()],
+                        held: &held[lanes.clone()],
+                        pulse: spike_fed.then(|| &mut pulse[lanes]),
+                        spiked: before,
+                        stepped,
+                        bound,
+                        max_k,
+                    },
+                );
                 let fired = found.spiked & stepped;
                 let bounded = bound & !fired;
                 updates += u64::from(stepped.count_ones());
                 evals += u64::from(bounded.count_ones());
-                active[w] = stepped & (fired | !bounded | found.can);
+                active[w] = fired | keep | bounded & found.can;
                 spiked0[w] = before & !stepped | fired;
                 spikes[t as usize * words + w] = fired;
             }
@@ -737,18 +726,17 @@ impl<P: Precision> PopulationState<P> {
     }
 }
 
-/// A word takes the lane path when at least one in `LANE_FRACTION` of its neurons steps.
-const LANE_FRACTION: usize = 8;
-
-/// How [`EventExecutor`] iterates a word of stepping neurons; only tests force a path.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum LanePolicy {
-    /// Lanes for busy words, neuron by neuron for quiet ones.
-    Auto,
-    #[cfg(test)]
-    Always,
-    #[cfg(test)]
-    Never,
+/// Every block of [`LANES`] bits in which `bits` has a set bit, all set.
+fn blocks_of(bits: u64) -> u64 {
+    const BLOCK: u64 = (1 << LANES) - 1;
+    const LOW: u64 = u64::MAX / BLOCK; // the lowest bit of every block
+    let mut any = bits;
+    let mut shift = 1;
+    while shift < LANES {
+        any |= any >> shift;
+        shift *= 2;
+    }
+    (any & LOW) * BLOCK
 }
 
 /// Bit `i` of a bit set.
@@ -764,63 +752,9 @@ fn ones(bits: &[u64]) -> impl Iterator<Item = usize> + '_ {
 }
 
 /// `bits |= mask`, word by word.
+#[inline]
 fn mark(bits: &mut [u64], mask: &[u64]) {
     for (b, m) in bits.iter_mut().zip(mask) {
         *b |= m;
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    //! The lane path and the neuron-by-neuron path of [`SchedulerKind::ActiveSet`] do the same
-    //! work: identical records (spikes, logits, counts) and membranes, in f32 and fixed point.
-
-    use super::*;
-    use crate::test_networks::{Case, InputPattern, network, stimulus};
-    use crate::{Fixed, ReadoutKind, ResetMode, ResetTiming};
-    use proptest::prelude::*;
-
-    fn runs<P: Precision>(
-        net: &Network,
-        precision: P,
-        stim: &Stimulus,
-    ) -> Vec<(RunRecord, Vec<Vec<f32>>)> {
-        [LanePolicy::Auto, LanePolicy::Always, LanePolicy::Never]
-            .into_iter()
-            .map(|lanes| {
-                let mut event = EventExecutor::new(net, precision.clone()).unwrap();
-                event.lanes = lanes;
-                let record = event.run(stim).unwrap().clone();
-                let membranes = (0..net.populations().len())
-                    .map(|p| event.membranes(p))
-                    .collect();
-                (record, membranes)
-            })
-            .collect()
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
-
-        #[test]
-        fn lanes_and_neurons_do_the_same_work(
-            seed in any::<u64>(),
-            inputs in 1usize..=16,
-            hidden in 1usize..=150,
-            second in proptest::option::of(1usize..=70),
-            steps in 1u32..=30,
-            pattern in prop_oneof![Just(InputPattern::Sparse), Just(InputPattern::Dense), Just(InputPattern::Spikes)],
-            reset in prop_oneof![Just(ResetMode::Subtract), Just(ResetMode::Zero), Just(ResetMode::None)],
-            timing in prop_oneof![Just(ResetTiming::Delayed), Just(ResetTiming::Immediate)],
-        ) {
-            let case = Case { seed, inputs, hidden, second, outputs: 3, steps, pattern, reset, timing, readout: ReadoutKind::MembraneFinal };
-            let (net, stim) = (network(&case), stimulus(&case));
-            let float = runs(&net, Float, &stim);
-            prop_assert_eq!(&float[0], &float[1]);
-            prop_assert_eq!(&float[0], &float[2]);
-            let fixed = runs(&net, Fixed::new(12).unwrap(), &stim);
-            prop_assert_eq!(&fixed[0], &fixed[1]);
-            prop_assert_eq!(&fixed[0], &fixed[2]);
-        }
     }
 }

@@ -44,14 +44,14 @@
 //! and is advanced lazily: only when an event touches it, or while it can still cross θ.
 //! [`SchedulerKind`] says how the latter are found. The default, `ActiveSet`, keeps a bit set of
 //! the neurons that can cross under their present current within the steps left (an O(1)
-//! closed-form bound, [`Precision::can_cross`]) and steps those every step without a queue; it
-//! measured fewer instructions than predicting and queueing crossings on 12-step windows
-//! (callgrind, `examples/workload_probe.rs`, per 12-step run of the 5-24-3 network at 10 %
-//! input changes: 21.9k instructions vs 38.2k with the calendar; the dense executor takes
-//! 12.4k, so on this shape, where any input change touches all 24 neurons, event-driven
-//! execution is still slower than dense; on a 1,024 x 1,024 layer at 5 % it takes 9.4x fewer).
-//! `Calendar` (per-step buckets with lazy deletion) and `PriorityQueue` (the `priority-queue`
-//! crate) instead predict each neuron's next crossing and pop it when due; all three give the
+//! closed-form bound, [`Precision::can_cross`]) and steps them, without a queue, in blocks of
+//! [`LANES`] = 8 neurons: a block holding a touched or active neuron steps as a whole in one
+//! SIMD chunk ([`Precision::step_lanes`]: [`wide::f32x8`] for f32, bit-identical to the scalar
+//! step), a block without one costs nothing. `Calendar` (per-step buckets with lazy deletion)
+//! and `PriorityQueue` (the `priority-queue` crate, rescheduled in place) instead predict each
+//! neuron's next crossing and step single neurons when due, which is the neuron-granular work
+//! an event-driven chip does (the profiles use `Calendar`) but measured 3.6x and 6.4x slower
+//! than `ActiveSet` on the 5-24-3 network at 10 % input changes (criterion). All three give the
 //! same spikes. A neuron with no input and a decaying membrane costs nothing in all three.
 //!
 //! **Same-step order** (deterministic): at step `t`, (1) input events in `(group, index)` order;
@@ -59,8 +59,19 @@
 //! populations) are delivered, (b) with a queue: neurons stepped at `t - 1` and not touched now
 //! get their next crossing predicted (deferred one step so that a neuron touched every step
 //! never pays for a prediction), (c) due crossings are popped, (d) touched and due (or active)
-//! neurons are stepped in ascending index, and their spikes (ascending) go to later populations. Spike lists in a
-//! [`RunRecord`] are in `(step, neuron)` order in both executors.
+//! neurons are stepped in ascending index, and their spikes (ascending) go to later
+//! populations. Projections only feed later populations, without delay, so the event executor
+//! runs one population over all steps before the next (its spikes kept as per-step bit sets):
+//! the same operations in the same order per neuron. Spike lists in a [`RunRecord`] are in
+//! `(step, neuron)` order in both executors.
+//!
+//! **Cost** (callgrind instructions per 12-step run, `examples/workload_probe.rs`): on a
+//! 1,024 x 1,024 layer at 5 % input changes the event executor does 13.9x fewer than the dense
+//! one. On the paper's 5-24-3 network it is 1.1x (10 % input changes) to 1.4x (none) cheaper
+//! (3.3x for a sparsely active network without input changes): any input change touches all
+//! 24 neurons and most of them stay near θ, so event-driven execution saves the
+//! multiply-accumulates (a third of the dense executor's instructions) but not the neuron
+//! updates. The benchmarks `event_vs_dense` and `break_even` measure the rest.
 //!
 //! Both executors are reusable: build once, then `run` any number of times; scratch state is
 //! allocated up front and reset per run (no allocation per run once warmed up).
@@ -88,8 +99,9 @@
 //! prediction evaluations (closed-form trajectory evaluations of a crossing prediction, or the
 //! `can_cross` bounds evaluated with `ActiveSet`), events and queue operations.
 //! Membrane updates in the event executor:
-//! one per stepped neuron plus one per closed-form catch-up of `k` skipped steps (f32); in fixed
-//! point a catch-up replays and costs `k`. Definitions in [`counts`].
+//! one per stepped neuron (with `ActiveSet`, every neuron of a stepped block) plus one per
+//! closed-form catch-up of `k` skipped steps (f32); in fixed point a catch-up replays and costs
+//! `k`. Definitions in [`counts`].
 //!
 //! # Energy
 //!
@@ -137,14 +149,6 @@ pub mod precision;
 pub mod record;
 pub mod scheduler;
 pub mod stimulus;
-
-/// The integration tests' random networks, for the unit tests (which name this crate as the
-/// integration tests do).
-#[cfg(test)]
-extern crate self as spikelane_engine;
-#[cfg(test)]
-#[path = "../tests/common/mod.rs"]
-mod test_networks;
 
 pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
 pub use dense::DenseExecutor;

@@ -14,7 +14,7 @@
 
 use crate::lif::{LifParams, ResetMode, ResetTiming};
 use std::fmt::Debug;
-use wide::{CmpEq, CmpGt, f32x4, i32x4};
+use wide::{CmpEq, CmpGt, f32x8, i32x8};
 
 /// LIF parameters converted to a precision's value type.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,9 +24,10 @@ pub struct QuantLif<V> {
     pub theta: V,
 }
 
-/// Lanes per SIMD chunk of [`Precision::step_lanes`]; the event executor pads its per-neuron
-/// arrays to a multiple of it.
-pub const LANES: usize = 4;
+/// Lanes per SIMD chunk of [`Precision::step_lanes`] (one [`wide::f32x8`]): the event
+/// executor's [`ActiveSet`](crate::SchedulerKind::ActiveSet) steps neurons in blocks of this
+/// many and pads its per-neuron arrays to a multiple of it.
+pub const LANES: usize = 8;
 
 /// One word (up to 64 neurons, [`LANES`]-padded) of the event executor's state for
 /// [`Precision::step_lanes`]; lane `b` is bit `b` of the bit sets.
@@ -35,8 +36,8 @@ pub struct Lanes<'a, P: Precision> {
     pub u: &'a mut [P::Value],
     /// Held currents.
     pub held: &'a [P::Acc],
-    /// This step's spike currents, consumed (zeroed); `None` when the population has no spike
-    /// input (they are all zero).
+    /// This step's spike currents, consumed (zeroed); non-zero in stepped lanes only; `None`
+    /// when the population has no spike input (they are all zero).
     pub pulse: Option<&'a mut [P::Acc]>,
     /// Whether each neuron spiked in its previous step.
     pub spiked: u64,
@@ -99,7 +100,7 @@ fn float_lanes(
     lif: &QuantLif<f32>,
     decay: &Decay,
     lanes: Lanes<'_, Float>,
-    lif_step: impl Fn(f32x4, Option<f32x4>, f32x4) -> (f32x4, f32x4),
+    lif_step: impl Fn(f32x8, Option<f32x8>, f32x8) -> (f32x8, f32x8),
 ) -> LaneBits {
     let Lanes {
         u,
@@ -110,14 +111,14 @@ fn float_lanes(
         bound,
         max_k,
     } = lanes;
-    let (theta, zero, margin) = (f32x4::splat(lif.theta), f32x4::ZERO, f32x4::splat(1e-4));
+    let (theta, zero, margin) = (f32x8::splat(lif.theta), f32x8::ZERO, f32x8::splat(1e-4));
     let (pow, sum) = decay.at(max_k);
-    let (pow, sum) = (f32x4::splat(pow), f32x4::splat(sum));
+    let (pow, sum) = (f32x8::splat(pow), f32x8::splat(sum));
     let mut out = LaneBits::default();
     let u = &mut u[..held.len()];
     for c in 0..held.len() / LANES {
         let shift = c * LANES;
-        let step_bits = (stepped >> shift) as u8 & 0xF;
+        let step_bits = (stepped >> shift) as u8;
         if step_bits == 0 {
             continue;
         }
@@ -132,18 +133,18 @@ fn float_lanes(
             }
             None => zero,
         };
-        let reset_bits = (spiked >> shift) as u8 & 0xF;
+        let reset_bits = (spiked >> shift) as u8;
         let reset = (reset_bits != 0).then(|| lane_mask(reset_bits));
         let (next, s) = lif_step(u_old, reset, hold + pulse);
         let s_bits = s.move_mask() as u8;
-        let stored = if step_bits == 0xF {
+        let stored = if step_bits == u8::MAX {
             next
         } else {
             lane_mask(step_bits).blend(next, u_old)
         };
         u[lanes].copy_from_slice(&stored.to_array());
         out.spiked |= u64::from(s_bits) << shift;
-        if max_k > 0 && (bound >> shift) as u8 & 0xF & !s_bits != 0 {
+        if max_k > 0 && (bound >> shift) as u8 & !s_bits != 0 {
             let drive = sum * hold;
             let end = pow * next + drive;
             let slack = margin * (next.abs() + drive.abs() + theta);
@@ -157,10 +158,10 @@ fn float_lanes(
 
 /// Lane `b` of the result is all ones when bit `b` of `bits` is set.
 #[inline(always)]
-fn lane_mask(bits: u8) -> f32x4 {
-    const BITS: [i32; LANES] = [1, 2, 4, 8];
-    let lane_bits = i32x4::from(BITS);
-    let set = (i32x4::splat(i32::from(bits)) & lane_bits).cmp_eq(lane_bits);
+fn lane_mask(bits: u8) -> f32x8 {
+    const BITS: [i32; LANES] = [1, 2, 4, 8, 16, 32, 64, 128];
+    let lane_bits = i32x8::from(BITS);
+    let set = (i32x8::splat(i32::from(bits)) & lane_bits).cmp_eq(lane_bits);
     bytemuck::cast(set)
 }
 
@@ -183,9 +184,9 @@ impl Iterator for Bits {
 
 /// A chunk of [`LANES`] values.
 #[inline(always)]
-fn load(chunk: &[f32]) -> f32x4 {
+fn load(chunk: &[f32]) -> f32x8 {
     let array: [f32; LANES] = chunk.try_into().expect("a chunk of LANES lanes");
-    f32x4::from(array)
+    f32x8::from(array)
 }
 
 /// Closed-form decay tables `pow[k] = β^k`, `sum[k] = Σ_{m<k} β^m` (computed in f64, stored f32),
@@ -509,13 +510,13 @@ impl Precision for Float {
         u.max(end) + margin > lif.theta
     }
 
-    /// Four lanes at a time in [`wide::f32x4`] with the scalar path's operations in the
+    /// Eight lanes at a time in [`wide::f32x8`] with the scalar path's operations in the
     /// scalar path's order (no fused multiply-add), so every lane equals
     /// [`step`](Precision::step) and [`can_cross`](Precision::can_cross) bit for bit. A chunk
     /// with no stepped lane is skipped, and the bound only evaluated where it is needed.
     fn step_lanes(&self, lif: &QuantLif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
-        let (beta, theta) = (f32x4::splat(lif.beta), f32x4::splat(lif.theta));
-        let zero = f32x4::ZERO;
+        let (beta, theta) = (f32x8::splat(lif.beta), f32x8::splat(lif.theta));
+        let zero = f32x8::ZERO;
         // `(u_{t-1}, reset lanes, I_t) -> u_t`, and whether `u_t` (delayed) or `v` (immediate)
         // spiked, per reset mode; `reset` is `None` when no lane of the chunk just spiked.
         match (lif.params.timing, lif.params.reset) {
@@ -800,5 +801,84 @@ impl Precision for Fixed {
             }
         }
         (None, u64::from(max_k))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! [`Float`]'s SIMD [`Precision::step_lanes`] against the neuron-by-neuron [`step_each`].
+
+    use super::*;
+    use proptest::prelude::*;
+
+    fn lif() -> impl Strategy<Value = LifParams> {
+        let reset = prop_oneof![
+            Just(ResetMode::Subtract),
+            Just(ResetMode::Zero),
+            Just(ResetMode::None)
+        ];
+        let timing = prop_oneof![Just(ResetTiming::Delayed), Just(ResetTiming::Immediate)];
+        (0.0f32..=1.0, 0.2f32..2.0, reset, timing).prop_map(|(beta, theta, reset, timing)| {
+            LifParams::new(beta, theta)
+                .with_reset(reset)
+                .with_timing(timing)
+        })
+    }
+
+    /// Membranes and currents around θ (so that both sides of every comparison occur).
+    fn values(n: usize) -> impl Strategy<Value = Vec<f32>> {
+        proptest::collection::vec(
+            prop_oneof![-3.0f32..3.0, Just(0.0), Just(1.0), Just(-0.0)],
+            n,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn simd_lanes_equal_the_scalar_steps(
+            params in lif(),
+            chunks in 1usize..=8,
+            seed in any::<[u64; 4]>(),
+            max_k in 0u32..=20,
+            with_pulse in any::<bool>(),
+            u in values(64),
+            held in values(64),
+            pulse in values(64),
+        ) {
+            let n = chunks * LANES;
+            let valid = u64::MAX >> (64 - n);
+            let [spiked, stepped, bound, _] = seed.map(|s| s & valid);
+            let bound = bound & stepped;
+            let (float, lif) = (Float, Float.lif(&params));
+            let decay = Decay::new(params.beta, 20);
+            // As in the executor, only stepped neurons have a pulse.
+            let pulse: Vec<f32> = (0..n)
+                .map(|b| if stepped >> b & 1 != 0 { pulse[b] } else { 0.0 })
+                .collect();
+            let run = |simd: bool| {
+                let (mut u, mut pulse) = (u[..n].to_vec(), pulse.clone());
+                let lanes = Lanes::<Float> {
+                    u: &mut u,
+                    held: &held[..n],
+                    pulse: with_pulse.then_some(&mut pulse[..]),
+                    spiked,
+                    stepped,
+                    bound,
+                    max_k,
+                };
+                let bits = if simd {
+                    float.step_lanes(&lif, &decay, lanes)
+                } else {
+                    step_each(&float, &lif, &decay, lanes)
+                };
+                let spiked = bits.spiked & stepped;
+                let can = bits.can & bound & !spiked;
+                let u: Vec<u32> = u.iter().map(|v| v.to_bits()).collect();
+                (u, pulse, spiked, can)
+            };
+            prop_assert_eq!(run(true), run(false));
+        }
     }
 }

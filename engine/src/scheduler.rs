@@ -9,7 +9,7 @@
 //! - [`SchedulerKind::Calendar`]: because time is a bounded discrete step, a bucket per step
 //!   plus `due[neuron]`; rescheduling writes `due` and appends to the new bucket, and entries
 //!   whose `due` no longer matches are skipped when their bucket is drained (lazy deletion).
-//!   Every operation is O(1). It is the default because it measured faster (see the benches).
+//!   Every operation is O(1); it measured faster than the priority queue (see the benches).
 //!
 //! Pops at a step come out in ascending neuron order in both (the executor sorts them anyway
 //! through its bit set). Queue ops counted: each schedule (insert or in-place change), each
@@ -24,10 +24,11 @@ use std::cmp::Reverse;
 pub enum SchedulerKind {
     /// No queue (default): a neuron that can still cross θ under its present current
     /// ([`Precision::can_cross`](crate::Precision::can_cross), an O(1) bound) stays in an
-    /// *active* bit set and is stepped every step until it cannot; a neuron that cannot cross
-    /// costs nothing until an event touches it. On windows of a few steps a predicted crossing
-    /// is rarely further away than the steps it would save, so predicting and queueing
-    /// measured slower than stepping (see the benches).
+    /// *active* bit set until its current changes or it has just reset; blocks of
+    /// [`LANES`](crate::LANES) neurons holding an active or touched neuron step every step, as
+    /// one SIMD chunk; a block without one costs nothing. On windows of a few steps a predicted
+    /// crossing is rarely further away than the steps it would save, so predicting and
+    /// queueing measured slower than stepping (see the crate docs and the benches).
     #[default]
     ActiveSet,
     /// Bucket per step with lazy deletion.

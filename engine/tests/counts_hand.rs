@@ -3,11 +3,12 @@
 use spikelane_engine::*;
 
 /// The default active-set strategy on [`real_input_case`] (`max_k` = steps left after `t`).
-/// No neuron is active at rest (zero bias). t0: n0, n2 touched: n0 = 1.2 spikes (active);
-/// n2 = 0.3, bound over the 3 steps left `max(0.3, 0.5^3·0.3 + 1.75·0.3 = 0.5625) < 1`: quiet.
-/// t1: n0 active: 0.6 + 1.2 - 1 = 0.8, bound `0.25·0.8 + 1.5·1.2 = 2 > 1`: stays active.
-/// t2: x0 = 0 touches n0, n2: n0 steps to 0.4 (I = 0: quiet); n2 is caught up one step
-/// (0.45, one closed-form update) and steps to 0.225 (quiet). t3: nothing to do.
+/// No neuron is active at rest (zero bias). t0: n0, n2 touched, so their block (all three)
+/// steps: n0 = 1.2 spikes (active); n2 = 0.3, bound over the 3 steps left
+/// `max(0.3, 0.5^3·0.3 + 1.75·0.3 = 0.5625) < 1`: quiet. t1: n0 active, the block steps:
+/// n0 = 0.6 + 1.2 - 1 = 0.8, bound `0.25·0.8 + 1.5·1.2 = 2 > 1`: stays active; n2 = 0.45.
+/// t2: x0 = 0 touches n0, n2: n0 steps to 0.4 (I = 0: quiet), n2 to 0.225 (quiet).
+/// t3: nothing to do; the membranes are advanced one step when read.
 #[test]
 fn real_input_active_set_counts() {
     let (net, stim) = real_input_case();
@@ -16,10 +17,12 @@ fn real_input_active_set_counts() {
     assert_eq!(rec.logits, vec![0.25, 0.0]);
     assert_eq!(rec.spikes[0], vec![Spike { step: 0, neuron: 0 }]);
     let h = &rec.counts.populations[0];
-    // Updates: t0 2, t1 1, t2 1 + (1 catch-up + 1). Bounds are evaluated for a stepped neuron
-    // that did not spike and was touched or has just reset: n2 at t0, n0 at t1 (after its
-    // spike), n0 and n2 at t2; n0's spike at t0 keeps it active without one.
-    assert_eq!((h.membrane_updates, h.prediction_evals), (6, 4));
+    // The three neurons form one block, stepped whole at t0 (touched), t1 (n0 active after
+    // its spike) and t2 (touched): 9 updates; at t3 nothing is touched or active, so nothing
+    // steps. Bounds are evaluated for a stepped neuron that did not spike and was touched or
+    // has just reset: n2 at t0, n0 at t1 (after its spike), n0 and n2 at t2; n0's spike at t0
+    // keeps it active without one, and the untouched n1 keeps its status (inactive) without one.
+    assert_eq!((h.membrane_updates, h.prediction_evals), (9, 4));
     assert_eq!((h.queue_ops, h.crossing_events, h.spikes), (0, 0, 1));
     assert_eq!(rec.counts.projections[0].effective_macs, 4);
     assert_eq!(rec.counts.events(), 3 + 1);
