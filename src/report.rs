@@ -125,10 +125,11 @@ fn stream_section(md: &mut String, r: &StudyResult) {
     if let Some(g) = &s.ground_truth {
         let _ = writeln!(
             md,
-            "\nAgainst the lane changes of the recordings (all vehicles, so mostly the training \
-             split's: in-sample): {} of {} anticipated by a prediction stable for {} updates, \
+            "\nAgainst the lane changes of the {} test-split vehicles (held out from training, \
+             `test_vehicles.csv`): {} of {} anticipated by a prediction stable for {} updates, \
              mean {} s, median {} s before the vehicle enters the new lane; {} false alarms in \
              {:.2} vehicle-hours ({} per vehicle-hour).",
+            g.vehicles,
             g.anticipated,
             g.lane_changes,
             g.stable_updates,

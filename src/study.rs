@@ -178,12 +178,16 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
             .map(|(stem, _)| format!("profile/{stem}.svg")),
     );
     let stream = match sample_vehicle(&extraction) {
-        Some(vehicle) => Some(stream_snn(
-            cfg,
-            &recordings,
-            &cfg.out.join(&snn_model),
-            &vehicle,
-        )?),
+        Some(vehicle) => {
+            let scored = write_test_vehicles(&cfg.out, &extraction)?;
+            Some(stream_snn(
+                cfg,
+                &recordings,
+                &cfg.out.join(&snn_model),
+                &vehicle,
+                &scored,
+            )?)
+        }
         None => None,
     };
     if let Some(s) = &stream {
@@ -351,13 +355,35 @@ fn sample_vehicle(x: &Extraction) -> Option<String> {
         .map(|c| c.vehicle.clone())
 }
 
-/// `spikelane stream` of the trained SNN over the recordings, plotting `vehicle`; the updates
-/// go to `out/stream.jsonl`.
+/// Writes `out/test_vehicles.csv`, the `source,vehicle` pairs of the test split's windows (the
+/// vehicles held out from training), and returns its path.
+fn write_test_vehicles(out: &Path, x: &Extraction) -> anyhow::Result<PathBuf> {
+    let mut pairs: Vec<(&str, &str)> = x
+        .windows
+        .iter()
+        .filter(|w| w.split == Split::Test)
+        .map(|w| (w.source.as_str(), w.vehicle.as_str()))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(["source", "vehicle"])?;
+    for (source, vehicle) in pairs {
+        csv.write_record([source, vehicle])?;
+    }
+    let path = out.join("test_vehicles.csv");
+    crate::output::write_text(&path, &String::from_utf8(csv.into_inner()?)?)?;
+    Ok(path)
+}
+
+/// `spikelane stream` of the trained SNN over the recordings, plotting `vehicle` and scoring
+/// the vehicles listed in `scored` (the test split's); the updates go to `out/stream.jsonl`.
 fn stream_snn(
     cfg: &StudyConfig,
     recordings: &Recordings,
     model: &Path,
     vehicle: &str,
+    scored: &Path,
 ) -> anyhow::Result<StreamResult> {
     use clap::Parser;
     /// The stream's own flags, so that the study streams exactly as the command does.
@@ -379,6 +405,8 @@ fn stream_snn(
         vehicle.into(),
         "--plot-out".into(),
         cfg.out.join(&figure).into(),
+        "--score-vehicles".into(),
+        scored.into(),
         "--input".into(),
     ];
     argv.extend(recordings.inputs.iter().map(|p| p.clone().into_os_string()));

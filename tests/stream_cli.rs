@@ -94,6 +94,66 @@ fn replayed_recording_gives_updates_summary_and_plot() {
     assert!(svg.contains("<svg") && svg.contains("t_c"));
 }
 
+/// `--score-vehicles` scores the listed vehicles only; every vehicle is still streamed.
+#[test]
+fn scoring_can_be_restricted_to_listed_vehicles() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    let chosen = &x.lane_changes[0];
+    let expected = x
+        .lane_changes
+        .iter()
+        .filter(|c| c.vehicle == chosen.vehicle)
+        .count();
+    let list = dir.path().join("vehicles.csv");
+    std::fs::write(
+        &list,
+        format!("vehicle,source\n{},{}\n", chosen.vehicle, chosen.source),
+    )
+    .unwrap();
+    let run = |list: &Path| {
+        spikelane()
+            .args(["stream", "--model"])
+            .arg(&model)
+            .args(["--format", "ngsim", "--input"])
+            .arg(fixture())
+            .arg("--out")
+            .arg(dir.path().join("u.jsonl"))
+            .arg("--json")
+            .arg("--score-vehicles")
+            .arg(list)
+            .output()
+            .unwrap()
+    };
+    let out = run(&list);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("u.jsonl")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let s = &summary["summary"];
+    assert_eq!(
+        s["counts"]["updates"].as_u64().unwrap(),
+        x.stats.windows.candidates
+    );
+    let gt = &s["ground_truth"];
+    assert_eq!(gt["vehicles"].as_u64(), Some(1));
+    assert_eq!(gt["lane_changes"].as_u64().unwrap() as usize, expected);
+    assert!(expected < x.lane_changes.len());
+    // A list without a `vehicle` column is refused, naming the file and line.
+    std::fs::write(&list, "source,id\nx,1\n").unwrap();
+    let out = run(&list);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("vehicles.csv") && err.contains("line 1") && err.contains("vehicle"),
+        "{err}"
+    );
+}
+
 fn run_stdin(model: &Path, extra: &[&str], input: &str) -> (bool, String, String) {
     let mut child = spikelane()
         .args(["stream", "--model"])

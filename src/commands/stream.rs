@@ -11,7 +11,7 @@
 
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
 use crate::stream::source::{StateInput, parse_line};
-use crate::stream::summary::{GroundTruthSummary, ScoreParams};
+use crate::stream::summary::{GroundTruthSummary, ScoreParams, Scores};
 use crate::stream::{Mode, Scorer, StreamConfig, StreamSummary, Streamer, Update};
 use anyhow::{Context, bail};
 use spikelane_datasets::lanechange::{self, LaneChange};
@@ -19,8 +19,9 @@ use spikelane_datasets::replay::{self, FrameOrder};
 use spikelane_datasets::track::Trajectory;
 use spikelane_datasets::{ExtractConfig, Label};
 use spikelane_models::{ModelFile, Snn};
+use std::collections::HashSet;
 use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Flags of `spikelane stream`.
@@ -56,6 +57,10 @@ pub struct Args {
     /// Grace after a crossing during which a stable prediction of it is not a false alarm (s).
     #[arg(long, default_value_t = 1.0)]
     pub grace: f64,
+    /// Score (anticipation, false alarms) only these vehicles: a CSV with a `source,vehicle`
+    /// header, as in the windows CSV (e.g. the test split's); every vehicle is still streamed.
+    #[arg(long, conflicts_with = "stdin")]
+    pub score_vehicles: Option<PathBuf>,
     /// Stop at the first malformed input line.
     #[arg(long)]
     pub strict: bool,
@@ -71,6 +76,43 @@ pub struct Args {
     /// The SVG file of `--plot`.
     #[arg(long)]
     pub plot_out: Option<PathBuf>,
+}
+
+/// The `(source, vehicle)` pairs of a CSV with `source` and `vehicle` columns (a header row;
+/// other columns are ignored, so the windows CSV itself works too).
+pub fn read_vehicle_list(path: &Path) -> anyhow::Result<HashSet<(String, String)>> {
+    let mut reader = csv::Reader::from_path(path)
+        .with_context(|| format!("opening the vehicle list {}", path.display()))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{}: reading the header", path.display()))?
+        .clone();
+    let column = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h.trim() == name)
+            .with_context(|| {
+                format!(
+                    "{}: line 1: no `{name}` column (need `source` and `vehicle`)",
+                    path.display()
+                )
+            })
+    };
+    let (source, vehicle) = (column("source")?, column("vehicle")?);
+    let mut vehicles = HashSet::new();
+    for record in reader.records() {
+        let record = record.with_context(|| format!("{}: malformed CSV", path.display()))?;
+        let line = record.position().map_or(0, csv::Position::line);
+        let field = |i: usize, name: &str| {
+            record
+                .get(i)
+                .map(|v| v.trim().to_string())
+                .filter(|v| !v.is_empty())
+                .with_context(|| format!("{}: line {line}: empty `{name}`", path.display()))
+        };
+        vehicles.insert((field(source, "source")?, field(vehicle, "vehicle")?));
+    }
+    Ok(vehicles)
 }
 
 /// The SNN and normalisation of a model file.
@@ -173,9 +215,19 @@ pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
             _ => replay::highd_trajectories(&args.input)?,
         };
         let extract = ExtractConfig::default();
+        let scored = args
+            .score_vehicles
+            .as_deref()
+            .map(read_vehicle_list)
+            .transpose()?;
         let mut counts = crate::stream::StreamCounts::default();
         let mut latency = crate::stream::Latency::new();
-        let (mut changes_all, mut alarms) = (Vec::new(), 0);
+        let mut scores = Scores {
+            changes: Vec::new(),
+            false_alarms: 0,
+            vehicles: 0,
+            updates: 0,
+        };
         for trajectories in &recordings {
             let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
                 continue;
@@ -198,7 +250,10 @@ pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
                 if args.plot.as_deref() == Some(t.vehicle.as_str()) {
                     markers.extend(lane_change_markers(&events.changes, rate));
                 }
-                scorer.add_vehicle(i, &events.changes);
+                let name = (t.source.clone(), t.vehicle.clone());
+                if scored.as_ref().is_none_or(|set| set.contains(&name)) {
+                    scorer.add_vehicle(i, &events.changes);
+                }
             }
             let first = trajectories
                 .iter()
@@ -222,17 +277,13 @@ pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
             let c = s.counts();
             add_counts(&mut counts, &c);
             latency.add(s.latency());
-            let (changes, a) = scorer.finish();
-            changes_all.extend(changes);
-            alarms += a;
+            let s = scorer.finish();
+            scores.changes.extend(s.changes);
+            scores.false_alarms += s.false_alarms;
+            scores.vehicles += s.vehicles;
+            scores.updates += s.updates;
         }
-        let gt = GroundTruthSummary::new(
-            args.stable.max(1),
-            changes_all,
-            alarms,
-            counts.updates,
-            step_s,
-        );
+        let gt = GroundTruthSummary::new(args.stable.max(1), scores, step_s);
         (counts, latency, 0, Some(gt))
     };
     let seconds = started.elapsed().as_secs_f64();

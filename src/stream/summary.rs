@@ -111,6 +111,18 @@ struct VehicleScore {
     run_label: Option<Label>,
     run_len: u32,
     false_alarms: u64,
+    updates: u64,
+}
+
+/// What a [`Scorer`] found over its vehicles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scores {
+    /// Every lane change with its anticipation, by crossing frame.
+    pub changes: Vec<Anticipation>,
+    pub false_alarms: u64,
+    /// The scored vehicles and their updates (the time base of the false-alarm rate).
+    pub vehicles: usize,
+    pub updates: u64,
 }
 
 /// Scores a stream's updates against lane changes (see the module docs).
@@ -156,6 +168,7 @@ impl<K: Hash + Eq> Scorer<K> {
         let Some(v) = self.vehicles.get_mut(key) else {
             return;
         };
+        v.updates += 1;
         if v.run_label == Some(label) {
             v.run_len = v.run_len.saturating_add(1);
         } else {
@@ -189,16 +202,23 @@ impl<K: Hash + Eq> Scorer<K> {
         }
     }
 
-    /// Every lane change with its anticipation, and the false alarms.
-    pub fn finish(self) -> (Vec<Anticipation>, u64) {
-        let mut changes = Vec::new();
-        let mut alarms = 0;
+    /// The scores of the declared vehicles.
+    pub fn finish(self) -> Scores {
+        let mut scores = Scores {
+            changes: Vec::new(),
+            false_alarms: 0,
+            vehicles: self.vehicles.len(),
+            updates: 0,
+        };
         for v in self.vehicles.into_values() {
-            changes.extend(v.changes);
-            alarms += v.false_alarms;
+            scores.changes.extend(v.changes);
+            scores.false_alarms += v.false_alarms;
+            scores.updates += v.updates;
         }
-        changes.sort_by(|a, b| (a.cross_frame, &a.vehicle).cmp(&(b.cross_frame, &b.vehicle)));
-        (changes, alarms)
+        scores
+            .changes
+            .sort_by(|a, b| (a.cross_frame, &a.vehicle).cmp(&(b.cross_frame, &b.vehicle)));
+        scores
     }
 }
 
@@ -206,6 +226,8 @@ impl<K: Hash + Eq> Scorer<K> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GroundTruthSummary {
     pub stable_updates: u32,
+    /// The vehicles scored (all of the recordings', or those of `--score-vehicles`).
+    pub vehicles: usize,
     pub lane_changes: usize,
     pub anticipated: usize,
     pub mean_anticipation_s: Option<f64>,
@@ -217,14 +239,14 @@ pub struct GroundTruthSummary {
 }
 
 impl GroundTruthSummary {
-    /// The summary of `changes` and `false_alarms` over `updates` updates of `step_s` each.
-    pub fn new(
-        stable_updates: u32,
-        changes: Vec<Anticipation>,
-        false_alarms: u64,
-        updates: u64,
-        step_s: f64,
-    ) -> GroundTruthSummary {
+    /// The summary of `scores`, whose updates are `step_s` apart.
+    pub fn new(stable_updates: u32, scores: Scores, step_s: f64) -> GroundTruthSummary {
+        let Scores {
+            changes,
+            false_alarms,
+            vehicles,
+            updates,
+        } = scores;
         let mut times: Vec<f64> = changes.iter().filter_map(|c| c.anticipation_s).collect();
         times.sort_by(f64::total_cmp);
         let mean = (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
@@ -239,6 +261,7 @@ impl GroundTruthSummary {
         let vehicle_hours = updates as f64 * step_s / 3600.0;
         GroundTruthSummary {
             stable_updates,
+            vehicles,
             lane_changes: changes.len(),
             anticipated: times.len(),
             mean_anticipation_s: mean,
@@ -308,9 +331,12 @@ mod tests {
         for f in 60..170 {
             s.observe(&1, f, Label::Left);
         }
-        let (c, alarms) = s.finish();
-        assert_eq!(c[0].anticipation_s, Some(8.0));
-        assert_eq!(alarms, 1);
+        let scores = s.finish();
+        assert_eq!(scores.changes[0].anticipation_s, Some(8.0));
+        assert_eq!(
+            (scores.false_alarms, scores.vehicles, scores.updates),
+            (1, 1, 120)
+        );
     }
 
     #[test]
@@ -328,10 +354,19 @@ mod tests {
         for f in 0..10 {
             s.observe(&2, f, Label::Right);
         }
-        let (c, alarms) = s.finish();
-        assert_eq!(c[0].anticipation_s, None);
-        assert_eq!(alarms, 1);
-        let g = GroundTruthSummary::new(3, c, alarms, 36_000, 0.1);
+        let scores = s.finish();
+        assert_eq!(scores.changes[0].anticipation_s, None);
+        assert_eq!(scores.false_alarms, 1);
+        // Only the declared vehicle's 55 updates count.
+        assert_eq!((scores.vehicles, scores.updates), (1, 55));
+        let g = GroundTruthSummary::new(
+            3,
+            Scores {
+                updates: 36_000,
+                ..scores
+            },
+            0.1,
+        );
         assert_eq!(g.vehicle_hours, 1.0);
         assert_eq!(g.false_alarms_per_vehicle_hour, Some(1.0));
         assert_eq!(g.anticipated, 0);
