@@ -58,7 +58,7 @@ fn case(timings: BoxedStrategy<ResetTiming>) -> impl Strategy<Value = Case> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(128))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(128)))]
 
     #[test]
     fn fixed_point_event_equals_dense_bit_for_bit(case in case(timing().boxed()), frac_bits in 6u32..=20) {
@@ -216,7 +216,7 @@ fn trainer_forward(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(64)))]
 
     #[test]
     fn dense_f32_matches_the_trainer_bit_for_bit(seed in any::<u64>()) {
@@ -242,7 +242,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(32)))]
 
     /// A reused executor gives exactly what a fresh one gives, whatever ran before.
     #[test]
@@ -262,7 +262,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(ProptestConfig::with_cases(common::cases(32)))]
 
     /// Populations of several 64-neuron words (bit sets, lanes and padding across words).
     #[test]

@@ -104,3 +104,12 @@ pub fn stimulus(case: &Case) -> Stimulus {
     }
     s
 }
+
+/// Property-test cases: `default`, or `PROPTEST_CASES` when set (e.g. `PROPTEST_CASES=3000` for
+/// a deeper run than CI's).
+pub fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
