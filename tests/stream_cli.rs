@@ -94,6 +94,52 @@ fn replayed_recording_gives_updates_summary_and_plot() {
     assert!(svg.contains("<svg") && svg.contains("t_c"));
 }
 
+/// `--realtime` paces a replay at the recording's frame rate and changes nothing else: a 3-second
+/// synthetic recording takes at least its 3 s and gives the same updates as at full speed.
+#[test]
+fn realtime_replay_is_paced_and_gives_the_same_updates() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let data = dir.path().join("synth");
+    let status = spikelane()
+        .args(["synth", "--minutes", "0.05", "--out"])
+        .arg(&data)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let run = |realtime: bool| {
+        let out = dir.path().join(format!("u{realtime}.jsonl"));
+        let mut cmd = spikelane();
+        cmd.args(["stream", "--model"])
+            .arg(&model)
+            .args(["--format", "highd", "--input"])
+            .arg(data.join("01_tracks.csv"))
+            .arg("--out")
+            .arg(&out);
+        if realtime {
+            cmd.arg("--realtime");
+        }
+        let started = std::time::Instant::now();
+        assert!(cmd.status().unwrap().success());
+        let seconds = started.elapsed().as_secs_f64();
+        let updates: Vec<serde_json::Value> = std::fs::read_to_string(&out)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        (updates, seconds)
+    };
+    let (fast, _) = run(false);
+    let (paced, seconds) = run(true);
+    assert!(!fast.is_empty());
+    assert_eq!(fast, paced);
+    // 75 frames at 25 Hz: the last frame is due 74/25 = 2.96 s after the first.
+    assert!(
+        seconds >= 2.96,
+        "a realtime replay of 3 s took {seconds:.2} s"
+    );
+}
+
 /// `--score-vehicles` scores the listed vehicles only; every vehicle is still streamed.
 #[test]
 fn scoring_can_be_restricted_to_listed_vehicles() {
