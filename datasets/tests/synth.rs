@@ -26,7 +26,7 @@ fn short_config() -> SynthConfig {
 struct Fixture {
     recording: Recording,
     files: Files,
-    _dir: tempfile::TempDir,
+    dir: tempfile::TempDir,
 }
 
 fn fixture() -> &'static Fixture {
@@ -41,7 +41,7 @@ fn fixture() -> &'static Fixture {
         Fixture {
             recording,
             files,
-            _dir: dir,
+            dir,
         }
     })
 }
@@ -303,9 +303,23 @@ fn in_memory_recording_is_what_the_files_say() {
     let rows: Vec<_> = fx.recording.tracks.iter().flat_map(|t| &t.rows).collect();
     assert_eq!(rows.len(), fx.files.rows.len());
     for (a, b) in rows.iter().zip(&fx.files.rows) {
-        assert_eq!((a.frame, a.id, a.lane_id), (b.frame, b.id, b.lane));
+        let b_key = (i64::from(b.frame), u64::from(b.id), i64::from(b.lane));
+        assert_eq!((a.frame, a.id, a.lane_id), b_key);
         assert_eq!((a.x, a.y, a.y_velocity), (b.x, b.y, b.y_velocity));
     }
+    // Writer and reader share one row type: the highD reader gives back every row exactly.
+    let path = fx.dir.path().join("01_tracks.csv");
+    let mut reader = spikelane_datasets::highd::TrackReader::open(&path).unwrap();
+    for (k, want) in rows.iter().enumerate() {
+        assert_eq!(reader.next_row().unwrap().as_ref(), Some(*want), "row {k}");
+    }
+    assert_eq!(reader.next_row().unwrap(), None);
+    let dir = fx.dir.path();
+    let metas: Vec<_> = fx.recording.tracks.iter().map(|t| t.meta.clone()).collect();
+    let read = spikelane_datasets::highd::read_tracks_meta(&dir.join("01_tracksMeta.csv")).unwrap();
+    assert_eq!(read, metas);
+    let read = spikelane_datasets::highd::read_recording_meta(&dir.join("01_recordingMeta.csv"));
+    assert_eq!(read.unwrap(), fx.recording.meta);
 }
 
 #[test]
@@ -468,7 +482,8 @@ fn short_run_changes_lanes_both_ways_in_both_directions() {
         let track = &fixture().recording.tracks[e.id as usize - 1];
         let last = track.meta.final_frame;
         assert!(
-            e.frames_in_new_lane >= 25 || last - e.frame + 1 == e.frames_in_new_lane,
+            e.frames_in_new_lane >= 25
+                || last - i64::from(e.frame) + 1 == i64::from(e.frames_in_new_lane),
             "{e:?}"
         );
     }

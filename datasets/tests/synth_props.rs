@@ -3,22 +3,23 @@
 //! exactly what the files say).
 
 use proptest::prelude::*;
-use spikelane_datasets::synth::{self, Recording, SynthConfig, TrackRow};
+use spikelane_datasets::highd::TrackRow;
+use spikelane_datasets::synth::{self, Recording, SynthConfig};
 use std::collections::{BTreeMap, HashMap};
 
 fn check(rec: &Recording, lanes: usize) {
     let m = &rec.meta;
-    let n = lanes as u32;
-    let mut dir_of: HashMap<u32, u8> = HashMap::new();
-    let mut by_frame: BTreeMap<u32, Vec<&TrackRow>> = BTreeMap::new();
+    let n = lanes as i64;
+    let mut dir_of: HashMap<u64, u8> = HashMap::new();
+    let mut by_frame: BTreeMap<i64, Vec<&TrackRow>> = BTreeMap::new();
     for t in &rec.tracks {
-        let dir = t.meta.driving_direction.code();
+        let dir = t.meta.driving_direction;
         dir_of.insert(t.meta.id, dir);
-        assert_eq!(t.rows.len() as u32, t.meta.num_frames);
+        assert_eq!(t.rows.len() as u64, t.meta.num_frames);
         for (k, r) in t.rows.iter().enumerate() {
             assert_eq!(
                 r.frame,
-                t.meta.initial_frame + k as u32,
+                t.meta.initial_frame + k as i64,
                 "contiguous frames"
             );
             let y = r.y + r.height / 2.0;
@@ -28,19 +29,19 @@ fn check(rec: &Recording, lanes: usize) {
                 let u = &m.upper_lane_markings;
                 u.windows(2)
                     .position(|w| y >= w[0] && y < w[1])
-                    .map(|k| k as u32 + 2)
+                    .map(|k| k as i64 + 2)
             } else {
                 let l = &m.lower_lane_markings;
                 l.windows(2)
                     .position(|w| y > w[0] && y <= w[1])
-                    .map(|k| k as u32 + n + 3)
+                    .map(|k| k as i64 + n + 3)
             };
             assert_eq!(lane, Some(r.lane_id), "{r:?}");
             by_frame.entry(r.frame).or_default().push(r);
         }
     }
     for rows in by_frame.values() {
-        let at: HashMap<u32, &TrackRow> = rows.iter().map(|r| (r.id, *r)).collect();
+        let at: HashMap<i64, &TrackRow> = rows.iter().map(|r| (r.id as i64, *r)).collect();
         for r in rows {
             let ids = [
                 r.preceding_id,
@@ -54,12 +55,12 @@ fn check(rec: &Recording, lanes: usize) {
             ];
             for id in ids.into_iter().filter(|&id| id != 0) {
                 let o = at.get(&id).expect("neighbour present in the frame");
-                assert_eq!(dir_of[&id], dir_of[&r.id]);
+                assert_eq!(dir_of[&(id as u64)], dir_of[&r.id]);
                 assert!(o.lane_id.abs_diff(r.lane_id) <= 1);
             }
             if r.preceding_id != 0 {
                 assert_eq!(at[&r.preceding_id].lane_id, r.lane_id);
-                assert_eq!(at[&r.preceding_id].following_id, r.id);
+                assert_eq!(at[&r.preceding_id].following_id, r.id as i64);
                 assert!(r.dhw > 0.0, "gap {}", r.dhw);
             }
         }
@@ -69,11 +70,11 @@ fn check(rec: &Recording, lanes: usize) {
         assert!((lo..=hi).contains(&e.duration));
         assert!((0.5..=1.5).contains(&e.peak_lateral_speed));
         let t = &rec.tracks[e.id as usize - 1];
-        let k = (e.frame - t.meta.initial_frame) as usize;
-        assert_eq!(t.rows[k].lane_id, e.to_lane_id);
-        assert_eq!(t.rows[k - 1].lane_id, e.from_lane_id);
+        let k = (i64::from(e.frame) - t.meta.initial_frame) as usize;
+        assert_eq!(t.rows[k].lane_id, i64::from(e.to_lane_id));
+        assert_eq!(t.rows[k - 1].lane_id, i64::from(e.from_lane_id));
     }
-    let transitions: u32 = rec.tracks.iter().map(|t| t.meta.num_lane_changes).sum();
+    let transitions: i64 = rec.tracks.iter().map(|t| t.meta.num_lane_changes).sum();
     assert_eq!(transitions as usize, rec.lane_changes.len());
 }
 

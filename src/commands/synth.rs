@@ -94,9 +94,9 @@ struct RecordingSummary {
     id: u32,
     files: Vec<PathBuf>,
     frames: u32,
-    vehicles: u32,
-    cars: u32,
-    trucks: u32,
+    vehicles: u64,
+    cars: u64,
+    trucks: u64,
     lane_changes: LaneChangeCounts,
 }
 
@@ -162,7 +162,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!(
             "{} recording(s), {} vehicles, {} lane changes in {:.1} s",
             recordings.len(),
-            summary.recordings.iter().map(|r| r.vehicles).sum::<u32>(),
+            summary.recordings.iter().map(|r| r.vehicles).sum::<u64>(),
             c.total(),
             summary.seconds
         );

@@ -3,9 +3,9 @@
 //! sorted by id, then frame; lane markings are `;`-separated. The columns are the reader's
 //! ([`crate::highd`]), so writer and reader cannot drift apart.
 
-use super::recording::{Recording, RecordingMeta, Track};
+use super::recording::{Recording, Track};
 use crate::DataError;
-use crate::highd::{RECORDING_META_COLUMNS, TRACK_COLUMNS, TRACK_META_COLUMNS};
+use crate::highd::{RECORDING_META_COLUMNS, RecordingMeta, TRACK_COLUMNS, TRACK_META_COLUMNS};
 use crate::io::write_atomic;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -98,8 +98,8 @@ fn write_tracks_meta(w: &mut dyn Write, tracks: &[Track]) -> std::io::Result<()>
             m.initial_frame,
             m.final_frame,
             m.num_frames,
-            m.class.name(),
-            m.driving_direction.code(),
+            m.class,
+            m.driving_direction,
             m.traveled_distance,
             m.min_x_velocity,
             m.max_x_velocity,

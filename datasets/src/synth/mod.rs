@@ -63,10 +63,7 @@ pub use config::{ConfigError, FRAME_PERIOD, FRAME_RATE, SynthConfig};
 pub use geometry::{DrivingDirection, Geometry};
 pub use highd_csv::{highd_paths, write_highd};
 pub use mobil::Side;
-pub use recording::{
-    LaneChangeCounts, LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow,
-    VehicleClass,
-};
+pub use recording::{LaneChangeCounts, LaneChangeEvent, Recording, Track, VehicleClass};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -6,10 +6,9 @@
 use super::config::{FRAME_PERIOD, FRAME_RATE, SynthConfig};
 use super::geometry::{DrivingDirection, Geometry};
 use super::mobil::Side;
-use super::recording::{
-    LaneChangeEvent, Recording, RecordingMeta, Track, TrackMeta, TrackRow, VehicleClass, round2,
-};
+use super::recording::{LaneChangeEvent, Recording, Track, VehicleClass, round2};
 use super::traffic::{Sample, Vehicle};
+use crate::highd::{RecordingMeta, TrackMeta, TrackRow};
 
 /// A simulated vehicle with its direction, ready to become a track.
 pub(crate) struct Sampled {
@@ -73,12 +72,16 @@ fn row(g: &Geometry, s: &Sampled, smp: &Sample, id: u32, id_of_key: &[u32]) -> T
         let ttc = if closing > 0.0 { p.gap / closing } else { 0.0 };
         (p.gap, thw, ttc, xs * p.speed)
     });
-    let n = smp
-        .neighbours
-        .map(|k| if k == 0 { 0 } else { id_of_key[k as usize] });
+    let n = smp.neighbours.map(|k| {
+        if k == 0 {
+            0
+        } else {
+            i64::from(id_of_key[k as usize])
+        }
+    });
     TrackRow {
-        frame: smp.frame,
-        id,
+        frame: i64::from(smp.frame),
+        id: u64::from(id),
         x: round2(x),
         y: round2(y),
         width: round2(d.length),
@@ -101,7 +104,7 @@ fn row(g: &Geometry, s: &Sampled, smp: &Sample, id: u32, id_of_key: &[u32]) -> T
         right_preceding_id: n[5],
         right_alongside_id: n[6],
         right_following_id: n[7],
-        lane_id: g.lane_id(dir, smp.lane),
+        lane_id: i64::from(g.lane_id(dir, smp.lane)),
     }
 }
 
@@ -124,9 +127,9 @@ fn track_meta(s: &Sampled, rows: &[TrackRow]) -> TrackMeta {
         height: first.height,
         initial_frame: first.frame,
         final_frame: last.frame,
-        num_frames: rows.len() as u32,
-        class: s.vehicle.driver.class,
-        driving_direction: s.dir,
+        num_frames: rows.len() as u64,
+        class: s.vehicle.driver.class.name().to_string(),
+        driving_direction: s.dir.code(),
         traveled_distance: round2((last.x - first.x).abs()),
         min_x_velocity: speeds.clone().fold(f64::INFINITY, f64::min),
         max_x_velocity: speeds.clone().fold(f64::NEG_INFINITY, f64::max),
@@ -134,7 +137,7 @@ fn track_meta(s: &Sampled, rows: &[TrackRow]) -> TrackMeta {
         min_dhw: min_positive(rows, |r| r.dhw),
         min_thw: min_positive(rows, |r| r.thw),
         min_ttc: min_positive(rows, |r| r.ttc),
-        num_lane_changes: lane_changes.count() as u32,
+        num_lane_changes: lane_changes.count() as i64,
     }
 }
 
@@ -183,14 +186,14 @@ fn events(g: &Geometry, s: &Sampled, id: u32, warm_up_steps: u64) -> Vec<LaneCha
 fn recording_meta(cfg: &SynthConfig, id: u32, g: &Geometry, tracks: &[Track]) -> RecordingMeta {
     let trucks = tracks
         .iter()
-        .filter(|t| t.meta.class == VehicleClass::Truck)
-        .count() as u32;
-    let frames: u32 = tracks.iter().map(|t| t.meta.num_frames).sum();
+        .filter(|t| t.meta.class == VehicleClass::Truck.name())
+        .count() as u64;
+    let frames: u64 = tracks.iter().map(|t| t.meta.num_frames).sum();
     // Recordings follow each other from 08:00 on, each starting on a whole minute.
     let start_minutes = 8 * 60 + (id - 1) as u64 * cfg.minutes.ceil() as u64;
     RecordingMeta {
         id,
-        frame_rate: FRAME_RATE,
+        frame_rate: f64::from(FRAME_RATE),
         location_id: 0,
         speed_limit: -1.0,
         month: "01.2026".to_string(),
@@ -199,8 +202,8 @@ fn recording_meta(cfg: &SynthConfig, id: u32, g: &Geometry, tracks: &[Track]) ->
         duration: round2(cfg.frames() as f64 * FRAME_PERIOD),
         total_driven_distance: round2(tracks.iter().map(|t| t.meta.traveled_distance).sum()),
         total_driven_time: round2(frames as f64 * FRAME_PERIOD),
-        num_vehicles: tracks.len() as u32,
-        num_cars: tracks.len() as u32 - trucks,
+        num_vehicles: tracks.len() as u64,
+        num_cars: tracks.len() as u64 - trucks,
         num_trucks: trucks,
         upper_lane_markings: g.upper_markings(),
         lower_lane_markings: g.lower_markings(),

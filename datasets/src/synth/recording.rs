@@ -1,10 +1,14 @@
 //! A generated recording as highD lays it out: recording meta, per-vehicle meta and per-frame
-//! rows, plus the ground-truth lane changes. Values are already rounded to the two decimals the
-//! files carry, so the in-memory recording and its files say exactly the same.
+//! rows (the reader's own [`RecordingMeta`], [`TrackMeta`] and [`TrackRow`], so writer and reader
+//! share one description of the files), plus the ground-truth lane changes. Values are already
+//! rounded to the two decimals the files carry, so the in-memory recording and its files say
+//! exactly the same.
 
 use super::geometry::DrivingDirection;
 use super::mobil::Side;
 use serde::{Deserialize, Serialize};
+
+use crate::highd::{RecordingMeta, TrackMeta, TrackRow};
 
 /// Rounds to the files' two decimals (the nearest `f64` to the decimal written, so a reader
 /// parses back exactly this value), without a negative zero.
@@ -30,88 +34,11 @@ impl VehicleClass {
     }
 }
 
-/// One row of `NN_tracks.csv`. Ids are 0 where there is no such neighbour; `dhw`, `thw`, `ttc`
-/// and `preceding_x_velocity` are 0 without a preceding vehicle (and `ttc` also when not closing).
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackRow {
-    pub frame: u32,
-    pub id: u32,
-    pub x: f64,
-    pub y: f64,
-    /// Vehicle length (along x).
-    pub width: f64,
-    /// Vehicle width (along y).
-    pub height: f64,
-    pub x_velocity: f64,
-    pub y_velocity: f64,
-    pub x_acceleration: f64,
-    pub y_acceleration: f64,
-    pub front_sight_distance: f64,
-    pub back_sight_distance: f64,
-    pub dhw: f64,
-    pub thw: f64,
-    pub ttc: f64,
-    pub preceding_x_velocity: f64,
-    pub preceding_id: u32,
-    pub following_id: u32,
-    pub left_preceding_id: u32,
-    pub left_alongside_id: u32,
-    pub left_following_id: u32,
-    pub right_preceding_id: u32,
-    pub right_alongside_id: u32,
-    pub right_following_id: u32,
-    pub lane_id: u32,
-}
-
-/// One row of `NN_tracksMeta.csv`. Speeds are magnitudes; `min_dhw`, `min_thw` and `min_ttc` are
-/// −1 when the vehicle never had a (closing, for `ttc`) preceding vehicle.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackMeta {
-    pub id: u32,
-    pub width: f64,
-    pub height: f64,
-    pub initial_frame: u32,
-    pub final_frame: u32,
-    pub num_frames: u32,
-    pub class: VehicleClass,
-    pub driving_direction: DrivingDirection,
-    pub traveled_distance: f64,
-    pub min_x_velocity: f64,
-    pub max_x_velocity: f64,
-    pub mean_x_velocity: f64,
-    pub min_dhw: f64,
-    pub min_thw: f64,
-    pub min_ttc: f64,
-    pub num_lane_changes: u32,
-}
-
 /// One vehicle's track: its meta and its rows, frame by frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
     pub meta: TrackMeta,
     pub rows: Vec<TrackRow>,
-}
-
-/// `NN_recordingMeta.csv`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordingMeta {
-    pub id: u32,
-    pub frame_rate: u32,
-    pub location_id: u32,
-    /// m/s, −1 for none.
-    pub speed_limit: f64,
-    pub month: String,
-    pub week_day: String,
-    pub start_time: String,
-    /// Seconds.
-    pub duration: f64,
-    pub total_driven_distance: f64,
-    pub total_driven_time: f64,
-    pub num_vehicles: u32,
-    pub num_cars: u32,
-    pub num_trucks: u32,
-    pub upper_lane_markings: Vec<f64>,
-    pub lower_lane_markings: Vec<f64>,
 }
 
 /// A lane change as the simulator made it, restricted to those visible in a track: the frame
