@@ -4,7 +4,7 @@
 //! - `paper_dense_frames`: dense f32 forward of one 12-step window of the 5-24-3 network (target < 1 µs);
 //! - `paper/{dense,event}/p`: the same network, inputs changing with probability p per step
 //!   (target: event ≥ 2x faster than dense at p ≤ 0.1);
-//! - `paper_sparse/{dense,event}/p`: the trained-like sparse 5-24-3 network, same target;
+//! - `paper_sparse/{dense,event}/p`: the trained-like sparse 5-24-3 network (2x is reached at p ≈ 0.01);
 //! - `layer1024/{dense,event}/p`: a 1,024 x 1,024 layer (target: event ≥ 10x faster at p = 0.05);
 //! - `scheduler/{active_set,calendar,priority_queue}`: the three strategies on the paper network at p = 0.1.
 
@@ -53,7 +53,13 @@ fn sweep(c: &mut Criterion, name: &str, net: &Network, inputs: usize, probabilit
 
 fn paper_sweep(c: &mut Criterion) {
     sweep(c, "paper", &paper(3), 5, &[0.0, 0.05, 0.1, 0.5, 1.0]);
-    sweep(c, "paper_sparse", &paper_sparse(3), 5, &[0.05, 0.1]);
+    sweep(
+        c,
+        "paper_sparse",
+        &paper_sparse(3),
+        5,
+        &[0.0, 0.01, 0.05, 0.1],
+    );
 }
 
 fn layer_sweep(c: &mut Criterion) {
