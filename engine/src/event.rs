@@ -190,27 +190,8 @@ impl<P: Precision> EventExecutor<P> {
         let cp = &c.populations[pop];
         (0..cp.size)
             .map(|i| {
-                let k = if bit(&state.fresh, i) {
-                    0
-                } else {
-                    steps - state.done[i]
-                };
-                let u = if k == 0 {
-                    state.u0[i]
-                } else {
-                    let current = c.precision.current(state.held[i]);
-                    c.precision
-                        .advance(
-                            &cp.lif,
-                            &cp.decay,
-                            state.u0[i],
-                            bit(&state.spiked0, i),
-                            current,
-                            k,
-                        )
-                        .0
-                };
-                c.precision.to_f32(u)
+                c.precision
+                    .to_f32(state.membrane_at(&c.precision, cp, i, steps).0)
             })
             .collect()
     }
@@ -412,27 +393,12 @@ impl<P: Precision> EventExecutor<P> {
                 let (state, pop) = (&mut self.pops[source], &c.populations[source]);
                 let counts = &mut self.record.counts.populations[source];
                 for (i, r) in self.rates.iter_mut().enumerate() {
-                    if bit(&state.fresh, i) {
-                        state.done[i] = steps;
-                    }
-                    let k = steps - state.done[i];
+                    let (u, k) = state.membrane_at(&c.precision, pop, i, steps);
                     if k > 0 {
-                        let current = c.precision.current(state.held[i]);
-                        state.u0[i] = c
-                            .precision
-                            .advance(
-                                &pop.lif,
-                                &pop.decay,
-                                state.u0[i],
-                                bit(&state.spiked0, i),
-                                current,
-                                k,
-                            )
-                            .0;
-                        state.done[i] = steps;
+                        (state.u0[i], state.done[i]) = (u, steps);
                         counts.membrane_updates += P::advance_cost(k);
                     }
-                    *r = c.precision.to_f32(state.u0[i]);
+                    *r = c.precision.to_f32(u);
                 }
             }
         }
@@ -535,6 +501,36 @@ fn deliver_spikes<P: Precision>(
 }
 
 impl<P: Precision> PopulationState<P> {
+    /// Neuron `i`'s membrane after `steps` steps (the end of the run) and the steps it had to
+    /// be advanced by to get there (0 when it is up to date): a neuron left alone keeps its
+    /// segment, whose current is `held`.
+    fn membrane_at(
+        &self,
+        precision: &P,
+        pop: &CompiledPopulation<P>,
+        i: usize,
+        steps: u32,
+    ) -> (P::Value, u32) {
+        let k = if bit(&self.fresh, i) {
+            0
+        } else {
+            steps - self.done[i]
+        };
+        if k == 0 {
+            return (self.u0[i], 0);
+        }
+        let current = precision.current(self.held[i]);
+        let (u, _) = precision.advance(
+            &pop.lif,
+            &pop.decay,
+            self.u0[i],
+            bit(&self.spiked0, i),
+            current,
+            k,
+        );
+        (u, k)
+    }
+
     fn currents(&mut self) -> Currents<'_, P> {
         Currents {
             held: &mut self.held,

@@ -62,77 +62,106 @@ proptest! {
 
     #[test]
     fn fixed_point_event_equals_dense_bit_for_bit(case in case(timing().boxed()), frac_bits in 6u32..=20) {
-        let net = network(&case);
-        let stim = stimulus(&case);
-        let fixed = Fixed::new(frac_bits).unwrap();
-        let (Ok(mut dense), Ok(mut event)) = (DenseExecutor::new(&net, fixed), EventExecutor::new(&net, fixed)) else {
-            // Only a threshold that rounds to 0 is rejected; β, θ ≥ 0.2 keep that from happening.
-            return Err(TestCaseError::fail("fixed-point compile failed"));
-        };
-        let d = dense.run(&stim).unwrap().clone();
-        let e = event.run(&stim).unwrap().clone();
-        prop_assert_eq!(&d.spikes, &e.spikes);
-        prop_assert_eq!(&d.spike_counts, &e.spike_counts);
-        for (a, b) in d.counts.projections.iter().zip(&e.counts.projections) {
-            prop_assert_eq!(a.dense_synops, b.dense_synops);
-            prop_assert_eq!(a.effective_acs, b.effective_acs);
-        }
-        prop_assert_eq!(d.logits.iter().map(|z| z.to_bits()).collect::<Vec<_>>(), e.logits.iter().map(|z| z.to_bits()).collect::<Vec<_>>());
-        for p in 0..net.populations().len() {
-            prop_assert_eq!(dense.membranes(p), event.membranes(p));
-        }
-        // The queued strategies: the same spikes, and the same work as each other except
-        // scheduler bookkeeping (the calendar also counts skipped stale entries).
-        let mut calendar = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::Calendar).unwrap();
-        let cal = calendar.run(&stim).unwrap().clone();
-        prop_assert_eq!(&cal.spikes, &e.spikes);
-        for p in 0..net.populations().len() {
-            prop_assert_eq!(dense.membranes(p), calendar.membranes(p));
-        }
-        let mut queue = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::PriorityQueue).unwrap();
-        let q = queue.run(&stim).unwrap();
-        prop_assert_eq!(&q.spikes, &e.spikes);
-        let mut qc = q.counts.clone();
-        for (a, b) in qc.populations.iter_mut().zip(&cal.counts.populations) {
-            a.queue_ops = b.queue_ops;
-        }
-        prop_assert_eq!(&qc, &cal.counts);
+        fixed_point_agrees(&case, frac_bits)?;
     }
 
     #[test]
     fn f32_event_agrees_with_dense(case in case(Just(ResetTiming::Delayed).boxed())) {
-        let net = network(&case);
-        let stim = stimulus(&case);
-        let mut dense = DenseExecutor::new(&net, Float).unwrap();
-        dense.set_trace(true);
-        let mut event = EventExecutor::new(&net, Float).unwrap();
-        let d = dense.run(&stim).unwrap().clone();
-        let e = event.run(&stim).unwrap().clone();
-        let scale = membrane_scale(&dense, &net);
-        let tolerance = F32_TOLERANCE * scale;
-        match first_divergence(&d, &e) {
-            None => {
-                if case.readout == ReadoutKind::SpikeRate {
-                    prop_assert_eq!(&d.logits, &e.logits, "same spikes give the same rate readout bit for bit");
-                }
-                for p in 0..net.populations().len() {
-                    for (a, b) in dense.membranes(p).iter().zip(event.membranes(p)) {
-                        prop_assert!((a - b).abs() <= tolerance, "membrane {a} vs {b}, tolerance {tolerance}");
-                    }
-                }
+        f32_agrees(&case)?;
+    }
+}
+
+/// Fixed point: event (every scheduler) and dense executors agree bit for bit on `case`.
+fn fixed_point_agrees(case: &Case, frac_bits: u32) -> Result<(), TestCaseError> {
+    let net = network(case);
+    let stim = stimulus(case);
+    let fixed = Fixed::new(frac_bits).unwrap();
+    let (Ok(mut dense), Ok(mut event)) = (
+        DenseExecutor::new(&net, fixed),
+        EventExecutor::new(&net, fixed),
+    ) else {
+        // Only a threshold that rounds to 0 is rejected; β, θ ≥ 0.2 keep that from happening.
+        return Err(TestCaseError::fail("fixed-point compile failed"));
+    };
+    let d = dense.run(&stim).unwrap().clone();
+    let e = event.run(&stim).unwrap().clone();
+    prop_assert_eq!(&d.spikes, &e.spikes);
+    prop_assert_eq!(&d.spike_counts, &e.spike_counts);
+    for (a, b) in d.counts.projections.iter().zip(&e.counts.projections) {
+        prop_assert_eq!(a.dense_synops, b.dense_synops);
+        prop_assert_eq!(a.effective_acs, b.effective_acs);
+    }
+    prop_assert_eq!(
+        d.logits.iter().map(|z| z.to_bits()).collect::<Vec<_>>(),
+        e.logits.iter().map(|z| z.to_bits()).collect::<Vec<_>>()
+    );
+    for p in 0..net.populations().len() {
+        prop_assert_eq!(dense.membranes(p), event.membranes(p));
+    }
+    // The queued strategies: the same spikes, and the same work as each other except
+    // scheduler bookkeeping (the calendar also counts skipped stale entries).
+    let mut calendar = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::Calendar).unwrap();
+    let cal = calendar.run(&stim).unwrap().clone();
+    prop_assert_eq!(&cal.spikes, &e.spikes);
+    for p in 0..net.populations().len() {
+        prop_assert_eq!(dense.membranes(p), calendar.membranes(p));
+    }
+    let mut queue =
+        EventExecutor::with_scheduler(&net, fixed, SchedulerKind::PriorityQueue).unwrap();
+    let q = queue.run(&stim).unwrap();
+    prop_assert_eq!(&q.spikes, &e.spikes);
+    let mut qc = q.counts.clone();
+    for (a, b) in qc.populations.iter_mut().zip(&cal.counts.populations) {
+        a.queue_ops = b.queue_ops;
+    }
+    prop_assert_eq!(&qc, &cal.counts);
+    Ok(())
+}
+
+/// f32: spikes agree unless a membrane lies within the tolerance of θ, membranes agree within
+/// the tolerance, and equal spikes give a bit-identical rate readout.
+fn f32_agrees(case: &Case) -> Result<(), TestCaseError> {
+    let net = network(case);
+    let stim = stimulus(case);
+    let mut dense = DenseExecutor::new(&net, Float).unwrap();
+    dense.set_trace(true);
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let d = dense.run(&stim).unwrap().clone();
+    let e = event.run(&stim).unwrap().clone();
+    let scale = membrane_scale(&dense, &net);
+    let tolerance = F32_TOLERANCE * scale;
+    match first_divergence(&d, &e) {
+        None => {
+            if case.readout == ReadoutKind::SpikeRate {
+                prop_assert_eq!(
+                    &d.logits,
+                    &e.logits,
+                    "same spikes give the same rate readout bit for bit"
+                );
             }
-            Some((p, t, neurons)) => {
-                let n = net.populations()[p].size;
-                let theta = net.populations()[p].lif.threshold;
-                for i in neurons {
-                    let u = dense.membrane_trace(p)[t as usize * n + i as usize];
-                    prop_assert!((u - theta).abs() <= tolerance,
-                        "population {p} step {t} neuron {i}: spikes differ but u = {u} is {} from θ = {theta} (tolerance {tolerance})",
-                        (u - theta).abs());
+            for p in 0..net.populations().len() {
+                for (a, b) in dense.membranes(p).iter().zip(event.membranes(p)) {
+                    prop_assert!(
+                        (a - b).abs() <= tolerance,
+                        "membrane {a} vs {b}, tolerance {tolerance}"
+                    );
                 }
             }
         }
+        Some((p, t, neurons)) => {
+            let n = net.populations()[p].size;
+            let theta = net.populations()[p].lif.threshold;
+            for i in neurons {
+                let u = dense.membrane_trace(p)[t as usize * n + i as usize];
+                prop_assert!(
+                    (u - theta).abs() <= tolerance,
+                    "population {p} step {t} neuron {i}: spikes differ but u = {u} is {} from θ = {theta} (tolerance {tolerance})",
+                    (u - theta).abs()
+                );
+            }
+        }
     }
+    Ok(())
 }
 
 /// The documented f32 tolerance, relative to the largest membrane magnitude reached (plus θ).
@@ -267,34 +296,9 @@ proptest! {
     /// Populations of several 64-neuron words (bit sets, lanes and padding across words).
     #[test]
     fn wide_populations_agree(case in sized_case(timing().boxed(), 65..=200), frac_bits in 8u32..=16) {
-        let net = network(&case);
-        let stim = stimulus(&case);
-        let fixed = Fixed::new(frac_bits).unwrap();
-        let mut dense = DenseExecutor::new(&net, fixed).unwrap();
-        let mut event = EventExecutor::new(&net, fixed).unwrap();
-        let d = dense.run(&stim).unwrap().clone();
-        let e = event.run(&stim).unwrap().clone();
-        prop_assert_eq!(&d.spikes, &e.spikes);
-        prop_assert_eq!(&d.logits, &e.logits);
-        for p in 0..net.populations().len() {
-            prop_assert_eq!(dense.membranes(p), event.membranes(p));
-        }
-        let mut calendar = EventExecutor::with_scheduler(&net, fixed, SchedulerKind::Calendar).unwrap();
-        prop_assert_eq!(&calendar.run(&stim).unwrap().spikes, &d.spikes);
+        fixed_point_agrees(&case, frac_bits)?;
         if case.timing == ResetTiming::Delayed {
-            let mut dense = DenseExecutor::new(&net, Float).unwrap();
-            dense.set_trace(true);
-            let mut event = EventExecutor::new(&net, Float).unwrap();
-            let d = dense.run(&stim).unwrap().clone();
-            let e = event.run(&stim).unwrap().clone();
-            if first_divergence(&d, &e).is_none() {
-                let tolerance = F32_TOLERANCE * membrane_scale(&dense, &net);
-                for p in 0..net.populations().len() {
-                    for (a, b) in dense.membranes(p).iter().zip(event.membranes(p)) {
-                        prop_assert!((a - b).abs() <= tolerance, "membrane {a} vs {b}, tolerance {tolerance}");
-                    }
-                }
-            }
+            f32_agrees(&case)?;
         }
     }
 }

@@ -222,12 +222,7 @@ pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
             .transpose()?;
         let mut counts = crate::stream::StreamCounts::default();
         let mut latency = crate::stream::Latency::new();
-        let mut scores = Scores {
-            changes: Vec::new(),
-            false_alarms: 0,
-            vehicles: 0,
-            updates: 0,
-        };
+        let mut scores = Scores::default();
         for trajectories in &recordings {
             let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
                 continue;
@@ -277,11 +272,7 @@ pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
             let c = s.counts();
             add_counts(&mut counts, &c);
             latency.add(s.latency());
-            let s = scorer.finish();
-            scores.changes.extend(s.changes);
-            scores.false_alarms += s.false_alarms;
-            scores.vehicles += s.vehicles;
-            scores.updates += s.updates;
+            scores.absorb(scorer.finish());
         }
         let gt = GroundTruthSummary::new(args.stable.max(1), scores, step_s);
         (counts, latency, 0, Some(gt))

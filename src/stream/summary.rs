@@ -115,7 +115,7 @@ struct VehicleScore {
 }
 
 /// What a [`Scorer`] found over its vehicles.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Scores {
     /// Every lane change with its anticipation, by crossing frame.
     pub changes: Vec<Anticipation>,
@@ -205,10 +205,8 @@ impl<K: Hash + Eq> Scorer<K> {
     /// The scores of the declared vehicles.
     pub fn finish(self) -> Scores {
         let mut scores = Scores {
-            changes: Vec::new(),
-            false_alarms: 0,
             vehicles: self.vehicles.len(),
-            updates: 0,
+            ..Scores::default()
         };
         for v in self.vehicles.into_values() {
             scores.changes.extend(v.changes);
@@ -236,6 +234,16 @@ pub struct GroundTruthSummary {
     pub vehicle_hours: f64,
     pub false_alarms_per_vehicle_hour: Option<f64>,
     pub per_lane_change: Vec<Anticipation>,
+}
+
+impl Scores {
+    /// Adds the scores of other vehicles (another recording's).
+    pub fn absorb(&mut self, other: Scores) {
+        self.changes.extend(other.changes);
+        self.false_alarms += other.false_alarms;
+        self.vehicles += other.vehicles;
+        self.updates += other.updates;
+    }
 }
 
 impl GroundTruthSummary {
