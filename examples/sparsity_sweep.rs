@@ -4,98 +4,114 @@
 //! cargo run --release --example sparsity_sweep -- WINDOWS.csv MODEL.ron [OUT_DIR] [SPLIT]
 //! cargo run --release --example sparsity_sweep            # small in-process pipeline
 //! ```
-//! With no arguments it runs a small pipeline in a temporary directory first: 10 minutes of
-//! synthetic highway (`spikelane synth`), windows (`spikelane extract`, stride 5), an SNN
-//! (`spikelane train`, class weights). It then profiles the test split under every threshold of
+//! With no arguments it runs a small pipeline in memory first, stage by stage
+//! ([`spikelane::pipeline`]): 10 minutes of synthetic highway (as `spikelane synth --minutes 10
+//! --seed 1`), windows (as `spikelane extract --stride 5`), an SNN (as `spikelane train --model
+//! snn --epochs 60 --patience 10 --balance weights --seed 1`). It then profiles the test split
+//! under every threshold of
 //! [`DEFAULT_THRESHOLDS`](spikelane::profile::sweep::DEFAULT_THRESHOLDS) on both executors and
 //! writes `sweep.json`, `sweep-events.svg`, `sweep-energy.svg` (Pareto curves) and the direct
 //! profile (`profile.md`, `profile.json`, figures) into OUT_DIR (default `sparsity-sweep`).
 
-use clap::Parser;
-use spikelane::cli::{Cli, Command};
-use spikelane::commands::{self, profile};
-use std::path::PathBuf;
+use anyhow::Context;
+use clap::ValueEnum;
+use spikelane::cli::values::SubsetArg;
+use spikelane::pipeline::extract::{self, ExtractJob};
+use spikelane::pipeline::profile::{self, EncoderSpec, ProfileInputs, ProfileJob, load_network};
+use spikelane::pipeline::train::{self, ModelSpec, Splits, TrainJob};
+use spikelane::pipeline::{Format, Recordings, Subset, synth};
+use spikelane::profile::report::ReportMeta;
+use spikelane::profile::sweep::DEFAULT_THRESHOLDS;
+use spikelane_datasets::extract::ExtractConfig;
+use spikelane_datasets::synth::SynthConfig;
+use spikelane_datasets::{Split, Window, read_windows_csv};
+use spikelane_engine::{EnergyPreset, Network};
+use spikelane_models::{Balance, Normalisation, SnnConfig, TrainConfig};
+use std::path::{Path, PathBuf};
 
-fn run_cli(args: &[&str]) -> anyhow::Result<()> {
-    let cli = Cli::try_parse_from(std::iter::once("spikelane").chain(args.iter().copied()))?;
-    commands::run(cli)
+/// The small pipeline: windows of 10 minutes of synthetic highway and an SNN trained on them.
+fn small_pipeline(scratch: &Path) -> anyhow::Result<(Vec<Window>, Normalisation, Network)> {
+    let dir = scratch.join("synth");
+    let synth_cfg = SynthConfig {
+        minutes: 10.0,
+        seed: 1,
+        ..SynthConfig::default()
+    };
+    synth::synthesize(&synth_cfg, &dir)?;
+    let mut config = ExtractConfig::default();
+    config.window.stride = 5;
+    let windows = extract::extract(&ExtractJob {
+        recordings: Recordings {
+            format: Format::Highd,
+            inputs: vec![dir],
+        },
+        config,
+    })?
+    .extraction
+    .windows;
+    let splits = Splits::new(&windows)?;
+    let job = TrainJob {
+        model: ModelSpec::Snn(SnnConfig::default()),
+        train: TrainConfig {
+            epochs: 60,
+            patience: 10,
+            seed: 1,
+            balance: Balance::Weights,
+            ..TrainConfig::default()
+        },
+    };
+    let trained = train::train(&job, &splits)?;
+    let snn = trained.model.snn().context("an SNN job trains an SNN")?;
+    let network = snn.to_network()?;
+    Ok((windows, splits.norm, network))
 }
 
 fn main() -> anyhow::Result<()> {
     spikelane::logging::init();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scratch = tempfile::tempdir()?;
-    let (windows, model) = match args.as_slice() {
-        [w, m, ..] => (PathBuf::from(w), PathBuf::from(m)),
-        [] => {
-            let d = scratch.path();
-            let (synth, w, m) = (d.join("synth"), d.join("w.csv"), d.join("snn.ron"));
-            let s = |p: &PathBuf| p.to_str().unwrap_or_default().to_owned();
-            run_cli(&[
-                "synth",
-                "--out",
-                &s(&synth),
-                "--minutes",
-                "10",
-                "--seed",
-                "1",
-            ])?;
-            run_cli(&[
-                "extract",
-                "--format",
-                "highd",
-                "--input",
-                &s(&synth),
-                "--out",
-                &s(&w),
-                "--stride",
-                "5",
-            ])?;
-            run_cli(&[
-                "train",
-                "--model",
-                "snn",
-                "--windows",
-                &s(&w),
-                "--out",
-                &s(&m),
-                "--epochs",
-                "60",
-                "--patience",
-                "10",
-                "--balance",
-                "weights",
-                "--seed",
-                "1",
-                "--json",
-            ])?;
-            (w, m)
+    let (windows_name, model_name, (windows, norm, network)) = match args.as_slice() {
+        [w, m, ..] => {
+            let (file, network) = load_network(m.as_ref())?;
+            let windows = read_windows_csv(w.as_ref())?;
+            (w.clone(), m.clone(), (windows, file.normalisation, network))
         }
+        [] => (
+            "synthetic (10 min, seed 1, stride 5)".to_string(),
+            "SNN trained in memory".to_string(),
+            small_pipeline(scratch.path())?,
+        ),
         _ => anyhow::bail!("usage: sparsity_sweep [WINDOWS.csv MODEL.ron [OUT_DIR] [SPLIT]]"),
     };
     let out = args
         .get(2)
         .cloned()
         .unwrap_or_else(|| "sparsity-sweep".into());
-    let split = args.get(3).cloned().unwrap_or_else(|| "test".into());
-    let cli = Cli::try_parse_from([
-        "spikelane",
-        "profile",
-        "--model",
-        model.to_str().unwrap_or_default(),
-        "--windows",
-        windows.to_str().unwrap_or_default(),
-        "--split",
-        &split,
-        "--sweep",
-        "--out",
-        &out,
-    ])?;
-    let Command::Profile(profile_args) = cli.command else {
-        unreachable!("parsed a profile command")
+    let split: Subset = match args.get(3) {
+        Some(name) => SubsetArg::from_str(name, false)
+            .map_err(anyhow::Error::msg)?
+            .into(),
+        None => Subset::Split(Split::Test),
     };
-    let output = profile::profile(&profile_args)?;
-    profile::write_outputs(std::path::Path::new(&out), &output)?;
+    let set = split.select(&windows, &norm);
+    let output = profile::profile(
+        &ProfileJob {
+            encoder: EncoderSpec::Direct,
+            presets: EnergyPreset::builtins(),
+            sweep: Some(DEFAULT_THRESHOLDS.to_vec()),
+            per_window: false,
+        },
+        ProfileInputs {
+            network: &network,
+            windows: &set,
+            meta: &ReportMeta {
+                model_file: model_name,
+                windows_file: windows_name.clone(),
+                split: split.name().into(),
+            },
+        },
+    )?;
+    profile::write(&PathBuf::from(&out), &output)?;
     let points = output.sweep.unwrap_or_default();
     let presets: Vec<&str> = points
         .first()
@@ -104,8 +120,8 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{} windows ({} split of {})",
         output.report.windows,
-        split,
-        windows.display()
+        split.name(),
+        windows_name
     );
     print!("| δ | accuracy | balanced accuracy | input events | events |");
     for p in &presets {

@@ -19,7 +19,7 @@ fn main() -> anyhow::Result<()> {
     let cfg = ExtractConfig::default();
     let (snn, norm, step_s) = match std::env::args().nth(1) {
         Some(path) => {
-            let (snn, file) = spikelane::commands::stream::load_snn(path.as_ref())?;
+            let (snn, file) = spikelane::pipeline::stream::load_snn(path.as_ref())?;
             let step: f64 = file.step_seconds.to_string().parse()?;
             (snn, file.normalisation, step)
         }

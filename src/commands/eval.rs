@@ -9,6 +9,9 @@
 //! a split without windows is an error. `--predictions` writes one
 //! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
 
+use crate::cli::values::SubsetArg;
+use crate::pipeline::Subset;
+use crate::pipeline::evaluate::evaluate;
 use anyhow::Context;
 use serde::Serialize;
 use spikelane_datasets::read_windows_csv;
@@ -27,8 +30,8 @@ pub struct Args {
     #[arg(long)]
     pub windows: PathBuf,
     /// Which windows to evaluate.
-    #[arg(long, value_parser = ["train", "val", "test", "all"], default_value = "test")]
-    pub split: String,
+    #[arg(long, value_enum, default_value_t = SubsetArg::Test)]
+    pub split: SubsetArg,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -59,16 +62,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let file = ModelFile::load(&args.model)?;
     let mut model = file.model(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
-    let ds = super::select_split(&args.windows, &windows, &file.normalisation, &args.split)?;
+    let subset = Subset::from(args.split);
+    let ds = super::select_split(&args.windows, &windows, &file.normalisation, subset)?;
     tracing::info!(
         "evaluating {} on {} windows",
         args.model.display(),
         ds.len()
     );
-    let mut probs = vec![0f32; ds.len() * 3];
-    model.predict_proba(&ds.x, &mut probs);
+    let evaluation = evaluate(&mut *model, &ds);
     if let Some(path) = &args.predictions {
-        write_predictions_csv(path, &windows, &ds, &probs)
+        write_predictions_csv(path, &windows, &ds, &evaluation.probs)
             .with_context(|| format!("writing predictions to {}", path.display()))?;
         tracing::info!("wrote {} predictions to {}", ds.len(), path.display());
     }
@@ -83,8 +86,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         model_file: args.model.display().to_string(),
         kind: file.kind.clone(),
         windows_file: args.windows.display().to_string(),
-        split: args.split.clone(),
-        metrics: Metrics::compute(&ds.y, &probs).context("no windows")?,
+        split: subset.name().to_string(),
+        metrics: evaluation.metrics.context("no windows")?,
         model: file.summary(file_bytes),
         engine,
     };

@@ -7,8 +7,8 @@ pub struct Args {
     #[arg(long)]
     pub model: std::path::PathBuf,
     /// Target format.
-    #[arg(long, value_parser = ["nir"])]
-    pub to: String,
+    #[arg(long, value_enum)]
+    pub to: crate::cli::values::InterchangeArg,
     /// Output file.
     #[arg(long)]
     pub out: std::path::PathBuf,

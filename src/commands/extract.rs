@@ -1,9 +1,13 @@
 //! `spikelane extract`: labelled 12-step windows from highD or NGSIM recordings into a CSV
-//! (DESIGN §2.4), with every parameter recorded in the sidecar `<out>.meta.ron`.
+//! (DESIGN §2.4), with every parameter recorded in the sidecar `<out>.meta.ron`
+//! ([`crate::pipeline::extract`]).
 
-use spikelane_datasets::extract::{self, ExtractConfig, ExtractMeta, Extraction};
+use crate::cli::values::{FormatArg, SplitKindArg};
+use crate::pipeline::Recordings;
+use crate::pipeline::extract::{self, ExtractJob, Extracted};
+use spikelane_datasets::extract::{ExtractConfig, Extraction, meta_path};
 use spikelane_datasets::lanechange::LaneChangeParams;
-use spikelane_datasets::split::{SplitConfig, SplitKind};
+use spikelane_datasets::split::SplitConfig;
 use spikelane_datasets::windowing::WindowParams;
 use spikelane_datasets::{Label, Split};
 use std::path::PathBuf;
@@ -12,8 +16,8 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Input format.
-    #[arg(long, value_parser = ["highd", "ngsim"])]
-    pub format: String,
+    #[arg(long, value_enum)]
+    pub format: FormatArg,
     /// Input recordings: NGSIM files; highD directories, `NN_tracks.csv` (or any of the three
     /// files of a recording) or recording prefixes `DIR/NN`.
     #[arg(long, num_args = 1.., required = true)]
@@ -44,8 +48,8 @@ pub struct Args {
     #[arg(long, default_value_t = 5.0)]
     pub max_initiation: f64,
     /// Split: vehicle, recording (highD), time, random (the paper's protocol), none (all test).
-    #[arg(long, default_value = "vehicle", value_parser = SplitKind::NAMES)]
-    pub split: String,
+    #[arg(long, value_enum, default_value_t = SplitKindArg::Vehicle)]
+    pub split: SplitKindArg,
     /// Fractions train,val,test.
     #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [0.7, 0.15, 0.15])]
     pub fractions: Vec<f64>,
@@ -69,95 +73,80 @@ pub struct Args {
 }
 
 impl Args {
-    /// The extraction parameters given by the flags.
-    pub fn config(&self) -> anyhow::Result<ExtractConfig> {
-        let kind: SplitKind = self.split.parse().map_err(anyhow::Error::msg)?;
+    /// The extraction these flags describe.
+    pub fn job(&self) -> anyhow::Result<ExtractJob> {
         let fractions: [f64; 3] = self
             .fractions
             .clone()
             .try_into()
             .map_err(|_| anyhow::anyhow!("--fractions takes three numbers"))?;
-        Ok(ExtractConfig {
-            window: WindowParams {
-                step_s: self.step,
-                horizon_s: self.horizon,
-                margin_s: self.margin.unwrap_or(self.horizon + 3.0),
-                stride: self.stride,
+        Ok(ExtractJob {
+            recordings: Recordings {
+                format: self.format.into(),
+                inputs: self.input.clone(),
             },
-            lane_change: LaneChangeParams {
-                persist_s: self.persist,
-                threshold: self.threshold,
-                max_initiation_s: self.max_initiation,
+            config: ExtractConfig {
+                window: WindowParams {
+                    step_s: self.step,
+                    horizon_s: self.horizon,
+                    margin_s: self
+                        .margin
+                        .unwrap_or(extract::default_margin_s(self.horizon)),
+                    stride: self.stride,
+                },
+                lane_change: LaneChangeParams {
+                    persist_s: self.persist,
+                    threshold: self.threshold,
+                    max_initiation_s: self.max_initiation,
+                },
+                split: SplitConfig {
+                    kind: self.split.into(),
+                    fractions,
+                    seed: self.seed,
+                },
+                slope_window_s: self.slope_window,
+                ngsim_frame_rate: self.frame_rate,
+                lane_centres_ft: self.lane_centres.clone(),
             },
-            split: SplitConfig {
-                kind,
-                fractions,
-                seed: self.seed,
-            },
-            slope_window_s: self.slope_window,
-            ngsim_frame_rate: self.frame_rate,
-            lane_centres_ft: self.lane_centres.clone(),
         })
     }
 }
 
 /// Runs `spikelane extract`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = args.config()?;
-    if cfg.split.kind == SplitKind::RandomWindowsPaperProtocol {
-        tracing::warn!(
-            "random window split (the paper's protocol): windows of one vehicle land in \
-             different splits, so scores are optimistic"
-        );
-    }
-    let x = extract_with_progress(&args.format, &args.input, &cfg)?;
-    let meta = ExtractMeta::new(&args.format, &args.input, &cfg, &x);
-    extract::write_outputs(&args.out, &x, &meta).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let x = extract::extract(&args.job()?)?;
+    extract::write(&args.out, &x)?;
+    let meta = meta_path(&args.out);
     tracing::info!(
         "wrote {} windows to {} and parameters to {}",
-        x.windows.len(),
+        x.extraction.windows.len(),
         args.out.display(),
-        extract::meta_path(&args.out).display()
+        meta.display()
     );
     if args.json {
+        let Extracted {
+            extraction,
+            meta: m,
+        } = &x;
         let summary = serde_json::json!({
             "out": args.out.display().to_string(),
-            "meta": extract::meta_path(&args.out).display().to_string(),
-            "windows": x.windows.len(),
-            "lane_changes": x.lane_changes.len(),
-            "summary": meta.summary,
-            "lanes": meta.lanes,
-            "stats": meta.stats,
+            "meta": meta.display().to_string(),
+            "windows": extraction.windows.len(),
+            "lane_changes": extraction.lane_changes.len(),
+            "summary": m.summary,
+            "lanes": m.lanes,
+            "stats": m.stats,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        print!("{}", report(&x));
+        print!("{}", report(&x.extraction));
     }
     Ok(())
 }
 
-/// Runs the extraction of `format` with a progress bar over the inputs.
-pub fn extract_with_progress(
-    format: &str,
-    inputs: &[PathBuf],
-    cfg: &ExtractConfig,
-) -> anyhow::Result<Extraction> {
-    let bar = crate::progress::bar(inputs.len() as u64, "extract");
-    let mut tick = |_: &std::path::Path| bar.inc(1);
-    let x = match format {
-        "highd" => extract::extract_highd_with(inputs, cfg, &mut tick),
-        "ngsim" => extract::extract_ngsim_with(inputs, cfg, &mut tick),
-        other => anyhow::bail!("unknown format `{other}` (expected highd or ngsim)"),
-    }
-    // The message already holds the cause (file, line, column, reason): one line, not a chain.
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
-    bar.finish_and_clear();
-    Ok(x)
-}
-
 /// The text printed on stdout: lanes, then per split the windows per class and the lane
 /// changes per direction.
-pub fn report(x: &Extraction) -> String {
+fn report(x: &Extraction) -> String {
     let mut out = String::new();
     for l in &x.lanes {
         let dir = l

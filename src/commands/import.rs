@@ -4,8 +4,8 @@
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Source format.
-    #[arg(long, value_parser = ["nir"])]
-    pub from: String,
+    #[arg(long, value_enum)]
+    pub from: crate::cli::values::InterchangeArg,
     /// Input file.
     #[arg(long)]
     pub input: std::path::PathBuf,

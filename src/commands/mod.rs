@@ -1,4 +1,5 @@
-//! One module per subcommand: its flags (`Args`) and its implementation (`run`).
+//! One module per subcommand: its flags (`Args`) and its implementation (`run`), thin:
+//! flags → the typed job of a [`crate::pipeline`] stage → the stage → files and stdout.
 
 pub mod eval;
 pub mod export;
@@ -32,27 +33,20 @@ pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
     anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
 }
 
-/// The windows of split `name` (`train`, `val`, `test` or `all`) of `windows`, normalised with
-/// `norm`; an error naming the file when there is none.
+/// The windows of `subset` of `windows`, normalised with `norm`; an error naming the file
+/// `path` when there is none.
 pub(crate) fn select_split(
     path: &std::path::Path,
     windows: &[spikelane_datasets::Window],
     norm: &spikelane_models::Normalisation,
-    name: &str,
+    subset: crate::pipeline::Subset,
 ) -> anyhow::Result<spikelane_models::Dataset> {
-    let split: Option<spikelane_datasets::Split> = match name {
-        "all" => None,
-        s => Some(
-            s.parse()
-                .map_err(|e: String| anyhow::anyhow!("--split: {e}"))?,
-        ),
-    };
-    let ds =
-        spikelane_models::Dataset::select(windows, norm, |w| split.is_none_or(|s| w.split == s));
+    let ds = subset.select(windows, norm);
     if ds.is_empty() {
         anyhow::bail!(
-            "{}: no window in split {name} (windows extracted with --split none are all in test)",
-            path.display()
+            "{}: no window in split {} (windows extracted with --split none are all in test)",
+            path.display(),
+            subset.name()
         );
     }
     Ok(ds)

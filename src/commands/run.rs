@@ -1,4 +1,4 @@
-//! `spikelane run`: the whole study in one command (see [`crate::study`]): data (the embedded
+//! `spikelane run`: the whole study in one command (see [`crate::pipeline::study`]): data (the embedded
 //! synthetic highway unless `--format/--input` name recordings), windows, the SNN, ESN and LSTM,
 //! their test metrics, the SNN's operation and energy profile on the engine (`OUT/profile/`),
 //! figures, `OUT/REPORT.md` and `OUT/summary.json`.
@@ -17,7 +17,9 @@
 //! the test split, as `spikelane profile --json` prints it), `stream` (`vehicle`, `figure`,
 //! `summary`: the stream's summary as `spikelane stream --json` prints it) and `seconds`.
 
-use crate::study::{self, DataSource, StudyConfig};
+use crate::cli::values::{BalanceArg, FormatArg};
+use crate::pipeline::Recordings;
+use crate::pipeline::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_models::{EsnConfig, LstmConfig, SnnConfig, TrainConfig};
@@ -27,8 +29,8 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Input format (default: the embedded synthetic highway).
-    #[arg(long, value_parser = ["highd", "ngsim"], requires = "input")]
-    pub format: Option<String>,
+    #[arg(long, value_enum, requires = "input")]
+    pub format: Option<FormatArg>,
     /// Input recordings (highD: directories or *_tracks.csv files; NGSIM: files).
     #[arg(long, num_args = 1.., requires = "format")]
     pub input: Vec<PathBuf>,
@@ -54,8 +56,8 @@ pub struct Args {
     #[arg(long, default_value_t = 50)]
     pub patience: usize,
     /// Class balancing of the training loss.
-    #[arg(long, value_parser = ["none", "undersample", "weights"], default_value = "undersample")]
-    pub balance: String,
+    #[arg(long, value_enum, default_value_t = BalanceArg::Undersample)]
+    pub balance: BalanceArg,
     /// Print `summary.json` on stdout as well.
     #[arg(long)]
     pub json: bool,
@@ -63,12 +65,12 @@ pub struct Args {
 
 impl Args {
     /// The study these flags describe.
-    pub fn config(&self) -> anyhow::Result<StudyConfig> {
-        let data = match &self.format {
-            Some(format) => DataSource::Recordings {
-                format: format.clone(),
+    pub fn config(&self) -> StudyConfig {
+        let data = match self.format {
+            Some(format) => DataSource::Recordings(Recordings {
+                format: format.into(),
                 inputs: self.input.clone(),
-            },
+            }),
             None => {
                 let d = SynthConfig::default();
                 DataSource::Synthetic(SynthConfig {
@@ -81,15 +83,15 @@ impl Args {
         let mut extract = ExtractConfig::default();
         extract.split.seed = self.seed;
         extract.window.horizon_s = self.horizon;
-        extract.window.margin_s = self.horizon + 3.0;
-        Ok(StudyConfig {
+        extract.window.margin_s = crate::pipeline::extract::default_margin_s(self.horizon);
+        StudyConfig {
             data,
             extract,
             train: TrainConfig {
                 epochs: self.epochs,
                 patience: self.patience,
                 seed: self.seed,
-                balance: study::parse_balance(&self.balance)?,
+                balance: self.balance.into(),
                 ..TrainConfig::default()
             },
             lstm_epochs: self.lstm_epochs,
@@ -103,19 +105,19 @@ impl Args {
                 ..LstmConfig::default()
             },
             out: self.out.clone(),
-        })
+        }
     }
 }
 
 /// Runs `spikelane run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = args.config()?;
+    let cfg = args.config();
     let result = study::run_study(&cfg)?;
     let json = serde_json::to_string_pretty(&result)?;
     let summary = cfg.out.join("summary.json");
     let report = cfg.out.join("REPORT.md");
     crate::output::write_text(&summary, &json)?;
-    crate::output::write_text(&report, &crate::report::render(&result))?;
+    crate::output::write_text(&report, &crate::pipeline::report::render(&result))?;
     tracing::info!(
         "wrote {} and {} in {:.1} s",
         report.display(),

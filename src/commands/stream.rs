@@ -4,25 +4,26 @@
 //!
 //! Output: one JSON line per update on stdout (or `--out FILE`, written atomically):
 //! `{"t": s, "frame": f, "vehicle": "id", "p": [keep, left, right], "label": "left"}`, then the
-//! summary ([`StreamSummary`]) on stderr, or as the last stdout line with `--json`
+//! summary ([`crate::stream::StreamSummary`]) on stderr, or as the last stdout line with `--json`
 //! (`{"summary": {...}}`). A malformed JSON line is reported with its number and skipped
 //! (counted), or stops the stream with `--strict`. `--plot VEHICLE --plot-out FILE.svg` draws the
 //! vehicle's three probabilities over time with its lane changes marked.
+//!
+//! Recordings are read, and their lane changes found and scored (horizon `H` included), with
+//! the extraction parameters the model's provenance records (those of its windows), or with the
+//! defaults for a model that records none. The work is the stream stage
+//! ([`crate::pipeline::stream`]).
 
-use crate::plot::{LineChart, Series, render_line_chart, write_svg};
-use crate::stream::source::{StateInput, parse_line};
-use crate::stream::summary::{GroundTruthSummary, ScoreParams, Scores};
-use crate::stream::{Mode, Scorer, StreamConfig, StreamSummary, Streamer, Update};
-use anyhow::{Context, bail};
-use spikelane_datasets::lanechange::{self, LaneChange};
-use spikelane_datasets::replay::{self, FrameOrder};
-use spikelane_datasets::track::Trajectory;
-use spikelane_datasets::{ExtractConfig, Label};
-use spikelane_models::{ModelFile, Snn};
+use crate::cli::values::FormatArg;
+use crate::pipeline::Recordings;
+use crate::pipeline::extract::ExtractRecord;
+use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource, load_snn};
+use crate::stream::Mode;
+use anyhow::Context;
+use spikelane_datasets::ExtractConfig;
 use std::collections::HashSet;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 /// Flags of `spikelane stream`.
 #[derive(Debug, clap::Args)]
@@ -31,8 +32,8 @@ pub struct Args {
     #[arg(long)]
     pub model: PathBuf,
     /// Recording format.
-    #[arg(long, value_parser = ["highd", "ngsim"], requires = "input")]
-    pub format: Option<String>,
+    #[arg(long, value_enum, requires = "input")]
+    pub format: Option<FormatArg>,
     /// Recording files (highD: a recording prefix or any of its files; NGSIM: the CSV).
     #[arg(long, num_args = 1..)]
     pub input: Vec<PathBuf>,
@@ -49,13 +50,13 @@ pub struct Args {
     #[arg(long, default_value_t = 10.0)]
     pub frame_rate: f64,
     /// Evict vehicles unseen for this many seconds.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = StreamJob::default().evict_after_s)]
     pub evict_after: f64,
     /// Consecutive agreeing updates that make a prediction stable (anticipation, false alarms).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = StreamJob::default().stable_updates)]
     pub stable: u32,
     /// Grace after a crossing during which a stable prediction of it is not a false alarm (s).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = StreamJob::default().grace_s)]
     pub grace: f64,
     /// Score (anticipation, false alarms) only these vehicles: a CSV with a `source,vehicle`
     /// header, as in the windows CSV (e.g. the test split's); every vehicle is still streamed.
@@ -115,259 +116,113 @@ pub fn read_vehicle_list(path: &Path) -> anyhow::Result<HashSet<(String, String)
     Ok(vehicles)
 }
 
-/// The SNN and normalisation of a model file.
-pub fn load_snn(path: &std::path::Path) -> anyhow::Result<(Snn, ModelFile)> {
-    let file = ModelFile::load(path)?;
-    let snn = file.snn(path)?;
-    Ok((snn, file))
-}
-
-/// Collects the output lines and the plotted vehicle's points.
-struct Sink {
-    out: Vec<u8>,
-    plot: Option<String>,
-    points: Vec<(f64, [f32; 3])>,
-}
-
-impl Sink {
-    fn write(&mut self, name: &str, u: &Update<'_, impl Sized>) {
-        let line = serde_json::json!({
-            "t": (u.time_s * 1e6).round() / 1e6,
-            "frame": u.frame,
-            "vehicle": name,
-            "p": u.probs,
-            "label": u.label.name(),
-        });
-        serde_json::to_writer(&mut self.out, &line).expect("JSON to memory");
-        self.out.push(b'\n');
-        if self.plot.as_deref() == Some(name) {
-            self.points.push((u.time_s, u.probs));
+impl Args {
+    /// The stream these flags describe (the source aside).
+    pub fn job(&self) -> StreamJob {
+        StreamJob {
+            mode: if self.continuous {
+                Mode::Continuous
+            } else {
+                Mode::Windowed
+            },
+            evict_after_s: self.evict_after,
+            stable_updates: self.stable,
+            grace_s: self.grace,
+            realtime: self.realtime,
+            plot: self.plot.clone(),
         }
     }
 }
 
-/// Runs `spikelane stream`.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    stream(&args).map(|_| ())
+/// The extraction parameters of the model's windows, as its provenance records them.
+fn recorded_extraction(
+    file: &spikelane_models::ModelFile,
+    path: &Path,
+) -> anyhow::Result<Option<ExtractConfig>> {
+    let Some(text) = &file.provenance.extract_meta else {
+        return Ok(None);
+    };
+    let origin = format!("{}: provenance.extract_meta", path.display());
+    Ok(Some(
+        ExtractRecord::parse(text.clone(), &origin)?.meta.config,
+    ))
 }
 
-/// Streams as `spikelane stream` does (updates to stdout or `--out`, the plot) and returns the
-/// final summary.
-pub fn stream(args: &Args) -> anyhow::Result<StreamSummary> {
+/// Runs `spikelane stream`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let job = args.job();
     let (snn, file) = load_snn(&args.model)?;
-    let mode = if args.continuous {
-        Mode::Continuous
-    } else {
-        Mode::Windowed
-    };
-    let mut sink = Sink {
-        out: Vec::new(),
-        plot: args.plot.clone(),
-        points: Vec::new(),
-    };
-    // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149), so that
-    // the step grid is the one the windows were extracted on.
-    let step_s: f64 = file.step_seconds.to_string().parse()?;
-    let mut markers: Vec<(f64, String)> = Vec::new();
-    let started = Instant::now();
-    let (counts, latency, malformed, ground_truth) = if args.stdin {
-        if !(args.frame_rate.is_finite() && args.frame_rate > 0.0) {
-            bail!("--frame-rate must be positive, got {}", args.frame_rate);
+    let (extract, step_s) = match recorded_extraction(&file, &args.model)? {
+        Some(cfg) => {
+            let step = cfg.window.step_s;
+            (cfg, step)
         }
-        let cfg = config(mode, args.frame_rate, step_s, args.evict_after);
-        let mut s: Streamer<String> = Streamer::new(&snn, file.normalisation.clone(), &cfg);
-        let mut malformed = 0u64;
-        let stdin = std::io::stdin().lock();
-        for (i, line) in stdin.lines().enumerate() {
-            let line = line.context("reading stdin")?;
-            let n = i as u64 + 1;
-            let state = match parse_line(&line, n, args.frame_rate) {
-                Ok(Some(s)) => s,
-                Ok(None) => continue,
-                Err(e) if args.strict => bail!("stdin {e}"),
-                Err(e) => {
-                    tracing::warn!("stdin {e} (skipped)");
-                    malformed += 1;
-                    continue;
-                }
-            };
-            let emit = |u: Update<'_, String>| sink.write(u.vehicle, &u);
-            match &state.input {
-                StateInput::Features(f) => s.push_state(&state.vehicle, f, emit),
-                StateInput::Raw(o) => s.push_observation(&state.vehicle, o, emit),
-            }
+        None => {
+            tracing::info!(
+                "{} records no extraction: recordings are read and scored with the default \
+                 extraction parameters",
+                args.model.display()
+            );
+            // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149),
+            // so that the step grid is the one the windows were extracted on.
+            (
+                ExtractConfig::default(),
+                file.step_seconds.to_string().parse()?,
+            )
         }
-        (s.counts(), s.latency().clone(), malformed, None)
+    };
+    let model = StreamModel {
+        snn: &snn,
+        norm: &file.normalisation,
+        step_s,
+    };
+    let streamed = if args.stdin {
+        let mut input = std::io::stdin().lock();
+        let source = StreamSource::Lines {
+            input: &mut input,
+            frame_rate: args.frame_rate,
+            strict: args.strict,
+        };
+        stream::stream(&job, model, source)?
     } else {
         let format = args
             .format
-            .as_deref()
             .context("give --format and --input, or --stdin")?;
-        let recordings: Vec<Vec<Trajectory>> = match format {
-            "ngsim" => {
-                let cfg = ExtractConfig::default();
-                let mut all = Vec::new();
-                for path in &args.input {
-                    all.push(replay::ngsim_trajectories(path, &cfg)?);
-                }
-                all
-            }
-            _ => replay::highd_trajectories(&args.input)?,
+        let recordings = Recordings {
+            format: format.into(),
+            inputs: args.input.clone(),
         };
-        let extract = ExtractConfig::default();
         let scored = args
             .score_vehicles
             .as_deref()
             .map(read_vehicle_list)
             .transpose()?;
-        let mut counts = crate::stream::StreamCounts::default();
-        let mut latency = crate::stream::Latency::new();
-        let mut scores = Scores::default();
-        for trajectories in &recordings {
-            let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
-                continue;
-            };
-            let cfg = config(mode, rate, step_s, args.evict_after);
-            let mut s: Streamer<usize> = Streamer::new(&snn, file.normalisation.clone(), &cfg);
-            let mut scorer = Scorer::new(ScoreParams {
-                stable_updates: args.stable.max(1),
-                horizon_s: extract.window.horizon_s,
-                grace_s: args.grace,
-                frame_rate: rate,
-            });
-            let index: std::collections::HashMap<*const Trajectory, usize> = trajectories
-                .iter()
-                .enumerate()
-                .map(|(i, t)| (std::ptr::from_ref(t), i))
-                .collect();
-            for (i, t) in trajectories.iter().enumerate() {
-                let events = lanechange::detect(t, &extract.lane_change);
-                if args.plot.as_deref() == Some(t.vehicle.as_str()) {
-                    markers.extend(lane_change_markers(&events.changes, rate));
-                }
-                let name = (t.source.clone(), t.vehicle.clone());
-                if scored.as_ref().is_none_or(|set| set.contains(&name)) {
-                    scorer.add_vehicle(i, &events.changes);
-                }
-            }
-            let first = trajectories
-                .iter()
-                .map(Trajectory::first_frame)
-                .min()
-                .unwrap_or(0);
-            let wall = Instant::now();
-            for f in FrameOrder::new(trajectories) {
-                if args.realtime {
-                    let due = Duration::from_secs_f64((f.frame - first) as f64 / rate);
-                    if let Some(wait) = due.checked_sub(wall.elapsed()) {
-                        std::thread::sleep(wait);
-                    }
-                }
-                let key = index[&std::ptr::from_ref(f.trajectory)];
-                s.push_state(&key, &f.state, |u| {
-                    scorer.observe(u.vehicle, u.frame, u.label);
-                    sink.write(&f.trajectory.vehicle, &u);
-                });
-            }
-            let c = s.counts();
-            add_counts(&mut counts, &c);
-            latency.add(s.latency());
-            scores.absorb(scorer.finish());
-        }
-        let gt = GroundTruthSummary::new(args.stable.max(1), scores, step_s);
-        (counts, latency, 0, Some(gt))
+        let source = StreamSource::Recordings {
+            recordings: &recordings,
+            extract: &extract,
+            scored: scored.as_ref(),
+        };
+        stream::stream(&job, model, source)?
     };
-    let seconds = started.elapsed().as_secs_f64();
-    let summary = StreamSummary {
-        mode: format!("{mode:?}").to_lowercase(),
-        counts,
-        malformed_lines: malformed,
-        seconds,
-        updates_per_second: counts.updates as f64 / seconds.max(1e-9),
-        latency: latency.summary(),
-        ground_truth,
-    };
-    let summary_json = serde_json::json!({ "summary": summary });
+    let mut out = streamed.updates;
     if args.json {
-        sink.out
-            .extend_from_slice(summary_json.to_string().as_bytes());
-        sink.out.push(b'\n');
+        let line = serde_json::json!({ "summary": streamed.summary });
+        out.extend_from_slice(line.to_string().as_bytes());
+        out.push(b'\n');
     }
     match &args.out {
-        Some(path) => {
-            spikelane_datasets::io::write_atomic::<spikelane_datasets::DataError>(path, |w| {
-                w.write_all(&sink.out)
-                    .map_err(|e| spikelane_datasets::DataError::io(path, e))
-            })
-            .with_context(|| format!("writing {}", path.display()))?
-        }
+        Some(path) => crate::output::write_bytes(path, &out)?,
         None => {
             let mut stdout = std::io::stdout().lock();
-            stdout.write_all(&sink.out).context("writing stdout")?;
+            stdout.write_all(&out).context("writing stdout")?;
             stdout.flush().context("writing stdout")?;
         }
     }
     if !args.json {
-        eprintln!("{}", serde_json::to_string_pretty(&summary)?);
+        eprintln!("{}", serde_json::to_string_pretty(&streamed.summary)?);
     }
-    if let (Some(vehicle), Some(path)) = (&args.plot, &args.plot_out) {
-        if sink.points.is_empty() {
-            bail!("--plot {vehicle}: the vehicle had no update");
-        }
-        let series = Label::ALL
-            .iter()
-            .enumerate()
-            .map(|(c, l)| Series {
-                name: format!("p({})", l.name()),
-                points: sink
-                    .points
-                    .iter()
-                    .map(|(t, p)| (*t, f64::from(p[c])))
-                    .collect(),
-            })
-            .collect();
-        let chart = LineChart {
-            title: format!("vehicle {vehicle}: intention probabilities"),
-            x_label: "time (s)".into(),
-            y_label: "probability".into(),
-            series,
-            markers,
-            y_range: Some((0.0, 1.0)),
-            log_x: false,
-        };
-        write_svg(path, &render_line_chart(&chart)?)?;
-        tracing::info!("wrote {}", path.display());
+    if let (Some(plot), Some(path)) = (&streamed.plot, &args.plot_out) {
+        plot.write(path)?;
     }
-    Ok(summary)
-}
-
-fn config(mode: Mode, frame_rate: f64, step_s: f64, evict_after: f64) -> StreamConfig {
-    StreamConfig {
-        mode,
-        evict_after_s: evict_after,
-        ..StreamConfig::new(frame_rate, step_s)
-    }
-}
-
-fn lane_change_markers(changes: &[LaneChange], rate: f64) -> Vec<(f64, String)> {
-    changes
-        .iter()
-        .map(|c| {
-            (
-                c.cross_frame as f64 / rate,
-                format!("t_c ({})", c.direction.name()),
-            )
-        })
-        .collect()
-}
-
-fn add_counts(a: &mut crate::stream::StreamCounts, b: &crate::stream::StreamCounts) {
-    a.states += b.states;
-    a.updates += b.updates;
-    a.vehicles += b.vehicles;
-    a.duplicates += b.duplicates;
-    a.out_of_order += b.out_of_order;
-    a.gaps += b.gaps;
-    a.evicted += b.evicted;
-    a.peak_vehicles = a.peak_vehicles.max(b.peak_vehicles);
+    Ok(())
 }

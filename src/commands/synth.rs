@@ -12,9 +12,10 @@
 //! `lane_changes` (the total); `lane_changes` objects have the keys `upper_left`, `upper_right`,
 //! `lower_left`, `lower_right` (direction 1 = upper, 2 = lower; left/right as the driver sees it).
 
+use crate::pipeline::synth::{Written, synthesize};
 use anyhow::Context;
 use serde::Serialize;
-use spikelane_datasets::synth::{self, LaneChangeCounts, SynthConfig};
+use spikelane_datasets::synth::{LaneChangeCounts, SynthConfig};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -113,32 +114,30 @@ struct Summary {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = args.config()?;
     let started = Instant::now();
-    let recordings = synth::generate(&cfg)?;
+    let written = synthesize(&cfg, &args.out)?;
     let mut summary = Summary {
         seed: cfg.seed,
         seconds: 0.0,
         recordings: Vec::new(),
         lane_changes: LaneChangeCounts::default(),
     };
-    for rec in &recordings {
-        let files = synth::write_highd(&args.out, rec)
-            .with_context(|| format!("writing recording {:02}", rec.meta.id))?;
-        let counts = LaneChangeCounts::of(&rec.lane_changes);
+    for Written { recording, files } in &written {
+        let counts = LaneChangeCounts::of(&recording.lane_changes);
         summary.lane_changes.add(&counts);
         summary.recordings.push(RecordingSummary {
-            id: rec.meta.id,
+            id: recording.meta.id,
             files: files.to_vec(),
             frames: cfg.frames(),
-            vehicles: rec.meta.num_vehicles,
-            cars: rec.meta.num_cars,
-            trucks: rec.meta.num_trucks,
+            vehicles: recording.meta.num_vehicles,
+            cars: recording.meta.num_cars,
+            trucks: recording.meta.num_trucks,
             lane_changes: counts,
         });
     }
     summary.seconds = started.elapsed().as_secs_f64();
     let stale: Vec<String> = recordings_in(&args.out)?
         .into_iter()
-        .filter(|n| !recordings.iter().any(|r| r.meta.id == *n))
+        .filter(|n| !written.iter().any(|w| w.recording.meta.id == *n))
         .map(|n| format!("{n:02}"))
         .collect();
     if !stale.is_empty() {
@@ -151,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let c = summary.lane_changes;
     tracing::info!(
         "wrote {} recording(s) to {} in {:.1} s: {} lane changes",
-        recordings.len(),
+        written.len(),
         args.out.display(),
         summary.seconds,
         c.total()
@@ -161,7 +160,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         println!(
             "{} recording(s), {} vehicles, {} lane changes in {:.1} s",
-            recordings.len(),
+            written.len(),
             summary.recordings.iter().map(|r| r.vehicles).sum::<u64>(),
             c.total(),
             summary.seconds
@@ -213,7 +212,7 @@ mod tests {
         };
         run(args(0.2)).unwrap();
         for id in [1, 2] {
-            for p in synth::highd_paths(dir.path(), id) {
+            for p in spikelane_datasets::synth::highd_paths(dir.path(), id) {
                 assert!(p.is_file(), "{}", p.display());
             }
         }

@@ -1,32 +1,35 @@
 //! `spikelane train`: trains a model on the `train` split of a windows CSV, early-stopping on
 //! its `val` split, and writes a model file (RON).
 //!
-//! The model kind only chooses the constructor ([`build_model`]); normalisation, the trainer,
-//! the model file and the summary are shared by every kind. Progress goes to stderr (a bar on a
-//! terminal, a log line every 10 epochs otherwise); the summary goes to stdout, as text or, with
-//! `--json`, as one JSON object with the keys:
+//! The model kind only chooses the [`ModelSpec`]; normalisation, the trainer, the model file
+//! and its provenance ([`crate::pipeline::train`]) and the summary are shared by every kind
+//! and with `spikelane run`. The model file records the step of the windows from their
+//! sidecar `<windows>.meta.ron`, whose text it also keeps; `--step` is for a CSV without one.
+//! Progress goes to stderr (a bar on a terminal, a log line every 10 epochs otherwise); the
+//! summary goes to stdout, as text or, with `--json`, as one JSON object with the keys:
 //! `model_file`, `kind`, `windows_file`, `train_windows`, `val_windows`, `stop`, `best_val_loss`,
 //! `summary` ([`spikelane_models::ModelSummary`]) and `val` ([`spikelane_models::Metrics`] of
 //! the stored weights on the validation split).
 
+use crate::cli::values::{BalanceArg, ModelKindArg, ResetArg, SurrogateArg};
+use crate::pipeline::evaluate::evaluate;
+use crate::pipeline::extract::WindowsFile;
+use crate::pipeline::train::{self, ModelSpec, Splits, TrainJob};
 use anyhow::{Context, bail};
 use serde::Serialize;
-use spikelane_datasets::{Split, Window, read_windows_csv};
-use spikelane_models::dataset::Dataset;
-use spikelane_models::model_file::{Provenance, SplitCounts, Storable, fnv1a64_file};
-use spikelane_models::trainer::{StopReason, peak_rss_bytes};
+use spikelane_datasets::read_windows_csv;
+use spikelane_models::trainer::StopReason;
 use spikelane_models::{
-    Balance, Esn, EsnConfig, Lstm, LstmConfig, Metrics, ModelFile, ModelSummary, Normalisation,
-    Reset, Snn, SnnConfig, SpikeFn, TrainConfig, train,
+    EsnConfig, LstmConfig, Metrics, ModelSummary, SnnConfig, SpikeFn, TrainConfig,
 };
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Flags of `spikelane train`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model kind.
-    #[arg(long, value_parser = ["snn", "esn", "lstm"])]
-    pub model: String,
+    #[arg(long, value_enum)]
+    pub model: ModelKindArg,
     /// Windows CSV (with train and val splits).
     #[arg(long)]
     pub windows: PathBuf,
@@ -49,11 +52,12 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Class balancing of the training loss.
-    #[arg(long, value_parser = ["none", "undersample", "weights"], default_value = "none")]
-    pub balance: String,
-    /// Window step in seconds (recorded in the model file; the CSV does not carry it).
-    #[arg(long, default_value_t = 0.1)]
-    pub step: f32,
+    #[arg(long, value_enum, default_value_t = BalanceArg::None)]
+    pub balance: BalanceArg,
+    /// Window step in seconds, for a windows CSV without its sidecar (default 0.1; the
+    /// sidecar's step otherwise, which this must not contradict).
+    #[arg(long)]
+    pub step: Option<f64>,
     /// SNN: membrane decay β.
     #[arg(long, default_value_t = 0.9)]
     pub beta: f32,
@@ -64,11 +68,11 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     pub threshold: f32,
     /// SNN: reset mechanism.
-    #[arg(long, value_parser = ["subtract", "zero", "none"], default_value = "subtract")]
-    pub reset: String,
+    #[arg(long, value_enum, default_value_t = ResetArg::Subtract)]
+    pub reset: ResetArg,
     /// SNN: surrogate gradient (atan uses --alpha, fast-sigmoid uses --slope).
-    #[arg(long, value_parser = ["atan", "fast-sigmoid"], default_value = "atan")]
-    pub surrogate: String,
+    #[arg(long, value_enum, default_value_t = SurrogateArg::Atan)]
+    pub surrogate: SurrogateArg,
     /// SNN: α of the atan surrogate.
     #[arg(long, default_value_t = 2.0)]
     pub alpha: f32,
@@ -98,182 +102,81 @@ struct TrainSummary {
     val: Option<Metrics>,
 }
 
-/// The untrained model of kind `args.model`. The ESN's reservoir is fixed, so its final states
-/// are computed once for every set in `seen` (the training and validation windows) and reused
-/// by every epoch; with `--ridge` its readout is fitted in closed form on `seen[0]` instead.
-pub fn build_model(args: &Args, seen: &[&Dataset]) -> anyhow::Result<Box<dyn Storable>> {
-    match args.model.as_str() {
-        "snn" => {
-            let reset = match args.reset.as_str() {
-                "zero" => Reset::Zero,
-                "none" => Reset::None,
-                _ => Reset::Subtract,
-            };
-            let spike = match args.surrogate.as_str() {
-                "fast-sigmoid" => SpikeFn::FastSigmoid { slope: args.slope },
-                _ => SpikeFn::Atan { alpha: args.alpha },
-            };
-            if !(args.beta.is_finite() && (0.0..=1.0).contains(&args.beta)) {
-                bail!("--beta must lie in [0, 1], got {}", args.beta);
+impl Args {
+    /// The training these flags describe.
+    pub fn job(&self) -> anyhow::Result<TrainJob> {
+        let model = match self.model {
+            ModelKindArg::Snn => {
+                if !(self.beta.is_finite() && (0.0..=1.0).contains(&self.beta)) {
+                    bail!("--beta must lie in [0, 1], got {}", self.beta);
+                }
+                if !(self.threshold.is_finite() && self.threshold > 0.0) {
+                    bail!("--threshold must be positive, got {}", self.threshold);
+                }
+                ModelSpec::Snn(SnnConfig {
+                    beta: self.beta,
+                    threshold: self.threshold,
+                    reset: self.reset.into(),
+                    spike: match self.surrogate {
+                        SurrogateArg::Atan => SpikeFn::Atan { alpha: self.alpha },
+                        SurrogateArg::FastSigmoid => SpikeFn::FastSigmoid { slope: self.slope },
+                    },
+                    learn_beta: self.learn_beta,
+                    ..SnnConfig::default()
+                })
             }
-            if !(args.threshold.is_finite() && args.threshold > 0.0) {
-                bail!("--threshold must be positive, got {}", args.threshold);
-            }
-            let config = SnnConfig {
-                beta: args.beta,
-                threshold: args.threshold,
-                reset,
-                spike,
-                learn_beta: args.learn_beta,
-                ..SnnConfig::default()
-            };
-            Ok(Box::new(Snn::new(config, args.seed)))
-        }
-        "esn" => {
-            let config = EsnConfig {
-                seed: args.seed,
-                ..EsnConfig::default()
-            };
-            let mut esn = Esn::new(&config)?;
-            for set in seen {
-                esn.cache_states(&set.x);
-            }
-            if args.ridge {
-                let train = seen
-                    .first()
-                    .context("no training windows for the ridge fit")?;
-                esn.fit_ridge(&train.x, &train.y, None, config.ridge_lambda)?;
-            }
-            Ok(Box::new(esn))
-        }
-        "lstm" => {
-            let config = LstmConfig {
-                seed: args.seed,
+            ModelKindArg::Esn => ModelSpec::Esn {
+                config: EsnConfig {
+                    seed: self.seed,
+                    ..EsnConfig::default()
+                },
+                ridge: self.ridge,
+            },
+            ModelKindArg::Lstm => ModelSpec::Lstm(LstmConfig {
+                seed: self.seed,
                 ..LstmConfig::default()
-            };
-            Ok(Box::new(Lstm::new(&config)?))
-        }
-        other => bail!("unknown model kind `{other}` (snn, esn, lstm)"),
-    }
-}
-
-fn balance(name: &str) -> Balance {
-    match name {
-        "undersample" => Balance::Undersample,
-        "weights" => Balance::Weights,
-        _ => Balance::None,
-    }
-}
-
-fn split_counts(windows: &[Window]) -> SplitCounts {
-    let mut counts = SplitCounts::default();
-    for w in windows {
-        let row = match w.split {
-            Split::Train => &mut counts.train,
-            Split::Val => &mut counts.val,
-            Split::Test => &mut counts.test,
+            }),
         };
-        row[w.label.index()] += 1;
+        Ok(TrainJob {
+            model,
+            train: TrainConfig {
+                epochs: self.epochs,
+                patience: self.patience,
+                batch: self.batch,
+                lr: self.lr,
+                seed: self.seed,
+                balance: self.balance.into(),
+            },
+        })
     }
-    counts
-}
-
-/// The text of `<windows>.meta.ron`, the sidecar `spikelane extract` writes, if it exists.
-fn read_extract_meta(windows: &Path) -> anyhow::Result<Option<String>> {
-    let mut name = windows.as_os_str().to_os_string();
-    name.push(".meta.ron");
-    let path = PathBuf::from(name);
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(Some(text))
 }
 
 /// Runs `spikelane train`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(args.step.is_finite() && args.step > 0.0) {
-        bail!(
-            "--step must be a positive number of seconds, got {}",
-            args.step
-        );
+    if let Some(step) = args.step.filter(|s| !(s.is_finite() && *s > 0.0)) {
+        bail!("--step must be a positive number of seconds, got {step}");
     }
-    let windows_hash = fnv1a64_file(&args.windows)?;
+    let job = args.job()?;
+    let windows_file = WindowsFile::open(&args.windows)?;
+    let step_s = windows_file.step_s(args.step)?;
     let windows = read_windows_csv(&args.windows)?;
-    let norm = Normalisation::fit(windows.iter().filter(|w| w.split == Split::Train))
-        .with_context(|| format!("{}: no window in split train", args.windows.display()))?;
-    let train_set = Dataset::from_windows(&windows, Split::Train, &norm);
-    let val_set = Dataset::from_windows(&windows, Split::Val, &norm);
-    if val_set.is_empty() {
-        bail!(
-            "{}: no window in split val (early stopping needs one)",
-            args.windows.display()
-        );
-    }
-    let mut model = build_model(&args, &[&train_set, &val_set])?;
-    let config = TrainConfig {
-        epochs: args.epochs,
-        patience: args.patience,
-        batch: args.batch,
-        lr: args.lr,
-        seed: args.seed,
-        balance: balance(&args.balance),
-    };
-    tracing::info!(
-        "training {} ({} parameters) on {} windows, validating on {}",
-        args.model,
-        model.n_params(),
-        train_set.len(),
-        val_set.len()
-    );
-    let bar = crate::progress::bar(config.epochs as u64, "epochs");
-    let report = train(&mut *model, &train_set, &val_set, &config, |e| {
-        bar.inc(1);
-        bar.set_message(format!("val {:.4}", e.val_loss));
-        let line = format!(
-            "epoch {}: train loss {:.5}, val loss {:.5}, val accuracy {:.4}, {:.3} s",
-            e.epoch, e.train_loss, e.val_loss, e.val_accuracy, e.seconds
-        );
-        if e.epoch % 10 == 0 {
-            tracing::info!("{line}");
-        } else {
-            tracing::debug!("{line}");
-        }
-    })?;
-    bar.finish_and_clear();
-
-    let provenance = Provenance {
-        created_by: format!("spikelane {}", env!("CARGO_PKG_VERSION")),
-        windows_file: args.windows.display().to_string(),
-        windows_rows: windows.len(),
-        windows_fnv1a64: windows_hash,
-        extract_meta: read_extract_meta(&args.windows)?,
-        split_counts: split_counts(&windows),
-        init_seed: args.seed,
-        train: config,
-        epochs: report.epochs.clone(),
-        best_epoch: report.best_epoch,
-        stop: report.stop.clone(),
-        training_seconds: report.seconds,
-        peak_rss_bytes: peak_rss_bytes(),
-    };
-    let file = ModelFile::new(&*model, norm, args.step, provenance);
+    let splits = Splits::new(&windows).with_context(|| args.windows.display().to_string())?;
+    let mut trained = train::train(&job, &splits)?;
+    let file = trained.model_file(&job, &splits.norm, step_s, &windows, &windows_file, "train");
     file.save(&args.out)?;
     let file_bytes = std::fs::metadata(&args.out).ok().map(|m| m.len());
 
-    let mut probs = vec![0f32; val_set.len() * 3];
-    model.predict_proba(&val_set.x, &mut probs);
+    let val = evaluate(trained.model.storable_mut(), &splits.val);
     let summary = TrainSummary {
         model_file: args.out.display().to_string(),
         kind: file.kind.clone(),
         windows_file: args.windows.display().to_string(),
-        train_windows: train_set.len(),
-        val_windows: val_set.len(),
-        stop: report.stop.clone(),
-        best_val_loss: report.best_val_loss,
+        train_windows: splits.train.len(),
+        val_windows: splits.val.len(),
+        stop: trained.report.stop.clone(),
+        best_val_loss: trained.report.best_val_loss,
         summary: file.summary(file_bytes),
-        val: Metrics::compute(&val_set.y, &probs),
+        val: val.metrics,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -82,16 +82,14 @@ impl Latency {
 }
 
 /// Parameters of scoring against ground truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ScoreParams {
     /// Consecutive agreeing updates that make a prediction stable. Default 3.
     pub stable_updates: u32,
-    /// Intention horizon `H` (s). Default 3, as in extraction.
+    /// Intention horizon `H` (s): the extraction's.
     pub horizon_s: f64,
     /// Grace `G` after the crossing (s). Default 1.
     pub grace_s: f64,
-    /// Frames per second of the recording.
-    pub frame_rate: f64,
 }
 
 /// The result for one lane change.
@@ -129,13 +127,17 @@ pub struct Scores {
 #[derive(Debug)]
 pub struct Scorer<K> {
     params: ScoreParams,
+    /// Frames per second of the recording.
+    frame_rate: f64,
     vehicles: HashMap<K, VehicleScore>,
 }
 
 impl<K: Hash + Eq> Scorer<K> {
-    pub fn new(params: ScoreParams) -> Scorer<K> {
+    /// Scores with `params` the updates of a recording at `frame_rate` frames per second.
+    pub fn new(params: ScoreParams, frame_rate: f64) -> Scorer<K> {
         Scorer {
             params,
+            frame_rate,
             vehicles: HashMap::new(),
         }
     }
@@ -164,7 +166,7 @@ impl<K: Hash + Eq> Scorer<K> {
 
     /// Scores one update of `key` at `frame` predicting `label`.
     pub fn observe(&mut self, key: &K, frame: i64, label: Label) {
-        let p = self.params;
+        let (p, rate) = (self.params, self.frame_rate);
         let Some(v) = self.vehicles.get_mut(key) else {
             return;
         };
@@ -178,15 +180,15 @@ impl<K: Hash + Eq> Scorer<K> {
         if v.run_len < p.stable_updates {
             return;
         }
-        let horizon = p.horizon_s * p.frame_rate;
-        let grace = p.grace_s * p.frame_rate;
+        let horizon = p.horizon_s * rate;
+        let grace = p.grace_s * rate;
         let u = frame as f64;
         for c in v.changes.iter_mut().filter(|c| c.direction == label) {
             if c.anticipation_s.is_none()
                 && u >= c.start_frame as f64 - horizon
                 && frame < c.cross_frame
             {
-                c.anticipation_s = Some((c.cross_frame - frame) as f64 / p.frame_rate);
+                c.anticipation_s = Some((c.cross_frame - frame) as f64 / rate);
             }
         }
         let onset = v.run_len == p.stable_updates;
@@ -223,7 +225,9 @@ impl<K: Hash + Eq> Scorer<K> {
 /// Scores against ground truth, summarised.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GroundTruthSummary {
-    pub stable_updates: u32,
+    /// Keys `stable_updates`, `horizon_s`, `grace_s`.
+    #[serde(flatten)]
+    pub params: ScoreParams,
     /// The vehicles scored (all of the recordings', or those of `--score-vehicles`).
     pub vehicles: usize,
     pub lane_changes: usize,
@@ -247,8 +251,8 @@ impl Scores {
 }
 
 impl GroundTruthSummary {
-    /// The summary of `scores`, whose updates are `step_s` apart.
-    pub fn new(stable_updates: u32, scores: Scores, step_s: f64) -> GroundTruthSummary {
+    /// The summary of `scores`, scored with `params`, whose updates are `step_s` apart.
+    pub fn new(params: ScoreParams, scores: Scores, step_s: f64) -> GroundTruthSummary {
         let Scores {
             changes,
             false_alarms,
@@ -268,7 +272,7 @@ impl GroundTruthSummary {
         });
         let vehicle_hours = updates as f64 * step_s / 3600.0;
         GroundTruthSummary {
-            stable_updates,
+            params,
             vehicles,
             lane_changes: changes.len(),
             anticipated: times.len(),
@@ -323,7 +327,6 @@ mod tests {
             stable_updates: 3,
             horizon_s: 3.0,
             grace_s: 1.0,
-            frame_rate: 10.0,
         }
     }
 
@@ -331,7 +334,7 @@ mod tests {
     fn anticipation_is_the_first_stable_correct_update_in_the_interval() {
         // Change: t_s = 100, t_c = 150; interval [70, 150). Left from frame 60 on, one update
         // per frame: stable at 62 (before the interval: a false alarm), still stable at 70.
-        let mut s = Scorer::new(params());
+        let mut s = Scorer::new(params(), 10.0);
         s.add_vehicle(1u32, &[change(Label::Left, 100, 150)]);
         for f in 50..60 {
             s.observe(&1, f, Label::Keep);
@@ -349,7 +352,7 @@ mod tests {
 
     #[test]
     fn flicker_is_not_stable_and_wrong_direction_is_missed_and_alarmed() {
-        let mut s = Scorer::new(params());
+        let mut s = Scorer::new(params(), 10.0);
         s.add_vehicle(1u32, &[change(Label::Left, 100, 150)]);
         for f in 100..150 {
             let l = if f % 2 == 0 { Label::Left } else { Label::Keep };
@@ -368,7 +371,7 @@ mod tests {
         // Only the declared vehicle's 55 updates count.
         assert_eq!((scores.vehicles, scores.updates), (1, 55));
         let g = GroundTruthSummary::new(
-            3,
+            params(),
             Scores {
                 updates: 36_000,
                 ..scores

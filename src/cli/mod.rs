@@ -1,5 +1,7 @@
 //! The command line (DESIGN §9). Each subcommand's flags are defined next to its
-//! implementation in [`crate::commands`].
+//! implementation in [`crate::commands`]; the closed sets of values are in [`values`].
+
+pub mod values;
 
 use crate::commands;
 use clap::{Parser, Subcommand};

@@ -1,9 +1,10 @@
-//! `REPORT.md` of a study: the paper's Table I (parameters, memory, training time, accuracy)
+//! The report stage: `REPORT.md` of a study, the paper's Table I (parameters, memory, training time, accuracy)
 //! beside the honest metrics (balanced accuracy, macro F1, macro AUC, per-class recall), the
 //! data, the configuration and the figures. Every number is taken from the [`StudyResult`];
 //! none is typed in.
 
-use crate::study::{DataSource, ModelResult, StudyResult};
+use super::Recordings;
+use super::study::{DataSource, ModelResult, StudyResult};
 use spikelane_datasets::{Label, Split};
 use std::fmt::Write;
 
@@ -25,7 +26,7 @@ pub fn render(r: &StudyResult) -> String {
             "the embedded synthetic highway ({} recording(s) of {} min, seed {})",
             s.recordings, s.minutes, s.seed
         ),
-        DataSource::Recordings { format, inputs } => format!(
+        DataSource::Recordings(Recordings { format, inputs }) => format!(
             "{format} recordings: {}",
             inputs
                 .iter()
@@ -132,7 +133,7 @@ fn stream_section(md: &mut String, r: &StudyResult) {
             g.vehicles,
             g.anticipated,
             g.lane_changes,
-            g.stable_updates,
+            g.params.stable_updates,
             opt(g.mean_anticipation_s, 2),
             opt(g.median_anticipation_s, 2),
             g.false_alarms,

@@ -1,0 +1,469 @@
+//! The whole study in one call (what `spikelane run` does), every stage chained in memory:
+//! data (the embedded synthetic highway or the recordings given), windows, the SNN, ESN and
+//! LSTM trained by the same trainer on the same windows, their test metrics on the natural
+//! distribution, the SNN profiled on the engine and streamed over the recordings, and the
+//! figures.
+//!
+//! Every stage logs through `tracing`; every file is written atomically, so an interrupted run
+//! leaves only complete files behind. The files are outputs: the trained SNN goes to the
+//! profile and the stream in memory, and the profile's figures are drawn once.
+
+use super::evaluate::evaluate;
+use super::extract::{self, ExtractJob, WindowsFile};
+use super::profile::{self, EncoderSpec, ProfileJob, ProfileOutput};
+use super::stream::{self, StreamJob, StreamModel, StreamSource};
+use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
+use super::{Format, Recordings, synth};
+use crate::plot::{self, Bar, BarChart, LineChart, Series};
+use crate::profile::report::ReportMeta;
+use crate::stream::summary::StreamSummary;
+use anyhow::Context;
+use serde::Serialize;
+use spikelane_datasets::Split;
+use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extraction};
+use spikelane_datasets::synth::SynthConfig;
+use spikelane_engine::EnergyPreset;
+use spikelane_models::metrics::RocCurve;
+use spikelane_models::trainer::{EpochRecord, StopReason};
+use spikelane_models::{EsnConfig, LstmConfig, Metrics, SnnConfig, TrainConfig};
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+/// Where the windows come from.
+#[derive(Debug, Clone, Serialize)]
+pub enum DataSource {
+    /// The embedded synthetic highway, generated with this configuration.
+    Synthetic(SynthConfig),
+    /// Real recordings.
+    Recordings(Recordings),
+}
+
+/// Everything that decides the outcome of a study; recorded in `summary.json` so that the run
+/// can be repeated.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyConfig {
+    pub data: DataSource,
+    pub extract: ExtractConfig,
+    /// Trainer settings of the SNN and the ESN (its seed also seeds the weights).
+    pub train: TrainConfig,
+    /// Maximum epochs of the LSTM (the others use `train.epochs`).
+    pub lstm_epochs: usize,
+    pub snn: SnnConfig,
+    pub esn: EsnConfig,
+    pub lstm: LstmConfig,
+    pub out: PathBuf,
+}
+
+/// Seconds per epoch: median, minimum, maximum.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct EpochSeconds {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl EpochSeconds {
+    /// Median, min and max of the epochs' wall-clock seconds; `None` without epochs.
+    pub fn of(epochs: &[EpochRecord]) -> Option<EpochSeconds> {
+        let mut s: Vec<f64> = epochs.iter().map(|e| e.seconds).collect();
+        if s.is_empty() {
+            return None;
+        }
+        s.sort_by(f64::total_cmp);
+        let n = s.len();
+        let median = if n % 2 == 1 {
+            s[n / 2]
+        } else {
+            (s[n / 2 - 1] + s[n / 2]) / 2.0
+        };
+        Some(EpochSeconds {
+            median,
+            min: s[0],
+            max: s[n - 1],
+        })
+    }
+}
+
+/// One model's training and test results.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelResult {
+    pub kind: String,
+    pub n_params: usize,
+    /// Bytes of the parameters as f32.
+    pub weight_bytes: usize,
+    /// Peak resident memory of the process during this model's training (bytes).
+    pub peak_training_rss_bytes: Option<u64>,
+    pub training_seconds: f64,
+    pub epoch_seconds: Option<EpochSeconds>,
+    pub epochs_run: usize,
+    /// The best epoch (its weights are the ones evaluated).
+    pub epochs_to_converge: usize,
+    pub stop: StopReason,
+    /// Test metrics on the natural class distribution.
+    pub test: Option<Metrics>,
+    #[serde(skip)]
+    pub epochs: Vec<EpochRecord>,
+    #[serde(skip)]
+    pub roc: Vec<Option<RocCurve>>,
+}
+
+/// Windows per class (keep, left, right) and lane changes per direction, per split.
+#[derive(Debug, Clone, Serialize)]
+pub struct DataSummary {
+    pub windows: usize,
+    pub lane_changes: usize,
+    pub summary: datasets_extract::Summary,
+    pub windows_csv: PathBuf,
+}
+
+/// What a study produced.
+#[derive(Debug, Serialize)]
+pub struct StudyResult {
+    pub config: StudyConfig,
+    pub data: DataSummary,
+    pub models: Vec<ModelResult>,
+    /// Figures written, relative to the output directory.
+    pub figures: Vec<String>,
+    /// The trained SNN's model file, relative to the output directory.
+    pub snn_model: String,
+    /// The trained SNN streamed over the recordings (windowed mode): throughput, latency,
+    /// anticipation time and false alarms; `None` when no test vehicle changes lane.
+    pub stream: Option<StreamResult>,
+    /// The SNN run on the engine over the test split (direct encoding, every energy preset);
+    /// its files are in `profile/`.
+    pub profile: ProfileOutput,
+    pub seconds: f64,
+}
+
+/// A streamed sample case and the summary of the whole stream.
+#[derive(Debug, Serialize)]
+pub struct StreamResult {
+    /// The plotted vehicle (a test-split vehicle with a lane change).
+    pub vehicle: String,
+    /// Its probability curves, relative to the output directory.
+    pub figure: String,
+    pub summary: StreamSummary,
+}
+
+/// Runs the study of `cfg`, writing windows, models, figures, the profile and the stream under
+/// `cfg.out`.
+pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
+    let started = std::time::Instant::now();
+    std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
+    let recordings = match &cfg.data {
+        DataSource::Synthetic(synth_cfg) => {
+            let dir = cfg.out.join("data");
+            synth::synthesize(synth_cfg, &dir)?;
+            Recordings {
+                format: Format::Highd,
+                inputs: vec![dir],
+            }
+        }
+        DataSource::Recordings(r) => r.clone(),
+    };
+    let extracted = extract::extract(&ExtractJob {
+        recordings: recordings.clone(),
+        config: cfg.extract.clone(),
+    })?;
+    let csv = cfg.out.join("windows.csv");
+    let record = extract::write(&csv, &extracted)?;
+    let windows_file = WindowsFile::new(&csv, Some(record))?;
+    let x = &extracted.extraction;
+    tracing::info!(
+        "{} windows, {} lane changes -> {}",
+        x.windows.len(),
+        x.lane_changes.len(),
+        csv.display()
+    );
+    let splits = Splits::new(&x.windows)?;
+
+    let snn_job = TrainJob {
+        model: ModelSpec::Snn(cfg.snn),
+        train: cfg.train,
+    };
+    let mut snn = train::train(&snn_job, &splits)?;
+    let snn_model = "snn.ron".to_string();
+    let snn_path = cfg.out.join(&snn_model);
+    let step_s = windows_file.step_s(None)?;
+    snn.model_file(
+        &snn_job,
+        &splits.norm,
+        step_s,
+        &x.windows,
+        &windows_file,
+        "run",
+    )
+    .save(&snn_path)?;
+    let mut models = vec![test_result(&mut snn, &splits)];
+    for job in [
+        TrainJob {
+            model: ModelSpec::Esn {
+                config: cfg.esn.clone(),
+                ridge: false,
+            },
+            train: cfg.train,
+        },
+        TrainJob {
+            model: ModelSpec::Lstm(cfg.lstm.clone()),
+            train: TrainConfig {
+                epochs: cfg.lstm_epochs,
+                ..cfg.train
+            },
+        },
+    ] {
+        models.push(test_result(&mut train::train(&job, &splits)?, &splits));
+    }
+    let snn = snn.model.snn().context("the SNN job trains an SNN")?;
+
+    let mut figures = write_figures(&cfg.out, &models)?;
+    let network = snn
+        .to_network()
+        .context("the trained SNN cannot run on the engine")?;
+    let profile = profile::profile(
+        &ProfileJob {
+            encoder: EncoderSpec::Direct,
+            presets: EnergyPreset::builtins(),
+            sweep: None,
+            per_window: false,
+        },
+        profile::ProfileInputs {
+            network: &network,
+            windows: &splits.test,
+            meta: &ReportMeta {
+                model_file: snn_path.display().to_string(),
+                windows_file: csv.display().to_string(),
+                split: Split::Test.name().into(),
+            },
+        },
+    )?;
+    figures.extend(
+        profile::write(&cfg.out.join("profile"), &profile)?
+            .into_iter()
+            .map(|name| format!("profile/{name}")),
+    );
+    let model = StreamModel {
+        snn,
+        norm: &splits.norm,
+        step_s,
+    };
+    let stream = match sample_vehicle(x) {
+        Some(vehicle) => Some(stream_snn(cfg, &recordings, model, x, vehicle)?),
+        None => None,
+    };
+    if let Some(s) = &stream {
+        figures.push(s.figure.clone());
+    }
+    Ok(StudyResult {
+        config: cfg.clone(),
+        stream,
+        data: DataSummary {
+            windows: x.windows.len(),
+            lane_changes: x.lane_changes.len(),
+            summary: x.summary(),
+            windows_csv: csv,
+        },
+        models,
+        figures,
+        snn_model,
+        profile,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// `trained`'s training figures and its metrics on the test split.
+fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
+    let model = trained.model.storable_mut();
+    let n_params = model.n_params();
+    let eval = evaluate(model, &splits.test);
+    let report = &trained.report;
+    tracing::info!(
+        "{}: test accuracy {}",
+        trained.kind,
+        eval.metrics
+            .as_ref()
+            .map_or("-".into(), |m| format!("{:.4}", m.accuracy))
+    );
+    ModelResult {
+        kind: trained.kind.to_string(),
+        n_params,
+        weight_bytes: 4 * n_params,
+        peak_training_rss_bytes: trained.peak_rss_bytes,
+        training_seconds: report.seconds,
+        epoch_seconds: EpochSeconds::of(&report.epochs),
+        epochs_run: report.epochs.len(),
+        epochs_to_converge: report.best_epoch,
+        stop: report.stop.clone(),
+        roc: eval.roc(&splits.test),
+        test: eval.metrics,
+        epochs: report.epochs.clone(),
+    }
+}
+
+/// The first test-split vehicle that changes lane (the sample case of the report).
+fn sample_vehicle(x: &Extraction) -> Option<String> {
+    x.lane_changes
+        .iter()
+        .find(|c| c.split == Some(Split::Test))
+        .map(|c| c.vehicle.clone())
+}
+
+/// The `source,vehicle` pairs of the test split's windows (the vehicles held out from
+/// training), sorted.
+fn test_vehicles(x: &Extraction) -> Vec<(String, String)> {
+    let mut pairs: Vec<(String, String)> = x
+        .windows
+        .iter()
+        .filter(|w| w.split == Split::Test)
+        .map(|w| (w.source.clone(), w.vehicle.clone()))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}
+
+/// Streams the recordings through the trained SNN (windowed mode, the stream command's
+/// defaults), plotting `vehicle` and scoring the test split's vehicles, which it also lists in
+/// `out/test_vehicles.csv`; the updates go to `out/stream.jsonl`.
+fn stream_snn(
+    cfg: &StudyConfig,
+    recordings: &Recordings,
+    model: StreamModel<'_>,
+    x: &Extraction,
+    vehicle: String,
+) -> anyhow::Result<StreamResult> {
+    let pairs = test_vehicles(x);
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(["source", "vehicle"])?;
+    for (source, vehicle) in &pairs {
+        csv.write_record([source, vehicle])?;
+    }
+    crate::output::write_text(
+        &cfg.out.join("test_vehicles.csv"),
+        &String::from_utf8(csv.into_inner()?)?,
+    )?;
+    let scored: HashSet<(String, String)> = pairs.into_iter().collect();
+    tracing::info!("streaming the recordings through the SNN (sample vehicle {vehicle})");
+    let streamed = stream::stream(
+        &StreamJob {
+            plot: Some(vehicle.clone()),
+            ..StreamJob::default()
+        },
+        model,
+        StreamSource::Recordings {
+            recordings,
+            extract: &cfg.extract,
+            scored: Some(&scored),
+        },
+    )?;
+    crate::output::write_bytes(&cfg.out.join("stream.jsonl"), &streamed.updates)?;
+    let figure = format!("sample_{vehicle}.svg");
+    if let Some(plot) = &streamed.plot {
+        plot.write(&cfg.out.join(&figure))?;
+    }
+    Ok(StreamResult {
+        vehicle,
+        figure,
+        summary: streamed.summary,
+    })
+}
+
+/// Loss curves, ROC curves and seconds per epoch, as SVG files in `out`.
+fn write_figures(out: &Path, models: &[ModelResult]) -> anyhow::Result<Vec<String>> {
+    let mut written = Vec::new();
+    let mut save = |name: &str, svg: String| -> anyhow::Result<()> {
+        plot::write_svg(&out.join(name), &svg)?;
+        written.push(name.to_string());
+        Ok(())
+    };
+    let loss = LineChart {
+        title: "Training and validation loss".into(),
+        x_label: "epoch".into(),
+        y_label: "NLL".into(),
+        series: models
+            .iter()
+            .flat_map(|m| {
+                let pts = |f: fn(&EpochRecord) -> f64| {
+                    m.epochs.iter().map(|e| (e.epoch as f64, f(e))).collect()
+                };
+                [
+                    Series {
+                        name: format!("{} train", m.kind),
+                        points: pts(|e| e.train_loss),
+                    },
+                    Series {
+                        name: format!("{} val", m.kind),
+                        points: pts(|e| e.val_loss),
+                    },
+                ]
+            })
+            .collect(),
+        ..Default::default()
+    };
+    save("loss.svg", plot::render_line_chart(&loss)?)?;
+    for m in models {
+        let roc = LineChart {
+            title: format!("{}: one-vs-rest ROC on the test split", m.kind),
+            x_label: "false positive rate".into(),
+            y_label: "true positive rate".into(),
+            series: m
+                .roc
+                .iter()
+                .zip(spikelane_datasets::Label::NAMES)
+                .filter_map(|(r, name)| {
+                    r.as_ref().map(|r| Series {
+                        name: format!("{name} (AUC {:.3})", r.auc()),
+                        points: r.fpr.iter().copied().zip(r.tpr.iter().copied()).collect(),
+                    })
+                })
+                .collect(),
+            y_range: Some((0.0, 1.0)),
+            ..Default::default()
+        };
+        save(
+            &format!("roc_{}.svg", m.kind),
+            plot::render_line_chart(&roc)?,
+        )?;
+    }
+    let times = BarChart {
+        title: "Training seconds per epoch (median, min-max)".into(),
+        y_label: "seconds".into(),
+        bars: models
+            .iter()
+            .filter_map(|m| {
+                m.epoch_seconds.map(|s| Bar {
+                    label: m.kind.clone(),
+                    value: s.median,
+                    range: Some((s.min, s.max)),
+                })
+            })
+            .collect(),
+        log_y: true,
+    };
+    save("epoch_seconds.svg", plot::render_bar_chart(&times)?)?;
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn epoch(seconds: f64) -> EpochRecord {
+        EpochRecord {
+            epoch: 1,
+            train_loss: 0.0,
+            val_loss: 0.0,
+            val_accuracy: 0.0,
+            seconds,
+        }
+    }
+
+    #[test]
+    fn epoch_seconds_median_min_max() {
+        let odd: Vec<_> = [3.0, 1.0, 2.0].map(epoch).into();
+        let s = EpochSeconds::of(&odd).unwrap();
+        assert_eq!((s.median, s.min, s.max), (2.0, 1.0, 3.0));
+        let even: Vec<_> = [4.0, 1.0, 2.0, 3.0].map(epoch).into();
+        assert_eq!(EpochSeconds::of(&even).unwrap().median, 2.5);
+        assert!(EpochSeconds::of(&[]).is_none());
+    }
+}
