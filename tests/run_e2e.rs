@@ -2,6 +2,7 @@
 //! figures, and every number of the report's tables is the one in `summary.json`.
 
 use serde_json::Value;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn row<'a>(report: &'a str, section: &str, model: &str) -> Vec<&'a str> {
@@ -17,29 +18,29 @@ fn f4(v: &Value) -> String {
     format!("{:.4}", v.as_f64().expect("a number"))
 }
 
-#[test]
-fn tiny_run_writes_a_consistent_report() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
+/// `spikelane run` on 2 minutes of synthetic highway, 1 LSTM epoch and the flags `extra`, into
+/// `dir/out`; the output directory and its `summary.json`.
+fn tiny_run(dir: &Path, extra: &[&str]) -> (PathBuf, Value) {
+    let out = dir.join("out");
     let status = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args([
-            "run",
-            "--minutes",
-            "2",
-            "--epochs",
-            "3",
-            "--lstm-epochs",
-            "1",
-            "--out",
-        ])
+        .args(["run", "--minutes", "2", "--lstm-epochs", "1"])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .env("RUST_LOG", "warn")
         .status()
         .unwrap();
     assert!(status.success());
-    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    let summary: Value =
+    let summary =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (out, summary)
+}
+
+#[test]
+fn tiny_run_writes_a_consistent_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, summary) = tiny_run(dir.path(), &["--epochs", "3"]);
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
 
     for section in [
         "## Windows per split",
@@ -105,4 +106,117 @@ fn tiny_run_writes_a_consistent_report() {
         let name = e.unwrap().file_name();
         name.to_string_lossy().starts_with(".tmp")
     }));
+}
+
+/// The stream's anticipation and false alarms of a vehicle's updates (`(frame, label)` in order)
+/// against its lane changes (`(direction, start_frame, cross_frame)`), written from the rules
+/// of `spikelane::stream::summary` with horizon `h` and grace `g` (s) at `rate` frames per
+/// second: (anticipations in s, false alarms).
+fn score(
+    updates: &[(i64, String)],
+    changes: &[(String, i64, i64)],
+    stable: u32,
+    (h, g, rate): (f64, f64, f64),
+) -> (Vec<Option<f64>>, u64) {
+    let mut anticipation = vec![None; changes.len()];
+    let (mut alarms, mut run, mut last) = (0, 0u32, None::<&str>);
+    for (frame, label) in updates {
+        run = if last == Some(label.as_str()) {
+            run + 1
+        } else {
+            1
+        };
+        last = Some(label);
+        if run < stable {
+            continue;
+        }
+        let u = *frame as f64;
+        for (i, (dir, start, cross)) in changes.iter().enumerate() {
+            if dir == label
+                && anticipation[i].is_none()
+                && u >= *start as f64 - h * rate
+                && frame < cross
+            {
+                anticipation[i] = Some((cross - frame) as f64 / rate);
+            }
+        }
+        let explained = changes.iter().any(|(dir, start, cross)| {
+            dir == label && u >= *start as f64 - h * rate && u <= *cross as f64 + g * rate
+        });
+        if run == stable && label != "keep" && !explained {
+            alarms += 1;
+        }
+    }
+    (anticipation, alarms)
+}
+
+/// `run --horizon 0` labels its windows and scores its stream with H = 0: `summary.json` says
+/// so, and its anticipations and false alarms are those of H = 0 recounted from `stream.jsonl`
+/// (and not those of the default H = 3 s).
+#[test]
+fn run_scores_the_stream_with_the_extraction_horizon() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, summary) = tiny_run(dir.path(), &["--epochs", "5", "--horizon", "0"]);
+    assert_eq!(summary["config"]["extract"]["window"]["horizon_s"], 0.0);
+    let gt = &summary["stream"]["summary"]["ground_truth"];
+    assert_eq!(gt["horizon_s"], 0.0);
+
+    let rate =
+        spikelane_datasets::highd::read_recording_meta(&out.join("data/01_recordingMeta.csv"))
+            .unwrap()
+            .frame_rate;
+    let scored: Vec<String> = std::fs::read_to_string(out.join("test_vehicles.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().to_string())
+        .collect();
+    let mut updates: std::collections::HashMap<String, Vec<(i64, String)>> = Default::default();
+    for line in std::fs::read_to_string(out.join("stream.jsonl"))
+        .unwrap()
+        .lines()
+    {
+        let u: Value = serde_json::from_str(line).unwrap();
+        let vehicle = u["vehicle"].as_str().unwrap().to_string();
+        let label = u["label"].as_str().unwrap().to_string();
+        updates
+            .entry(vehicle)
+            .or_default()
+            .push((u["frame"].as_i64().unwrap(), label));
+    }
+    let changes = gt["per_lane_change"].as_array().unwrap();
+    // Per lane change (in `per_lane_change` order) its anticipation, and the false alarms.
+    let recount = |h: f64| {
+        let (mut anticipation, mut alarms) = (vec![None; changes.len()], 0);
+        for vehicle in &scored {
+            let own: Vec<usize> = (0..changes.len())
+                .filter(|&i| changes[i]["vehicle"] == *vehicle.as_str())
+                .collect();
+            let spans: Vec<(String, i64, i64)> = own
+                .iter()
+                .map(|&i| {
+                    let c = &changes[i];
+                    let dir = c["direction"].as_str().unwrap().to_lowercase();
+                    let frame = |key: &str| c[key].as_i64().unwrap();
+                    (dir, frame("start_frame"), frame("cross_frame"))
+                })
+                .collect();
+            let (a, f) = score(&updates[vehicle], &spans, 3, (h, 1.0, rate));
+            for (&i, a) in own.iter().zip(a) {
+                anticipation[i] = a;
+            }
+            alarms += f;
+        }
+        (anticipation, alarms)
+    };
+    let (anticipation, alarms) = recount(0.0);
+    assert_eq!(gt["false_alarms"].as_u64().unwrap(), alarms);
+    for (c, a) in changes.iter().zip(&anticipation) {
+        assert_eq!(c["anticipation_s"].as_f64(), *a, "{c}");
+    }
+    assert_ne!(
+        recount(3.0),
+        (anticipation, alarms),
+        "the test cannot tell H = 0 from H = 3"
+    );
 }

@@ -1,8 +1,8 @@
 //! The extract stage: recordings → labelled 12-step windows and the record of how they were
-//! made ([`ExtractMeta`]); [`write`] saves the windows CSV and its sidecar `<csv>.meta.ron`.
+//! made ([`ExtractMeta`]); [`write()`] saves the windows CSV and its sidecar `<csv>.meta.ron`.
 //!
 //! A windows CSV as a model's provenance sees it is a [`WindowsFile`]: its name, its hash and
-//! the record of the extraction that wrote it ([`ExtractRecord`], which [`write`] returns and
+//! the record of the extraction that wrote it ([`ExtractRecord`], which [`write()`] returns and
 //! [`WindowsFile::open`] reads from the sidecar of a CSV given on the command line).
 
 use super::{Format, Recordings};

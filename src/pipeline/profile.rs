@@ -1,7 +1,7 @@
 //! The profile stage: a trained SNN run under an encoder on the engine's event-driven and dense
 //! executors, window by window, with per-layer and total counts, energies under each preset,
 //! the ANN-equivalent and ESN / LSTM baselines, and optionally the send-on-delta sweep (see
-//! [`crate::profile`] for the counting and the JSON keys). [`write`] saves `profile.json`,
+//! [`crate::profile`] for the counting and the JSON keys). [`write()`] saves `profile.json`,
 //! `profile.md`, the figures and the sweep.
 //!
 //! The ESN and LSTM figures are analytic MAC counts of the default baselines
