@@ -102,6 +102,12 @@ fn tiny_run_writes_a_consistent_report() {
         .map(|v| v.parse::<u64>().unwrap())
         .sum();
     assert_eq!(test_windows, models[0]["test"]["n"].as_u64().unwrap());
+    // The model written by `run` records its windows' extraction, as one from `train` does.
+    let snn = spikelane_models::ModelFile::load(&out.join("snn.ron")).unwrap();
+    let sidecar = std::fs::read_to_string(out.join("windows.csv.meta.ron")).unwrap();
+    assert_eq!(snn.provenance.extract_meta, Some(sidecar));
+    let counted: usize = snn.provenance.split_counts.test.iter().sum();
+    assert_eq!(counted as u64, test_windows);
     assert!(!out.read_dir().unwrap().any(|e| {
         let name = e.unwrap().file_name();
         name.to_string_lossy().starts_with(".tmp")

@@ -1,6 +1,7 @@
 //! `spikelane stream` end to end: a replayed US-101 recording with ground truth and a plot, and
 //! JSON lines with malformed lines (skipped and counted, or fatal with `--strict`).
 
+use spikelane_datasets::extract::ExtractMeta;
 use spikelane_datasets::{ExtractConfig, extract_ngsim};
 use spikelane_models::model_file::{Provenance, SplitCounts};
 use spikelane_models::trainer::{StopReason, TrainConfig};
@@ -14,6 +15,11 @@ fn fixture() -> PathBuf {
 }
 
 fn write_model(dir: &Path) -> PathBuf {
+    write_model_recording(dir, None)
+}
+
+/// An untrained SNN's model file whose provenance records `extract_meta`.
+fn write_model_recording(dir: &Path, extract_meta: Option<String>) -> PathBuf {
     let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
     let norm = Normalisation::fit(&x.windows).unwrap();
     let snn = Snn::new(SnnConfig::default(), 3);
@@ -30,7 +36,7 @@ fn write_model(dir: &Path) -> PathBuf {
         stop: StopReason::MaxEpochs,
         training_seconds: 0.0,
         peak_rss_bytes: None,
-        extract_meta: None,
+        extract_meta,
     };
     let path = dir.join("model.ron");
     ModelFile::new(&snn, norm, 0.1, provenance)
@@ -256,5 +262,43 @@ fn json_lines_skip_or_stop_on_malformed_lines() {
     assert!(
         stderr.contains("line 6") && stderr.contains("has 2 values"),
         "{stderr}"
+    );
+}
+
+/// A model that records the extraction of its windows is streamed with it: the replay's lane
+/// changes are found with that extraction's rule and scored with its horizon H, not the
+/// defaults.
+#[test]
+fn recordings_are_scored_with_the_models_extraction() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = ExtractConfig::default();
+    cfg.window.horizon_s = 0.0;
+    cfg.window.margin_s = 3.0;
+    cfg.lane_change.persist_s = 2.0;
+    let x = extract_ngsim(&[fixture()], &cfg).unwrap();
+    let defaults = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    assert_ne!(x.lane_changes.len(), defaults.lane_changes.len());
+    let meta = ExtractMeta::new("ngsim", &[fixture()], &cfg, &x);
+    let text = ron::ser::to_string_pretty(&meta, ron::ser::PrettyConfig::default()).unwrap();
+    let model = write_model_recording(dir.path(), Some(text));
+    let out = spikelane()
+        .args(["stream", "--json", "--model"])
+        .arg(&model)
+        .args(["--format", "ngsim", "--input"])
+        .arg(fixture())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let gt = &summary["summary"]["ground_truth"];
+    assert_eq!(gt["horizon_s"], 0.0);
+    assert_eq!(
+        gt["lane_changes"].as_u64().unwrap() as usize,
+        x.lane_changes.len()
     );
 }

@@ -190,3 +190,58 @@ fn esn_and_lstm_train_save_load_and_evaluate() {
         );
     }
 }
+
+/// A model trained on an extraction's windows records the step of its sidecar and the
+/// sidecar itself; a `--step` that contradicts the sidecar is refused.
+#[test]
+fn train_takes_the_step_from_the_extraction() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/datasets/tests/fixtures/us101-slice.csv"
+    );
+    let w = dir.path().join("w.csv");
+    let w = w.to_str().unwrap();
+    let out = spikelane(&[
+        "extract", "--format", "ngsim", "--input", fixture, "--out", w, "--step", "0.2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = dir.path().join("m.ron");
+    let m = m.to_str().unwrap();
+    let train = |extra: &[&str]| {
+        let args = [
+            "train",
+            "--model",
+            "snn",
+            "--windows",
+            w,
+            "--out",
+            m,
+            "--epochs",
+            "1",
+        ];
+        spikelane(&[&args[..], extra].concat())
+    };
+    let out = train(&[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let file = spikelane_models::ModelFile::load(m.as_ref()).unwrap();
+    assert_eq!(file.step_seconds, 0.2);
+    let sidecar = std::fs::read_to_string(format!("{w}.meta.ron")).unwrap();
+    assert_eq!(file.provenance.extract_meta, Some(sidecar));
+
+    let out = train(&["--step", "0.1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--step 0.1 contradicts the step 0.2 s"),
+        "{err}"
+    );
+}
