@@ -81,7 +81,7 @@ pub struct Args {
 
 /// The `(source, vehicle)` pairs of a CSV with `source` and `vehicle` columns (a header row;
 /// other columns are ignored, so the windows CSV itself works too).
-pub fn read_vehicle_list(path: &Path) -> anyhow::Result<HashSet<(String, String)>> {
+fn read_vehicle_list(path: &Path) -> anyhow::Result<HashSet<(String, String)>> {
     let mut reader = csv::Reader::from_path(path)
         .with_context(|| format!("opening the vehicle list {}", path.display()))?;
     let headers = reader
