@@ -48,7 +48,7 @@ impl Default for StreamJob {
     fn default() -> Self {
         StreamJob {
             mode: Mode::Windowed,
-            evict_after_s: 2.0,
+            evict_after_s: crate::stream::DEFAULT_EVICT_AFTER_S,
             stable_updates: 3,
             grace_s: 1.0,
             realtime: false,

@@ -38,6 +38,9 @@ use spikelane_models::{Normalisation, Snn};
 use std::hash::Hash;
 use std::time::Instant;
 
+/// Seconds after which an unseen vehicle is evicted, by default.
+pub const DEFAULT_EVICT_AFTER_S: f64 = 2.0;
+
 /// Parameters of a stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamConfig {
@@ -59,7 +62,7 @@ impl StreamConfig {
             mode: Mode::Windowed,
             frame_rate,
             step_s,
-            evict_after_s: 2.0,
+            evict_after_s: DEFAULT_EVICT_AFTER_S,
             slope_window_s: 0.6,
         }
     }
