@@ -37,8 +37,8 @@ pub mod spectral;
 pub use reservoir::Reservoir;
 
 use crate::classifier::{Batch, Classifier};
-use crate::model_file::NamedArray;
-use crate::named::{self, ArrayError};
+use crate::model_file::{Architecture, Storable};
+use crate::named::{self, ArrayError, NamedArray};
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
 use cache::StateCache;
@@ -442,6 +442,16 @@ impl Esn {
 /// `(start, len)` of the chunks of at most [`CHUNK`] windows covering `0..n`.
 fn chunks(n: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..n).step_by(CHUNK).map(move |s| (s, CHUNK.min(n - s)))
+}
+
+impl Storable for Esn {
+    fn architecture(&self) -> Architecture {
+        Architecture::Esn(self.config().clone())
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        self.named_arrays()
+    }
 }
 
 impl Classifier for Esn {

@@ -43,8 +43,8 @@ mod scratch;
 pub use layout::LstmLayout;
 
 use crate::classifier::{Batch, Classifier};
-use crate::model_file::NamedArray;
-use crate::named::{self, ArrayError};
+use crate::model_file::{Architecture, Storable};
+use crate::named::{self, ArrayError, NamedArray};
 use crate::numeric::{MatMut, MatRef, Real, gemm, with_widest_simd};
 use crate::softmax_readout;
 use rand::{Rng, SeedableRng};
@@ -408,6 +408,16 @@ impl Lstm<f32> {
             params.extend_from_slice(named::find(arrays, name, shape)?);
         }
         Self::from_parts(config, params)
+    }
+}
+
+impl Storable for Lstm<f32> {
+    fn architecture(&self) -> Architecture {
+        Architecture::Lstm(self.config().clone())
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        self.named_arrays()
     }
 }
 

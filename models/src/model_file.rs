@@ -37,27 +37,24 @@
 //! reservoir explicitly besides the trained readout, and the LSTM (`kind: "lstm"`) its four gate
 //! matrices, biases and readout; the array names and layouts are documented in
 //! [`crate::esn`] and [`crate::lstm`] (`named_arrays`).
+//!
+//! This module is the file and its checks; it knows the models only by their [`Architecture`].
+//! Each model implements [`Storable`] and its loader (`from_named_arrays`) next to its own code
+//! ([`crate::esn`], [`crate::lstm`], [`crate::snn::store`]), on the arrays of [`crate::named`].
 
 use crate::classifier::Classifier;
 use crate::esn::{Esn, EsnConfig};
 use crate::lstm::{Lstm, LstmConfig};
+use crate::named::NamedArray;
 use crate::normalise::Normalisation;
-use crate::snn::{HIDDEN, Snn, SnnConfig};
+use crate::snn::{Snn, SnnConfig};
 use crate::trainer::{EpochRecord, StopReason, TrainConfig};
 use serde::{Deserialize, Serialize};
-use spikelane_datasets::{DataError, Label, N_CLASSES, N_FEATURES, WINDOW_STEPS};
+use spikelane_datasets::{DataError, Label, N_CLASSES};
 use std::path::{Path, PathBuf};
 
 /// The format version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
-
-/// A named, row-major array of weights.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NamedArray {
-    pub name: String,
-    pub shape: Vec<usize>,
-    pub data: Vec<f32>,
-}
 
 /// The SNN's architecture and neuron hyper-parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -165,56 +162,6 @@ pub trait Storable: Classifier {
     fn weights(&self) -> Vec<NamedArray>;
 }
 
-impl Storable for Snn {
-    fn architecture(&self) -> Architecture {
-        Architecture::Snn(SnnArchitecture {
-            inputs: N_FEATURES,
-            hidden: HIDDEN,
-            outputs: N_CLASSES,
-            steps: WINDOW_STEPS,
-            neuron: *self.config(),
-        })
-    }
-
-    fn weights(&self) -> Vec<NamedArray> {
-        let array = |name: &str, shape: &[usize], data: &[f32]| NamedArray {
-            name: name.into(),
-            shape: shape.to_vec(),
-            data: data.to_vec(),
-        };
-        let mut out = vec![
-            array("w1", &[HIDDEN, N_FEATURES], self.w1()),
-            array("b1", &[HIDDEN], self.b1()),
-            array("w2", &[N_CLASSES, HIDDEN], self.w2()),
-            array("b2", &[N_CLASSES], self.b2()),
-        ];
-        if self.config().learn_beta {
-            out.push(array("beta", &[1], &self.params()[crate::snn::N_PARAMS..]));
-        }
-        out
-    }
-}
-
-impl Storable for Esn {
-    fn architecture(&self) -> Architecture {
-        Architecture::Esn(self.config().clone())
-    }
-
-    fn weights(&self) -> Vec<NamedArray> {
-        self.named_arrays()
-    }
-}
-
-impl Storable for Lstm {
-    fn architecture(&self) -> Architecture {
-        Architecture::Lstm(self.config().clone())
-    }
-
-    fn weights(&self) -> Vec<NamedArray> {
-        self.named_arrays()
-    }
-}
-
 #[derive(Deserialize)]
 struct VersionProbe {
     version: u32,
@@ -278,10 +225,7 @@ impl ModelFile {
             });
         }
         let file: ModelFile = ron::from_str(text).map_err(parse_err)?;
-        let invalid = |message: String| ModelError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
+        let invalid = |message| invalid(path, message);
         if file.kind != file.architecture.kind() {
             return Err(invalid(format!(
                 "kind is {:?} but the architecture is {:?}",
@@ -306,113 +250,40 @@ impl ModelFile {
         Ok(file)
     }
 
-    /// The weight array `name`, checked against `shape`.
-    fn array(&self, path: &Path, name: &str, shape: &[usize]) -> Result<&[f32], ModelError> {
-        let invalid = |message: String| ModelError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
-        let a = self
-            .weights
-            .iter()
-            .find(|a| a.name == name)
-            .ok_or_else(|| invalid(format!("weights.{name} is missing")))?;
-        if a.shape.len() != shape.len() {
-            return Err(invalid(format!(
-                "weights.{name} has shape {:?}, expected {shape:?}",
-                a.shape
-            )));
-        }
-        for (axis, (&got, &want)) in a.shape.iter().zip(shape).enumerate() {
-            if got != want {
-                let what = match (shape.len(), axis) {
-                    (2, 0) => "rows",
-                    (2, 1) => "columns",
-                    _ => "entries",
-                };
-                return Err(invalid(format!(
-                    "weights.{name} has {got} {what}, expected {want}"
-                )));
-            }
-        }
-        let n: usize = shape.iter().product();
-        if a.data.len() != n {
-            return Err(invalid(format!(
-                "weights.{name} holds {} values, its shape {shape:?} needs {n}",
-                a.data.len()
-            )));
-        }
-        if let Some(i) = a.data.iter().position(|v| !v.is_finite()) {
-            return Err(invalid(format!(
-                "weights.{name}[{i}] is {}, not a finite number",
-                a.data[i]
-            )));
-        }
-        Ok(&a.data)
-    }
-
-    /// The model the file describes; `path` is only used in messages.
+    /// The model the file describes, built by its kind's loader; `path` is only used in
+    /// messages.
     pub fn model(&self, path: &Path) -> Result<Box<dyn Storable>, ModelError> {
-        let invalid = |message: String| ModelError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
-        match &self.architecture {
-            Architecture::Snn(_) => Ok(Box::new(self.snn(path)?)),
-            Architecture::Esn(cfg) => Esn::from_named_arrays(cfg.clone(), &self.weights)
-                .map(|m| Box::new(m) as Box<dyn Storable>)
-                .map_err(|e| invalid(e.to_string())),
-            Architecture::Lstm(cfg) => Lstm::from_named_arrays(cfg.clone(), &self.weights)
-                .map(|m| Box::new(m) as Box<dyn Storable>)
-                .map_err(|e| invalid(e.to_string())),
+        fn boxed<M: Storable + 'static>(
+            loaded: Result<M, impl ToString>,
+        ) -> Result<Box<dyn Storable>, String> {
+            loaded.map(|m| Box::new(m) as _).map_err(|e| e.to_string())
         }
+        let w = &self.weights;
+        match &self.architecture {
+            Architecture::Snn(arch) => boxed(Snn::from_named_arrays(arch, w)),
+            Architecture::Esn(cfg) => boxed(Esn::from_named_arrays(cfg.clone(), w)),
+            Architecture::Lstm(cfg) => boxed(Lstm::from_named_arrays(cfg.clone(), w)),
+        }
+        .map_err(|message| invalid(path, message))
     }
 
     /// The SNN the file describes (an error when it holds another kind).
     pub fn snn(&self, path: &Path) -> Result<Snn, ModelError> {
-        let invalid = |message: String| ModelError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
         let Architecture::Snn(arch) = &self.architecture else {
-            return Err(invalid(format!(
-                "holds a {} model, not an SNN",
-                self.architecture.kind()
-            )));
-        };
-        let want = (N_FEATURES, HIDDEN, N_CLASSES, WINDOW_STEPS);
-        let got = (arch.inputs, arch.hidden, arch.outputs, arch.steps);
-        if got != want {
-            return Err(invalid(format!(
-                "architecture (inputs, hidden, outputs, steps) is {got:?}, \
-                 this build runs {want:?}"
-            )));
-        }
-        if !arch.neuron.spike.is_binary() {
             return Err(invalid(
-                "architecture.neuron.spike is Sigmoid, a gradient-check device, \
-                 not a spiking model"
-                    .into(),
+                path,
+                format!("holds a {} model, not an SNN", self.architecture.kind()),
             ));
-        }
-        let mut known = vec!["w1", "b1", "w2", "b2"];
-        let mut params = Vec::with_capacity(arch.neuron.n_params());
-        params.extend_from_slice(self.array(path, "w1", &[HIDDEN, N_FEATURES])?);
-        params.extend_from_slice(self.array(path, "b1", &[HIDDEN])?);
-        params.extend_from_slice(self.array(path, "w2", &[N_CLASSES, HIDDEN])?);
-        params.extend_from_slice(self.array(path, "b2", &[N_CLASSES])?);
-        if arch.neuron.learn_beta {
-            known.push("beta");
-            params.extend_from_slice(self.array(path, "beta", &[1])?);
-        }
-        if let Some(extra) = self.weights.iter().find(|a| !known.contains(&&*a.name)) {
-            return Err(invalid(format!(
-                "weights.{} is not a weight of this model (expected {known:?})",
-                extra.name
-            )));
-        }
-        Snn::from_params(arch.neuron, params)
-            .ok_or_else(|| invalid("parameter count does not match".into()))
+        };
+        Snn::from_named_arrays(arch, &self.weights).map_err(|e| invalid(path, e.to_string()))
+    }
+}
+
+/// A well-formed file whose content is inconsistent.
+fn invalid(path: &Path, message: String) -> ModelError {
+    ModelError::Invalid {
+        path: path.to_path_buf(),
+        message,
     }
 }
 

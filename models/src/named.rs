@@ -1,9 +1,18 @@
-//! Named weight arrays for model files (DESIGN §3.4): how the ESN and the LSTM list their
-//! tensors as [`NamedArray`]s and find them again, with the shape checks and messages that say
-//! exactly which array is wrong.
+//! Named weight arrays, the `weights` of a model file (DESIGN §3.4): the [`NamedArray`] type and
+//! the helpers every model uses to list its tensors and find them again, with shape checks and
+//! messages that say exactly which array is wrong. This module depends on no model; each model
+//! writes and reads its own arrays (`crate::esn`, `crate::lstm`, `crate::snn::store`).
 #![forbid(unsafe_code)]
 
-use crate::model_file::NamedArray;
+use serde::{Deserialize, Serialize};
+
+/// A named, row-major array of weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedArray {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub data: Vec<f32>,
+}
 
 /// A missing, misshapen or non-finite weight array.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -23,7 +32,8 @@ pub fn array(name: &str, shape: &[usize], data: &[f32]) -> NamedArray {
     }
 }
 
-/// The data of the array `name` in `arrays`, checked to have exactly `shape` and finite values.
+/// The data of the array `name` in `arrays`, checked to have exactly `shape` (a wrong size is
+/// named by axis: rows, columns, or entries beyond two dimensions) and finite values.
 pub fn find<'a>(
     arrays: &'a [NamedArray],
     name: &str,
@@ -37,16 +47,26 @@ pub fn find<'a>(
         .iter()
         .find(|a| a.name == name)
         .ok_or_else(|| fail(" is missing".into()))?;
-    if a.shape != shape {
+    if a.shape.len() != shape.len() {
         return Err(fail(format!(
             " has shape {:?}, expected {shape:?}",
             a.shape
         )));
     }
+    for (axis, (&got, &want)) in a.shape.iter().zip(shape).enumerate() {
+        if got != want {
+            let what = match (shape.len(), axis) {
+                (2, 0) => "rows",
+                (2, 1) => "columns",
+                _ => "entries",
+            };
+            return Err(fail(format!(" has {got} {what}, expected {want}")));
+        }
+    }
     let n: usize = shape.iter().product();
     if a.data.len() != n {
         return Err(fail(format!(
-            "holds {} values, its shape {shape:?} needs {n}",
+            " holds {} values, its shape {shape:?} needs {n}",
             a.data.len()
         )));
     }
@@ -103,6 +123,10 @@ mod tests {
             find(&arrays, "w", &[4]).unwrap_err().to_string(),
             "weights.w has shape [2, 2], expected [4]"
         );
+        assert_eq!(
+            find(&arrays, "w", &[2, 3]).unwrap_err().to_string(),
+            "weights.w has 2 columns, expected 3"
+        );
         assert!(
             find(&arrays, "bad", &[1])
                 .unwrap_err()
@@ -115,7 +139,7 @@ mod tests {
             find(&short, "w", &[2, 2])
                 .unwrap_err()
                 .to_string()
-                .contains("holds 3 values")
+                .contains("weights.w holds 3 values")
         );
         assert!(
             reject_unknown(&arrays, &["w"])

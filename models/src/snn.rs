@@ -49,6 +49,7 @@
     reason = "indexed loops over fixed-size [_; 24] arrays are the vectorisable kernel form"
 )]
 
+pub mod store;
 use crate::classifier::{Batch, Classifier};
 use num_traits::Float;
 use rand::{Rng, SeedableRng};

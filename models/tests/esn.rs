@@ -498,6 +498,6 @@ fn named_arrays_round_trip_and_name_what_is_wrong() {
         Esn::from_named_arrays(other, &arrays)
             .unwrap_err()
             .to_string()
-            .contains("weights.w_row_ptr has shape [31], expected [32]")
+            .contains("weights.w_row_ptr has 31 entries, expected 32")
     );
 }

@@ -292,7 +292,7 @@ fn named_arrays_round_trip_and_name_what_is_wrong() {
         Lstm::from_named_arrays(cfg.clone(), &wrong)
             .unwrap_err()
             .to_string()
-            .contains("weights.w_out has shape [6, 3], expected [3, 6]")
+            .contains("weights.w_out has 6 rows, expected 3")
     );
     let mut extra = arrays;
     extra.push(spikelane_models::named::array("w_hh2", &[1], &[0.0]));
