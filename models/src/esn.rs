@@ -39,6 +39,7 @@ pub use reservoir::Reservoir;
 use crate::classifier::{Batch, Classifier};
 use crate::model_file::{Architecture, Storable};
 use crate::named::{self, ArrayError, NamedArray};
+use crate::numeric::softmax_in_place;
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
 use cache::StateCache;
@@ -508,7 +509,7 @@ impl Classifier for Esn {
             let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let out = &mut probs[start * N_CLASSES..(start + m) * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, out);
-            softmax_readout::softmax_in_place(out);
+            out.chunks_exact_mut(N_CLASSES).for_each(softmax_in_place);
         }
     }
 }

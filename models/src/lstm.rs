@@ -45,7 +45,7 @@ pub use layout::LstmLayout;
 use crate::classifier::{Batch, Classifier};
 use crate::model_file::{Architecture, Storable};
 use crate::named::{self, ArrayError, NamedArray};
-use crate::numeric::{MatMut, MatRef, Real, gemm, with_widest_simd};
+use crate::numeric::{MatMut, MatRef, Real, gemm, softmax_in_place, with_widest_simd};
 use crate::softmax_readout;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -123,11 +123,7 @@ impl<T: Real> Lstm<T> {
                 found: params.len(),
             });
         }
-        if let Some((index, v)) = params
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.to_f64().is_finite())
-        {
+        if let Some((index, &v)) = params.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(LstmError::NonFinite {
                 index,
                 value: v.to_f64(),
@@ -222,7 +218,7 @@ impl<T: Real> Lstm<T> {
             );
             let out = &mut probs[start * N_CLASSES..end * N_CLASSES];
             out.copy_from_slice(&self.scratch.z);
-            softmax_readout::softmax_in_place(out);
+            out.chunks_exact_mut(N_CLASSES).for_each(softmax_in_place);
         }
     }
 
@@ -380,7 +376,7 @@ impl<T: Real> Lstm<T> {
         );
         for row in s.gates.chunks_exact(g) {
             for (gb, &d) in grad_b.iter_mut().zip(row) {
-                *gb += d;
+                *gb = *gb + d;
             }
         }
         loss

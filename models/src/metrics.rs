@@ -20,6 +20,11 @@
 use serde::Serialize;
 use spikelane_datasets::{Label, N_CLASSES};
 
+/// The predicted class of one probability row (or logit vector): argmax, ties to the lowest
+/// index. It is the engine's, so that metrics, the trainer and the engine check decide classes
+/// exactly as `RunRecord::predicted_class` does (see [`crate::numeric`]).
+pub use spikelane_engine::argmax;
+
 /// Metrics of one class.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ClassMetrics {
@@ -62,17 +67,6 @@ impl RocCurve {
             .map(|(f, t)| (f[1] - f[0]) * (t[0] + t[1]) * 0.5)
             .sum()
     }
-}
-
-/// The predicted class of one probability row: argmax, ties to the lowest index.
-pub fn argmax(row: &[f32]) -> usize {
-    let mut best = 0;
-    for (c, &p) in row.iter().enumerate().skip(1) {
-        if p > row[best] {
-            best = c;
-        }
-    }
-    best
 }
 
 /// The ROC curve of `scores` for the positives marked in `positive`; `None` unless there is at

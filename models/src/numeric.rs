@@ -1,7 +1,17 @@
-//! The floating-point scalar of the dense baselines (ESN readout, LSTM): a [`Real`] trait over
-//! `f32` (what the models train in) and `f64` (what the gradient checks run in, so that central
-//! finite differences can be compared at tight tolerances), a bounds-checked wrapper around
+//! The floating-point scalar of every model: a [`Real`] trait over `f32` (what the models train
+//! in) and `f64` (what the gradient checks run in, so that central finite differences can be
+//! compared at tight tolerances), the models' [`softmax`], a bounds-checked wrapper around
 //! matrixmultiply's GEMM, and activations that the compiler can vectorise.
+//!
+//! # Why the softmax is here and the argmax is the engine's
+//! The models need a softmax generic over [`Real`] (the SNN's gradient checks run in `f64`) that
+//! works in place or on a fixed-size row without allocating (it runs once per window in training
+//! and inference). The engine's `spikelane_engine::softmax` is `f32` only and returns a `Vec`, which
+//! is what `RunRecord::probabilities` needs and no more, so the engine keeps it for itself; both
+//! compute `exp(z_i − max z) / Σ_k exp(z_k − max z)` in the same order, so they agree bit for bit
+//! on `f32` (tested). The argmax is the reverse case: the models only ever take it of `f32`
+//! probabilities or logits, and must decide classes exactly as the engine's
+//! `RunRecord::predicted_class` does, so [`crate::metrics::argmax`] is `spikelane_engine::argmax`.
 //!
 //! # Why this module holds `unsafe`
 //! matrixmultiply (the well-kept GEMM crate DESIGN §1 names) only exposes raw-pointer entry points.
@@ -9,45 +19,35 @@
 //! can reach lies inside the given slices, so callers stay in safe code. Everything else in the
 //! baselines is `#![forbid(unsafe_code)]`.
 
+use num_traits::{ConstOne, ConstZero, Float};
 use std::fmt::Debug;
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A real scalar: `f32` or `f64`.
+///
+/// It is num-traits' [`Float`] (whose `exp`, `ln`, `max`, ... are std's own, so generic code
+/// computes exactly what `f32` code does) with `ZERO`/`ONE` constants, exact conversion from
+/// `f32`, and what the models add below. It has no compound-assignment bounds: generic code
+/// writes `a = a + b`, as the SNN kernel does (the same operation; with `AddAssign` in the
+/// bounds, clippy would ask for `+=` on every such line).
 pub trait Real:
-    Copy
-    + Default
-    + Debug
-    + PartialOrd
-    + Send
-    + Sync
-    + 'static
-    + Add<Output = Self>
-    + Sub<Output = Self>
-    + Mul<Output = Self>
-    + Div<Output = Self>
-    + Neg<Output = Self>
-    + AddAssign
-    + SubAssign
-    + MulAssign
+    Float + ConstZero + ConstOne + From<f32> + Default + Debug + Send + Sync + 'static
 {
-    const ZERO: Self;
-    const ONE: Self;
     /// Conversion from `f64` (rounding to nearest for `f32`).
     fn from_f64(v: f64) -> Self;
-    /// Conversion to `f64` (exact).
+    /// Conversion to `f64` (exact). `v.to_f64()` on a value calls this; on a reference it calls
+    /// num-traits' `ToPrimitive::to_f64`, which returns an `Option` (a type error, not a silent
+    /// difference).
     fn to_f64(self) -> f64;
-    /// `e^x`.
-    fn exp(self) -> Self;
-    /// Hyperbolic tangent. `f32` uses [`tanh_f32`] (a rational approximation, max abs error
-    /// below 1e-6, vectorisable); `f64` uses the exact `f64::tanh`.
-    fn tanh(self) -> Self;
-    /// The larger of two values.
-    fn max(self, other: Self) -> Self;
-    /// The logistic function `σ(x) = 1 / (1 + e^{−x}) = ½ + ½ tanh(x / 2)`.
+    /// The hyperbolic tangent the models use. `f32` uses [`tanh_f32`] (a rational approximation,
+    /// max abs error below 1e-6, vectorisable); `f64` uses the exact `f64::tanh`. (`Float::tanh`
+    /// is std's exact one in both.)
+    fn fast_tanh(self) -> Self;
+    /// The logistic function `σ(x) = 1 / (1 + e^{−x}) = ½ + ½ tanh(x / 2)` (with
+    /// [`Real::fast_tanh`]).
     #[inline(always)]
     fn sigmoid(self) -> Self {
         let half = Self::from_f64(0.5);
-        half + half * (self * half).tanh()
+        half + half * (self * half).fast_tanh()
     }
     /// `C ← α A B + β C` through matrixmultiply (see [`gemm`]).
     #[allow(clippy::too_many_arguments)]
@@ -194,8 +194,6 @@ macro_rules! gemm_impl {
 }
 
 impl Real for f32 {
-    const ZERO: Self = 0.0;
-    const ONE: Self = 1.0;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v as f32
@@ -205,23 +203,13 @@ impl Real for f32 {
         f64::from(self)
     }
     #[inline(always)]
-    fn exp(self) -> Self {
-        f32::exp(self)
-    }
-    #[inline(always)]
-    fn tanh(self) -> Self {
+    fn fast_tanh(self) -> Self {
         tanh_f32(self)
-    }
-    #[inline(always)]
-    fn max(self, other: Self) -> Self {
-        f32::max(self, other)
     }
     gemm_impl!(sgemm);
 }
 
 impl Real for f64 {
-    const ZERO: Self = 0.0;
-    const ONE: Self = 1.0;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v
@@ -231,18 +219,33 @@ impl Real for f64 {
         self
     }
     #[inline(always)]
-    fn exp(self) -> Self {
-        f64::exp(self)
-    }
-    #[inline(always)]
-    fn tanh(self) -> Self {
+    fn fast_tanh(self) -> Self {
         f64::tanh(self)
     }
-    #[inline(always)]
-    fn max(self, other: Self) -> Self {
-        f64::max(self, other)
-    }
     gemm_impl!(dgemm);
+}
+
+/// Replaces the logits `z` by `p_i = exp(z_i − max z) / Σ_k exp(z_k − max z)` (shifted by the
+/// maximum so that it never overflows; the sum runs in index order).
+#[inline]
+pub fn softmax_in_place<T: Real>(z: &mut [T]) {
+    let m = z.iter().fold(T::neg_infinity(), |a, &b| a.max(b));
+    let mut total = T::ZERO;
+    for v in z.iter_mut() {
+        *v = (*v - m).exp();
+        total = total + *v;
+    }
+    for v in z.iter_mut() {
+        *v = *v / total;
+    }
+}
+
+/// The softmax of a fixed-size row of logits (see [`softmax_in_place`]).
+#[inline]
+pub fn softmax<T: Real, const N: usize>(z: &[T; N]) -> [T; N] {
+    let mut p = *z;
+    softmax_in_place(&mut p);
+    p
 }
 
 /// Runs `f` compiled for the widest vector unit this CPU has (AVX-512F, else AVX2 + FMA, else
@@ -336,6 +339,28 @@ mod tests {
         assert!(tanh_f32(f32::NAN).is_nan());
         assert!((tanh_f32(1e30) - 1.0).abs() < 1e-6 && (tanh_f32(-1e30) + 1.0).abs() < 1e-6);
         assert!(tanh_f32(1e-20) > 0.0 && (tanh_f32(1e-20) / 1e-20 - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn softmax_matches_the_engines_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for n in 1..=5 {
+            for _ in 0..2000 {
+                let z: Vec<f32> = (0..n).map(|_| rng.random_range(-40.0..40.0)).collect();
+                let mut p = z.clone();
+                softmax_in_place(&mut p);
+                assert_eq!(bits(&p), bits(&spikelane_engine::softmax(&z)), "{z:?}");
+            }
+        }
+        assert_eq!(softmax(&[1000.0f32, 0.0, -1000.0]), [1.0, 0.0, 0.0]);
+        let p = softmax(&[2.0f64, 0.0, -2.0]);
+        let total = 2f64.exp() + 1.0 + (-2f64).exp();
+        assert!(
+            (p[0] - 2f64.exp() / total).abs() < 1e-15
+                && (p[2] - (-2f64).exp() / total).abs() < 1e-15
+        );
     }
 
     #[test]

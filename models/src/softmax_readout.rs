@@ -31,21 +31,6 @@ pub fn logits<T: Real>(w: &[T], b: &[T], feats: &[T], d: usize, z: &mut [T]) {
     );
 }
 
-/// Replaces each row of `n × 3` logits by its softmax (max-shifted, so it never overflows).
-pub fn softmax_in_place<T: Real>(z: &mut [T]) {
-    for row in z.chunks_exact_mut(N_CLASSES) {
-        let m = row.iter().copied().fold(row[0], T::max);
-        let mut total = T::ZERO;
-        for v in row.iter_mut() {
-            *v = (*v - m).exp();
-            total += *v;
-        }
-        for v in row.iter_mut() {
-            *v = *v / total;
-        }
-    }
-}
-
 /// `Σ_i w_i` (`n` without weights).
 pub fn total_weight(n: usize, weight: Option<&[f32]>) -> f64 {
     weight.map_or(n as f64, |w| w.iter().map(|&v| f64::from(v)).sum())
@@ -114,7 +99,7 @@ pub fn backward<T: Real>(
     );
     for row in dz.chunks_exact(N_CLASSES) {
         for (g, &v) in grad_b.iter_mut().zip(row) {
-            *g += v;
+            *g = *g + v;
         }
     }
     if let Some(df) = dfeats {
@@ -135,6 +120,7 @@ pub fn backward<T: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numeric::softmax_in_place;
 
     fn loss_of(w: &[f64], b: &[f64], feats: &[f64], d: usize, y: &[u8], wt: Option<&[f32]>) -> f64 {
         let mut z = vec![0.0; y.len() * 3];

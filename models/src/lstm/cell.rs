@@ -36,7 +36,7 @@ pub(super) fn forward<T: Real>(
     sigmoid_in_place(gf);
     sigmoid_in_place(go);
     for v in gg.iter_mut() {
-        *v = v.tanh();
+        *v = v.fast_tanh();
     }
     let n = c.len();
     let (gi, gf, gg, go) = (&gi[..n], &gf[..n], &gg[..n], &go[..n]);
@@ -55,7 +55,7 @@ pub(super) fn forward<T: Real>(
         }
     }
     for j in 0..n {
-        tanh_c[j] = c[j].tanh();
+        tanh_c[j] = c[j].fast_tanh();
         h[j] = go[j] * tanh_c[j];
     }
 }
