@@ -37,8 +37,9 @@ pub mod spectral;
 pub use reservoir::Reservoir;
 
 use crate::classifier::{Batch, Classifier};
-use crate::model_file::NamedArray;
-use crate::named::{self, ArrayError};
+use crate::model_file::{Architecture, Storable};
+use crate::named::{self, ArrayError, NamedArray};
+use crate::numeric::softmax_in_place;
 use crate::ridge::{RidgeAccumulator, RidgeError};
 use crate::softmax_readout;
 use cache::StateCache;
@@ -444,6 +445,16 @@ fn chunks(n: usize) -> impl Iterator<Item = (usize, usize)> {
     (0..n).step_by(CHUNK).map(move |s| (s, CHUNK.min(n - s)))
 }
 
+impl Storable for Esn {
+    fn architecture(&self) -> Architecture {
+        Architecture::Esn(self.config().clone())
+    }
+
+    fn weights(&self) -> Vec<NamedArray> {
+        self.named_arrays()
+    }
+}
+
 impl Classifier for Esn {
     fn params(&self) -> &[f32] {
         &self.readout
@@ -498,7 +509,7 @@ impl Classifier for Esn {
             let (w_out, b_out) = self.readout.split_at(N_CLASSES * units);
             let out = &mut probs[start * N_CLASSES..(start + m) * N_CLASSES];
             softmax_readout::logits(w_out, b_out, &self.states, units, out);
-            softmax_readout::softmax_in_place(out);
+            out.chunks_exact_mut(N_CLASSES).for_each(softmax_in_place);
         }
     }
 }
