@@ -95,11 +95,14 @@ impl ExtractConfig {
         non_negative("threshold", self.lane_change.threshold)?;
         non_negative("max-initiation", self.lane_change.max_initiation_s)?;
         non_negative("slope-window", self.slope_window_s)?;
-        positive("frame-rate", self.ngsim_frame_rate)?;
-        if self.ngsim_frame_rate > 1000.0 {
+        if !crate::limits::frame_rate_in_range(self.ngsim_frame_rate) {
             return Err(invalid(
                 "frame-rate",
-                format!("must be at most 1000 Hz, got {}", self.ngsim_frame_rate),
+                format!(
+                    "{}, got {}",
+                    crate::limits::FRAME_RATE_TEXT,
+                    self.ngsim_frame_rate
+                ),
             ));
         }
         let f = self.split.fractions;

@@ -21,6 +21,9 @@
 //! The three files must agree: every track id in `tracks` is in `tracksMeta`, each id's rows are
 //! `numFrames` frames from `initialFrame` to `finalFrame`, `tracksMeta` has `numVehicles` rows,
 //! and the recording id matches the file names; otherwise the error names the files and id.
+//! `frameRate` must lie in 1-1000 Hz and frame numbers within `±10^9` ([`crate::limits`]). An
+//! input that is not one of a recording's three files (an NGSIM file, say) is refused with what
+//! highD input is, and a recording with a file missing names every missing file.
 
 use crate::DataError;
 use crate::features::Observation;
@@ -93,13 +96,87 @@ pub fn recordings(inputs: &[PathBuf]) -> Result<Vec<HighdPaths>, DataError> {
             continue;
         }
         let name = input.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        let prefix = SUFFIXES
-            .iter()
-            .find_map(|s| name.strip_suffix(s))
-            .map_or_else(|| input.clone(), |p| input.with_file_name(p));
-        out.push(HighdPaths::from_prefix(&prefix));
+        let prefix = match SUFFIXES.iter().find_map(|s| name.strip_suffix(s)) {
+            Some(p) => input.with_file_name(p),
+            None if input.is_file() || input.extension().is_some() => {
+                return Err(not_highd(input));
+            }
+            None => input.clone(),
+        };
+        let paths = HighdPaths::from_prefix(&prefix);
+        paths.check_complete(input)?;
+        out.push(paths);
     }
     Ok(out)
+}
+
+/// What highD input is, as error messages say it.
+const HIGHD_INPUT: &str = "highD input is a recording's `NN_tracks.csv` (with `NN_tracksMeta.csv` \
+     and `NN_recordingMeta.csv` beside it), the prefix `DIR/NN` of those three files, or a \
+     directory holding recordings";
+
+/// The error for an input that is not one of a highD recording's files.
+fn not_highd(input: &Path) -> DataError {
+    let mut message = format!("not a highD tracks file: {HIGHD_INPUT}");
+    if !input.exists() {
+        message += " (and there is no such file)";
+    } else if let Some(first) = first_line(input) {
+        let names: Vec<&str> = first
+            .split([',', ' ', '\t'])
+            .map(|f| f.trim().trim_matches('"'))
+            .collect();
+        let has = |c: &str| names.iter().any(|n| n.eq_ignore_ascii_case(c));
+        if has("Vehicle_ID") && has("Frame_ID") {
+            message += "; its header names NGSIM's columns (Vehicle_ID, Frame_ID): it looks like \
+                        an NGSIM trajectory file, which the NGSIM reader reads";
+        }
+    }
+    DataError::Inconsistent {
+        path: input.to_path_buf(),
+        message,
+    }
+}
+
+/// The first line of `path` (at most 64 KiB of it), without a UTF-8 byte-order mark.
+fn first_line(path: &Path) -> Option<String> {
+    use std::io::{BufRead, Read};
+    let file = std::fs::File::open(path).ok()?;
+    let mut line = Vec::new();
+    std::io::BufReader::new(file.take(1 << 16))
+        .read_until(b'\n', &mut line)
+        .ok()?;
+    let text = String::from_utf8_lossy(&line);
+    Some(text.trim_start_matches('\u{feff}').trim_end().to_string())
+}
+
+impl HighdPaths {
+    /// Checks that the three files exist, naming the missing ones (`input` is what was given).
+    fn check_complete(&self, input: &Path) -> Result<(), DataError> {
+        let missing: Vec<String> = [&self.tracks, &self.tracks_meta, &self.recording_meta]
+            .iter()
+            .filter(|p| !p.is_file())
+            .map(|p| {
+                p.file_name()
+                    .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())
+            })
+            .collect();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let dir = self
+            .tracks
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        Err(DataError::Inconsistent {
+            path: input.to_path_buf(),
+            message: format!(
+                "incomplete highD recording: {} not found in {} ({HIGHD_INPUT})",
+                missing.join(", "),
+                dir.display()
+            ),
+        })
+    }
 }
 
 /// `NN_recordingMeta.csv`, every column.
@@ -278,10 +355,7 @@ fn open_columns<const N: usize>(
         *slot = header
             .iter()
             .position(|h| h == name)
-            .ok_or_else(|| DataError::MissingColumn {
-                path: path.to_path_buf(),
-                column: name.to_string(),
-            })?;
+            .ok_or_else(|| DataError::missing_column(path, rows.line(), name, &header))?;
     }
     Ok((rows, idx))
 }
@@ -354,14 +428,8 @@ pub fn read_recording_meta(path: &Path) -> Result<RecordingMeta, DataError> {
         upper_lane_markings: markings(&rows, c[13], n[13])?,
         lower_lane_markings: markings(&rows, c[14], n[14])?,
     };
-    if !(meta.frame_rate.is_finite() && meta.frame_rate > 0.0 && meta.frame_rate <= 1000.0) {
-        return Err(DataError::Parse {
-            path: path.to_path_buf(),
-            line: rows.line(),
-            column: n[1].into(),
-            value: meta.frame_rate.to_string(),
-            reason: "expected a frame rate in (0, 1000] Hz".into(),
-        });
+    if !crate::limits::frame_rate_in_range(meta.frame_rate) {
+        return Err(rows.parse_error(c[1], n[1], crate::limits::FRAME_RATE_TEXT));
     }
     if rows.next_row()? {
         return Err(DataError::Inconsistent {
@@ -392,8 +460,8 @@ pub fn read_tracks_meta(path: &Path) -> Result<Vec<TrackMeta>, DataError> {
             id: unsigned(&rows, c[0], n[0])?,
             width: rows.f64(c[1], n[1])?,
             height: rows.f64(c[2], n[2])?,
-            initial_frame: rows.i64(c[3], n[3])?,
-            final_frame: rows.i64(c[4], n[4])?,
+            initial_frame: rows.frame(c[3], n[3])?,
+            final_frame: rows.frame(c[4], n[4])?,
             num_frames: unsigned(&rows, c[5], n[5])?,
             class: string(&rows, c[6]),
             driving_direction: dir as u8,
@@ -438,7 +506,7 @@ impl TrackReader {
         let f = |i: usize| r.f64(c[i], n[i]);
         let int = |i: usize| r.i64(c[i], n[i]);
         Ok(Some(TrackRow {
-            frame: int(0)?,
+            frame: r.frame(c[0], n[0])?,
             id: unsigned(r, c[1], n[1])?,
             x: f(2)?,
             y: f(3)?,
@@ -628,15 +696,9 @@ pub fn read(paths: &HighdPaths, emit: &mut dyn FnMut(Trajectory)) -> Result<High
         }
         s.prev = Some((row.frame, row.lane_id, obs.lane));
         asm.push(row.id, &obs, emit)
-            .map_err(|u| DataError::Inconsistent {
+            .map_err(|e| DataError::Inconsistent {
                 path: paths.tracks.clone(),
-                message: format!(
-                    "line {}: vehicle {} frame {} continues a trajectory closed earlier: rows \
-                     must be grouped by vehicle or in frame order",
-                    reader.line(),
-                    u.vehicle_id,
-                    u.frame
-                ),
+                message: format!("line {}: {e} (id, frame)", reader.line()),
             })?;
     }
     if stats.rows == 0 {

@@ -23,6 +23,7 @@ pub mod highd;
 pub mod io;
 pub mod lanechange;
 pub mod lanes;
+pub mod limits;
 pub mod ngsim;
 pub mod replay;
 pub mod split;

@@ -18,6 +18,12 @@
 //! skipped and counted, and split the trajectory. Rows with a non-finite value in a used column
 //! are skipped and counted, and split the trajectory. The first pass (lanes) and the second
 //! (trajectories) both stream the file.
+//!
+//! Rows must be grouped by vehicle (each vehicle's rows in ascending frame order, NGSIM's own
+//! order) or in ascending frame order; a file in descending order is refused with the line
+//! where it shows ([`crate::track`]). `Frame_ID` must lie within `±10^9`
+//! ([`crate::limits::MAX_FRAME`]). The text rules (UTF-8 byte-order mark, blank lines, line
+//! ends, quoting) are those of [`crate::text`].
 
 use crate::DataError;
 use crate::features::Observation;
@@ -128,17 +134,20 @@ fn find(header: &[String], name: &str) -> Option<usize> {
 
 fn open(path: &Path) -> Result<(Rows, Columns, bool), DataError> {
     let (mut rows, mut header) = text::open(path)?;
+    let header_line = rows.line();
     let headerless = header
         .first()
         .is_some_and(|h| text::parse_f64(h.as_bytes()).is_some());
     if headerless {
         if header.len() != STANDARD_COLUMNS.len() {
-            return Err(DataError::Inconsistent {
+            return Err(DataError::Record {
                 path: path.to_path_buf(),
+                line: header_line,
                 message: format!(
-                    "the first line is data with {} fields; a file without a header must have \
-                     NGSIM's 18 standard columns",
-                    header.len()
+                    "the first line is data with {} fields, not a header; a file without a \
+                     header must have NGSIM's 18 standard columns ({}, ...)",
+                    header.len(),
+                    STANDARD_COLUMNS[..4].join(", ")
                 ),
             });
         }
@@ -148,10 +157,8 @@ fn open(path: &Path) -> Result<(Rows, Columns, bool), DataError> {
         rows = again;
     }
     let need = |name: &str| {
-        find(&header, name).ok_or_else(|| DataError::MissingColumn {
-            path: path.to_path_buf(),
-            column: name.to_string(),
-        })
+        find(&header, name)
+            .ok_or_else(|| DataError::missing_column(path, header_line, name, &header))
     };
     let columns = Columns {
         vehicle: need("Vehicle_ID")?,
@@ -163,10 +170,12 @@ fn open(path: &Path) -> Result<(Rows, Columns, bool), DataError> {
         lane_id: find(&header, "Lane_ID"),
     };
     if columns.v_vel.is_none() && columns.local_y.is_none() {
-        return Err(DataError::MissingColumn {
-            path: path.to_path_buf(),
-            column: "v_Vel (or Local_Y to estimate it)".into(),
-        });
+        return Err(DataError::missing_column(
+            path,
+            header_line,
+            "v_Vel (or Local_Y to estimate it)",
+            &header,
+        ));
     }
     Ok((rows, columns, headerless))
 }
@@ -297,6 +306,16 @@ pub fn read(
     lanes: &NgsimLanes,
     emit: &mut dyn FnMut(Trajectory),
 ) -> Result<ReadStats, DataError> {
+    if !crate::limits::frame_rate_in_range(opts.frame_rate) {
+        return Err(DataError::InvalidParameter {
+            name: "frame-rate".into(),
+            message: format!(
+                "{}, got {}",
+                crate::limits::FRAME_RATE_TEXT,
+                opts.frame_rate
+            ),
+        });
+    }
     let (mut rows, cols, _) = open(path)?;
     let use_ids = cols.lane_id.is_some() && !lanes.lane_ids.is_empty();
     let map = if use_ids {
@@ -331,7 +350,7 @@ pub fn read(
             value: id_raw.to_string(),
             reason: "expected a non-negative id".into(),
         })?;
-        let frame = rows.i64(cols.frame, "Frame_ID")?;
+        let frame = rows.frame(cols.frame, "Frame_ID")?;
         let x = rows.f64(cols.local_x, "Local_X")?;
         let lon = cols.local_y.map(|c| rows.f64(c, "Local_Y")).transpose()?;
         let vel = cols.v_vel.map(|c| rows.f64(c, "v_Vel")).transpose()?;
@@ -373,16 +392,11 @@ pub fn read(
             vy: None,
             ay: None,
         };
-        asm.push(id, &obs, emit).map_err(|u| DataError::Inconsistent {
-            path: path.to_path_buf(),
-            message: format!(
-                "line {}: vehicle {} frame {} continues a trajectory closed earlier: rows must be \
-                 grouped by vehicle or in frame order",
-                rows.line(),
-                u.vehicle_id,
-                u.frame
-            ),
-        })?;
+        asm.push(id, &obs, emit)
+            .map_err(|e| DataError::Inconsistent {
+                path: path.to_path_buf(),
+                message: format!("line {}: {e} (Vehicle_ID, Frame_ID)", rows.line()),
+            })?;
     }
     if stats.rows == 0 {
         return Err(DataError::Empty {

@@ -1,11 +1,20 @@
-//! Streaming reader of delimited numeric text (comma-separated or whitespace-separated), one
-//! reused buffer for the whole file: no allocation per row. Every error names the file, the line
-//! (1-based, the header is line 1) and, for values, the column.
+//! Streaming reader of delimited text (comma-separated or whitespace-separated), one reused
+//! buffer for the whole file: no allocation per row. Every error names the file, the line
+//! (1-based: the true line of the file, blank lines included) and, for values, the column.
 //!
-//! Comma-separated files go through the `csv` crate (`ByteRecord`, reused); it skips blank lines
-//! without counting them, so in a comma-separated file with blank lines the reported line is the
-//! number of non-blank lines up to the row. Whitespace-separated files are split here and count
-//! every line.
+//! What is accepted, and what is done with it:
+//! - a UTF-8 byte-order mark before the first line is skipped; a UTF-16 or UTF-32 one is an error
+//!   (the file must be re-saved as UTF-8 or ASCII);
+//! - blank lines (empty or only spaces and tabs) anywhere, including before the header, are
+//!   skipped: the header is the first non-blank line;
+//! - line ends `\n` or `\r\n`;
+//! - the separator is a comma if the header line holds one, else runs of spaces and tabs
+//!   (NGSIM's own text files);
+//! - in comma-separated files a field may be double-quoted (`"a,b"`, `""` for a quote inside);
+//!   unquoted fields are trimmed of surrounding spaces and tabs. A quoted field must end on its
+//!   line.
+//!
+//! Values quoted back in error messages are cut to [`EXCERPT_CHARS`] characters ([`excerpt`]).
 
 use crate::DataError;
 use std::fs::File;
@@ -20,213 +29,294 @@ pub enum Separator {
     Whitespace,
 }
 
-enum Source {
-    Csv {
-        reader: csv::Reader<BufReader<File>>,
-        record: csv::ByteRecord,
-    },
-    Whitespace {
-        reader: BufReader<File>,
-        line: Vec<u8>,
-        fields: Vec<(usize, usize)>,
-        line_no: u64,
-    },
-}
-
 /// Rows of a delimited file, read one at a time into a reused buffer.
 pub struct Rows {
     path: PathBuf,
-    source: Source,
+    reader: BufReader<File>,
+    separator: Separator,
+    /// The raw bytes of the current line.
+    line: Vec<u8>,
+    /// The fields of the current row, unescaped, end to end.
+    data: Vec<u8>,
+    /// `(start, end)` of each field in `data`.
+    bounds: Vec<(usize, usize)>,
+    line_no: u64,
     width: usize,
+    /// The header line is to be returned as the first row (a file without a header).
+    replay: bool,
 }
 
-/// Opens `path` and returns the reader, positioned after the first line, and the first line's
-/// fields (the header). The separator is a comma if the first line holds one, else whitespace.
+/// Most characters of a value quoted in an error message.
+pub const EXCERPT_CHARS: usize = 80;
+
+/// `bytes` as text for an error message: invalid UTF-8 replaced, cut to [`EXCERPT_CHARS`]
+/// characters with `…` and the full length in bytes when longer.
+pub fn excerpt(bytes: &[u8]) -> String {
+    let cut = bytes.len().min(EXCERPT_CHARS * 4);
+    let text = String::from_utf8_lossy(&bytes[..cut]);
+    match text.char_indices().nth(EXCERPT_CHARS) {
+        None if cut == bytes.len() => text.into_owned(),
+        None => format!("{text}… ({} bytes)", bytes.len()),
+        Some((i, _)) => format!("{}… ({} bytes)", &text[..i], bytes.len()),
+    }
+}
+
+/// [`excerpt`] of a string.
+pub fn excerpt_str(s: &str) -> String {
+    excerpt(s.as_bytes())
+}
+
+/// `s` unchanged if it is no longer than an [`excerpt`] can be (its [`EXCERPT_CHARS`]
+/// characters and the `… (N bytes)` note), else its excerpt: for messages showing a value that
+/// may or may not have been cut already.
+pub fn bounded(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.len() <= EXCERPT_CHARS + 32 || s.chars().count() <= EXCERPT_CHARS + 32 {
+        std::borrow::Cow::Borrowed(s)
+    } else {
+        std::borrow::Cow::Owned(excerpt_str(s))
+    }
+}
+
+/// Opens `path` and returns the reader, positioned after the header (the first non-blank
+/// line), and the header's fields.
 pub fn open(path: &Path) -> Result<(Rows, Vec<String>), DataError> {
     open_with(path, true)
 }
 
-/// Like [`open`], for a file without a header: the first line is the first row.
+/// Like [`open`], for a file without a header: the first non-blank line is also the first row.
 pub fn open_headerless(path: &Path) -> Result<(Rows, Vec<String>), DataError> {
     open_with(path, false)
 }
 
-fn open_with(path: &Path, skip_first: bool) -> Result<(Rows, Vec<String>), DataError> {
-    let mut probe = BufReader::new(File::open(path).map_err(|e| DataError::io(path, e))?);
-    let mut first = Vec::new();
-    probe
-        .read_until(b'\n', &mut first)
-        .map_err(|e| DataError::io(path, e))?;
-    let first_line = String::from_utf8_lossy(&first);
-    if first_line.trim().is_empty() {
-        return Err(DataError::Empty {
-            path: path.to_path_buf(),
-            what: "no header".into(),
-        });
-    }
+/// Skips a UTF-8 byte-order mark; refuses UTF-16 and UTF-32 text.
+fn skip_bom(path: &Path, reader: &mut BufReader<File>) -> Result<(), DataError> {
+    let head = reader.fill_buf().map_err(|e| DataError::io(path, e))?;
+    let encoding = if head.starts_with(&[0xEF, 0xBB, 0xBF]) {
+        reader.consume(3);
+        return Ok(());
+    } else if head.starts_with(&[0xFF, 0xFE, 0, 0]) || head.starts_with(&[0, 0, 0xFE, 0xFF]) {
+        "UTF-32"
+    } else if head.starts_with(&[0xFF, 0xFE]) || head.starts_with(&[0xFE, 0xFF]) {
+        "UTF-16"
+    } else {
+        return Ok(());
+    };
+    Err(DataError::Record {
+        path: path.to_path_buf(),
+        line: 1,
+        message: format!(
+            "the file is {encoding} text (byte-order mark); expected UTF-8 or ASCII: save it as \
+             UTF-8"
+        ),
+    })
+}
+
+fn open_with(path: &Path, header: bool) -> Result<(Rows, Vec<String>), DataError> {
     let file = File::open(path).map_err(|e| DataError::io(path, e))?;
-    let separator = if first_line.contains(',') {
+    let mut reader = BufReader::with_capacity(1 << 16, file);
+    skip_bom(path, &mut reader)?;
+    let mut rows = Rows {
+        path: path.to_path_buf(),
+        reader,
+        separator: Separator::Comma,
+        line: Vec::new(),
+        data: Vec::new(),
+        bounds: Vec::new(),
+        line_no: 0,
+        width: 0,
+        replay: false,
+    };
+    let mut blank = 0u64;
+    loop {
+        if !rows.read_line()? {
+            let what = if rows.line_no == 0 {
+                "no header: the file is empty".to_string()
+            } else {
+                format!("no header: the file holds only {blank} blank line(s)")
+            };
+            return Err(DataError::Empty {
+                path: path.to_path_buf(),
+                what,
+            });
+        }
+        if !is_blank(&rows.line) {
+            break;
+        }
+        blank += 1;
+    }
+    rows.separator = if rows.line.contains(&b',') {
         Separator::Comma
     } else {
         Separator::Whitespace
     };
-    let header: Vec<String> = match separator {
-        Separator::Comma => first_line
-            .trim_end_matches(['\r', '\n'])
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect(),
-        Separator::Whitespace => first_line
-            .split_ascii_whitespace()
-            .map(String::from)
-            .collect(),
-    };
-    let source = match separator {
-        Separator::Comma => {
-            let mut reader = csv::ReaderBuilder::new()
-                .has_headers(false)
-                .from_reader(BufReader::with_capacity(1 << 16, file));
-            let mut record = csv::ByteRecord::new();
-            if skip_first {
-                reader
-                    .read_byte_record(&mut record)
-                    .map_err(|e| csv_error(path, e))?;
-            }
-            Source::Csv { reader, record }
-        }
-        Separator::Whitespace => {
-            let mut reader = BufReader::with_capacity(1 << 16, file);
-            let mut line = Vec::new();
-            if skip_first {
-                reader
-                    .read_until(b'\n', &mut line)
-                    .map_err(|e| DataError::io(path, e))?;
-            }
-            Source::Whitespace {
-                reader,
-                line,
-                fields: Vec::new(),
-                line_no: u64::from(skip_first),
-            }
-        }
-    };
-    let width = header.len();
-    Ok((
-        Rows {
-            path: path.to_path_buf(),
-            source,
-            width,
-        },
-        header,
-    ))
+    rows.split()?;
+    rows.width = rows.bounds.len();
+    let names = (0..rows.width)
+        .map(|i| String::from_utf8_lossy(rows.field(i)).into_owned())
+        .collect();
+    rows.replay = !header;
+    Ok((rows, names))
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> DataError {
-    let line = e.position().map_or(0, |p| p.line());
-    match e.into_kind() {
-        csv::ErrorKind::Io(source) => DataError::io(path, source),
-        kind => DataError::Record {
-            path: path.to_path_buf(),
-            line,
-            message: format!("{kind:?}"),
-        },
-    }
+fn is_blank(line: &[u8]) -> bool {
+    line.iter().all(|b| b.is_ascii_whitespace())
 }
 
 impl Rows {
-    /// Reads the next non-empty row; `false` at the end of the file. A row with a different
-    /// number of fields than the first line is an error.
-    pub fn next_row(&mut self) -> Result<bool, DataError> {
-        match &mut self.source {
-            Source::Csv { reader, record } => loop {
-                match reader.read_byte_record(record) {
-                    Ok(false) => return Ok(false),
-                    Ok(true) => {}
-                    Err(e) => {
-                        let line = e.position().map_or(0, |p| p.line());
-                        return Err(match e.into_kind() {
-                            csv::ErrorKind::UnequalLengths {
-                                expected_len, len, ..
-                            } => DataError::Record {
-                                path: self.path.clone(),
-                                line,
-                                message: format!("expected {expected_len} fields, found {len}"),
-                            },
-                            csv::ErrorKind::Io(source) => DataError::io(&self.path, source),
-                            kind => DataError::Record {
-                                path: self.path.clone(),
-                                line,
-                                message: format!("{kind:?}"),
-                            },
-                        });
-                    }
-                }
-                if record.len() == 1 && record[0].is_empty() {
-                    continue;
-                }
-                return Ok(true);
-            },
-            Source::Whitespace {
-                reader,
-                line,
-                fields,
-                line_no,
-            } => loop {
-                line.clear();
-                let n = reader
-                    .read_until(b'\n', line)
-                    .map_err(|e| DataError::io(&self.path, e))?;
-                if n == 0 {
-                    return Ok(false);
-                }
-                *line_no += 1;
-                fields.clear();
-                let mut start = None;
-                for (i, b) in line.iter().enumerate() {
-                    let space = b.is_ascii_whitespace();
-                    match (start, space) {
-                        (None, false) => start = Some(i),
-                        (Some(s), true) => {
-                            fields.push((s, i));
-                            start = None;
-                        }
-                        _ => {}
-                    }
-                }
-                if let Some(s) = start {
-                    fields.push((s, line.len()));
-                }
-                if fields.is_empty() {
-                    continue;
-                }
-                if fields.len() != self.width {
-                    return Err(DataError::Record {
-                        path: self.path.clone(),
-                        line: *line_no,
-                        message: format!("expected {} fields, found {}", self.width, fields.len()),
-                    });
-                }
-                return Ok(true);
-            },
+    /// Reads the next line into `self.line` (without its line end); `false` at the end.
+    fn read_line(&mut self) -> Result<bool, DataError> {
+        self.line.clear();
+        let n = self
+            .reader
+            .read_until(b'\n', &mut self.line)
+            .map_err(|e| DataError::io(&self.path, e))?;
+        if n == 0 {
+            return Ok(false);
         }
-    }
-
-    /// The 1-based line number of the current row.
-    pub fn line(&self) -> u64 {
-        match &self.source {
-            Source::Csv { record, .. } => record.position().map_or(0, |p| p.line()),
-            Source::Whitespace { line_no, .. } => *line_no,
-        }
-    }
-
-    /// Field `i` of the current row, without surrounding whitespace.
-    pub fn field(&self, i: usize) -> &[u8] {
-        match &self.source {
-            Source::Csv { record, .. } => record.get(i).unwrap_or(b"").trim_ascii(),
-            Source::Whitespace { line, fields, .. } => {
-                fields.get(i).map_or(&b""[..], |&(s, e)| &line[s..e])
+        self.line_no += 1;
+        if self.line.last() == Some(&b'\n') {
+            self.line.pop();
+            if self.line.last() == Some(&b'\r') {
+                self.line.pop();
             }
         }
+        Ok(true)
+    }
+
+    /// Splits `self.line` into `data` and `bounds`.
+    fn split(&mut self) -> Result<(), DataError> {
+        self.data.clear();
+        self.bounds.clear();
+        match self.separator {
+            Separator::Whitespace => {
+                for field in self
+                    .line
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|f| !f.is_empty())
+                {
+                    let start = self.data.len();
+                    self.data.extend_from_slice(field);
+                    self.bounds.push((start, self.data.len()));
+                }
+                Ok(())
+            }
+            Separator::Comma => self.split_comma(),
+        }
+    }
+
+    fn split_comma(&mut self) -> Result<(), DataError> {
+        let line = &self.line;
+        let mut i = 0;
+        loop {
+            // One field from `i`.
+            while i < line.len() && (line[i] == b' ' || line[i] == b'\t') {
+                i += 1;
+            }
+            let start = self.data.len();
+            if line.get(i) == Some(&b'"') {
+                i += 1;
+                loop {
+                    match line.get(i) {
+                        None => {
+                            return Err(DataError::Record {
+                                path: self.path.clone(),
+                                line: self.line_no,
+                                message: format!(
+                                    "field {}: a quoted field must end on its line (no closing \
+                                     `\"`)",
+                                    self.bounds.len() + 1
+                                ),
+                            });
+                        }
+                        Some(b'"') if line.get(i + 1) == Some(&b'"') => {
+                            self.data.push(b'"');
+                            i += 2;
+                        }
+                        Some(b'"') => {
+                            i += 1;
+                            break;
+                        }
+                        Some(&b) => {
+                            self.data.push(b);
+                            i += 1;
+                        }
+                    }
+                }
+                let end = self.data.len();
+                // Anything between the closing quote and the comma is kept, trimmed.
+                let rest_start = i;
+                while i < line.len() && line[i] != b',' {
+                    i += 1;
+                }
+                let rest = line[rest_start..i].trim_ascii();
+                self.data.extend_from_slice(rest);
+                let end = if rest.is_empty() {
+                    end
+                } else {
+                    self.data.len()
+                };
+                self.bounds.push((start, end));
+            } else {
+                let field_start = i;
+                while i < line.len() && line[i] != b',' {
+                    i += 1;
+                }
+                self.data
+                    .extend_from_slice(line[field_start..i].trim_ascii());
+                self.bounds.push((start, self.data.len()));
+            }
+            if i >= line.len() {
+                return Ok(());
+            }
+            i += 1; // the comma
+        }
+    }
+
+    /// Reads the next non-blank row; `false` at the end of the file. A row with a different
+    /// number of fields than the header is an error.
+    pub fn next_row(&mut self) -> Result<bool, DataError> {
+        if self.replay {
+            self.replay = false;
+            return Ok(true);
+        }
+        loop {
+            if !self.read_line()? {
+                return Ok(false);
+            }
+            if is_blank(&self.line) {
+                continue;
+            }
+            self.split()?;
+            if self.bounds.len() != self.width {
+                return Err(DataError::Record {
+                    path: self.path.clone(),
+                    line: self.line_no,
+                    message: format!(
+                        "expected {} fields (as many as the header's), found {}",
+                        self.width,
+                        self.bounds.len()
+                    ),
+                });
+            }
+            return Ok(true);
+        }
+    }
+
+    /// The 1-based line number of the current row (of the header right after opening).
+    pub fn line(&self) -> u64 {
+        self.line_no
+    }
+
+    /// How the fields are separated.
+    pub fn separator(&self) -> Separator {
+        self.separator
+    }
+
+    /// Field `i` of the current row (unquoted fields without surrounding whitespace).
+    pub fn field(&self, i: usize) -> &[u8] {
+        self.bounds
+            .get(i)
+            .map_or(&b""[..], |&(s, e)| &self.data[s..e])
     }
 
     /// The file being read.
@@ -234,12 +324,14 @@ impl Rows {
         &self.path
     }
 
-    fn parse_error(&self, i: usize, column: &str, reason: &str) -> DataError {
+    /// An error about field `i` (named `column`) of the current row: file, line, column, the
+    /// value (cut, see [`excerpt`]) and what was expected.
+    pub fn parse_error(&self, i: usize, column: &str, reason: &str) -> DataError {
         DataError::Parse {
             path: self.path.clone(),
             line: self.line(),
             column: column.to_string(),
-            value: String::from_utf8_lossy(self.field(i)).into_owned(),
+            value: excerpt(self.field(i)),
             reason: reason.to_string(),
         }
     }
@@ -252,8 +344,25 @@ impl Rows {
     /// Field `i` as an integer (a number with no fractional part, e.g. `12` or `12.0`).
     pub fn i64(&self, i: usize, column: &str) -> Result<i64, DataError> {
         parse_i64(self.field(i)).ok_or_else(|| {
-            self.parse_error(i, column, "expected an integer of magnitude at most 2^53")
+            self.parse_error(
+                i,
+                column,
+                "expected an integer of magnitude at most 2^53 (9007199254740992)",
+            )
         })
+    }
+
+    /// Field `i` as a frame number: an integer in `±`[`crate::limits::MAX_FRAME`].
+    pub fn frame(&self, i: usize, column: &str) -> Result<i64, DataError> {
+        parse_i64(self.field(i))
+            .filter(|f| crate::limits::frame_in_range(*f))
+            .ok_or_else(|| self.parse_error(i, column, crate::limits::FRAME_RANGE_TEXT))
+    }
+
+    /// Field `i` as UTF-8 text.
+    pub fn str(&self, i: usize, column: &str) -> Result<&str, DataError> {
+        std::str::from_utf8(self.field(i))
+            .map_err(|_| self.parse_error(i, column, "expected UTF-8 text"))
     }
 }
 
@@ -283,10 +392,10 @@ mod tests {
 
     type Numbered = Vec<(u64, Vec<String>)>;
 
-    fn read_all(text: &str) -> Result<(Vec<String>, Numbered), DataError> {
+    fn read_bytes(bytes: &[u8]) -> Result<(Vec<String>, Numbered), DataError> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.txt");
-        std::fs::write(&path, text).unwrap();
+        std::fs::write(&path, bytes).unwrap();
         let (mut rows, header) = open(&path)?;
         let mut out = Vec::new();
         while rows.next_row()? {
@@ -296,6 +405,14 @@ mod tests {
             out.push((rows.line(), fields));
         }
         Ok((header, out))
+    }
+
+    fn read_all(text: &str) -> Result<(Vec<String>, Numbered), DataError> {
+        read_bytes(text.as_bytes())
+    }
+
+    fn row(line: u64, fields: &[&str]) -> (u64, Vec<String>) {
+        (line, fields.iter().map(|s| s.to_string()).collect())
     }
 
     #[test]
@@ -312,7 +429,7 @@ mod tests {
     fn wrong_field_count_names_the_line() {
         let err = read_all("a b\n1 2\n1 2 3\n").unwrap_err().to_string();
         assert!(
-            err.contains(":3:") && err.contains("expected 2 fields, found 3"),
+            err.contains(":3:") && err.contains("expected 2 fields") && err.contains("found 3"),
             "{err}"
         );
         let err = read_all("a,b\n1,2\n1\n").unwrap_err().to_string();
@@ -323,6 +440,84 @@ mod tests {
     fn empty_file_is_reported() {
         let err = read_all("").unwrap_err();
         assert!(matches!(err, DataError::Empty { .. }), "{err}");
+        assert!(err.to_string().contains("the file is empty"), "{err}");
+        let err = read_all("\n \r\n\t\n").unwrap_err();
+        assert!(err.to_string().contains("only 3 blank line(s)"), "{err}");
+    }
+
+    #[test]
+    fn line_numbers_count_blank_lines_and_crlf_is_a_line_end() {
+        // Lines: 1 blank, 2 header, 3 row, 4-5 blank, 6 row (CRLF), 7 blank, 8 row.
+        let text = "\na,b\r\n1,2\n\n  \n3,4\r\n\n5,6";
+        let (h, r) = read_all(text).unwrap();
+        assert_eq!(h, vec!["a", "b"]);
+        assert_eq!(
+            r,
+            vec![
+                row(3, &["1", "2"]),
+                row(6, &["3", "4"]),
+                row(8, &["5", "6"])
+            ]
+        );
+        let err = read_all("\n\na,b\n1,2\n\n1\n").unwrap_err().to_string();
+        assert!(err.contains("t.txt:6:"), "{err}");
+    }
+
+    #[test]
+    fn utf8_bom_is_skipped_and_utf16_is_refused() {
+        let (h, r) = read_bytes(b"\xEF\xBB\xBFVehicle_ID,Frame_ID\n1,2\n").unwrap();
+        assert_eq!(h, vec!["Vehicle_ID", "Frame_ID"]);
+        assert_eq!(r, vec![row(2, &["1", "2"])]);
+        let (h, _) = read_bytes(b"\xEF\xBB\xBFa b\n1 2\n").unwrap();
+        assert_eq!(h, vec!["a", "b"]);
+        let err = read_bytes(b"\xFF\xFEa\0,\0b\0").unwrap_err().to_string();
+        assert!(err.contains("UTF-16") && err.contains(":1:"), "{err}");
+    }
+
+    #[test]
+    fn quoted_fields() {
+        let (_, r) = read_all("a,b,c\n\"x,y\", \"say \"\"hi\"\"\" ,\"\"\n").unwrap();
+        assert_eq!(r, vec![row(2, &["x,y", "say \"hi\"", ""])]);
+        let err = read_all("a,b\n1,\"2\n").unwrap_err().to_string();
+        assert!(err.contains(":2:") && err.contains("field 2"), "{err}");
+    }
+
+    #[test]
+    fn headerless_replays_the_first_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.txt");
+        std::fs::write(&path, "\n1 2\n3 4\n").unwrap();
+        let (mut rows, first) = open_headerless(&path).unwrap();
+        assert_eq!(first, vec!["1", "2"]);
+        let mut lines = Vec::new();
+        while rows.next_row().unwrap() {
+            lines.push((rows.line(), rows.f64(0, "a").unwrap()));
+        }
+        assert_eq!(lines, vec![(2, 1.0), (3, 3.0)]);
+    }
+
+    #[test]
+    fn long_values_are_cut_in_messages() {
+        let long = "9".repeat(3 << 20);
+        let text = format!("a,b\n1,{long}x\n");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.txt");
+        std::fs::write(&path, text).unwrap();
+        let (mut rows, _) = open(&path).unwrap();
+        assert!(rows.next_row().unwrap());
+        let err = rows.f64(1, "b").unwrap_err().to_string();
+        assert!(err.len() < 300, "{} bytes", err.len());
+        assert!(
+            err.contains(&format!("{}… ({} bytes)", "9".repeat(80), long.len() + 1)),
+            "{err}"
+        );
+        assert_eq!(excerpt(b"short"), "short");
+        // Cut at a character boundary.
+        let e = excerpt("é".repeat(100).as_bytes());
+        assert!(
+            e.starts_with(&"é".repeat(80)) && e.ends_with("… (200 bytes)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -7,7 +7,11 @@
 //! is complete when its vehicle's next row is not the next frame (the trajectory is split there:
 //! a *gap*, a *backward* or a *duplicate* frame, each counted; a reused NGSIM `Vehicle_ID` shows
 //! as a gap), when a row of another vehicle is more than one frame past its last frame, or at the
-//! end of the file. Rows in any other order are detected and reported, never silently split.
+//! end of the file. Rows in any other order are detected and reported, never silently split:
+//! a vehicle whose frames go down twice in a row (a file sorted in descending frame order, or
+//! shuffled) is an [`OrderError::Descending`]; a row continuing a trajectory that an earlier
+//! row of another vehicle closed is an [`OrderError::Interleaved`]. A single step back is a
+//! *backward* split (counted), as real files hold the odd repeated or misplaced row.
 //!
 //! Pieces of one vehicle are named `ID`, `ID-2`, `ID-3`, ... in order of appearance.
 
@@ -57,18 +61,65 @@ pub struct AssemblyStats {
     pub skipped_rows: u64,
 }
 
-/// A row whose vehicle's trajectory was already closed one frame earlier: the file is neither
-/// grouped by vehicle nor in frame order.
+/// Rows in an order the assembler cannot follow (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Unordered {
-    pub vehicle_id: u64,
-    pub frame: i64,
+pub enum OrderError {
+    /// The row of `vehicle_id` at `frame` continues its trajectory, which was closed (as
+    /// complete) when vehicle `closed_by_vehicle` reached `closed_by_frame`: the file is neither
+    /// grouped by vehicle nor in frame order.
+    Interleaved {
+        vehicle_id: u64,
+        frame: i64,
+        closed_by_vehicle: u64,
+        closed_by_frame: i64,
+    },
+    /// The rows of `vehicle_id` go down twice in a row: `frame` comes after `previous`, which
+    /// came after `before`: the file is in descending frame order (or shuffled).
+    Descending {
+        vehicle_id: u64,
+        frame: i64,
+        previous: i64,
+        before: i64,
+    },
+}
+
+impl std::fmt::Display for OrderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            OrderError::Interleaved {
+                vehicle_id,
+                frame,
+                closed_by_vehicle,
+                closed_by_frame,
+            } => write!(
+                f,
+                "vehicle {vehicle_id} frame {frame} continues a trajectory closed earlier, when \
+                 vehicle {closed_by_vehicle} reached frame {closed_by_frame}: rows must be \
+                 grouped by vehicle (each vehicle's rows in ascending frame order) or in \
+                 ascending frame order"
+            ),
+            OrderError::Descending {
+                vehicle_id,
+                frame,
+                previous,
+                before,
+            } => write!(
+                f,
+                "vehicle {vehicle_id}: frame {frame} after {previous} after {before}: the rows \
+                 run backwards in time; they must be grouped by vehicle with each vehicle's \
+                 rows in ascending frame order, or in ascending frame order (sort the file by \
+                 vehicle id, then frame)"
+            ),
+        }
+    }
 }
 
 struct Open {
     vehicle: String,
     tracker: FeatureTracker,
     frames: Vec<FrameState>,
+    /// The frame before this trajectory's first, when it began with a step back.
+    after_backward: Option<i64>,
 }
 
 impl Open {
@@ -84,7 +135,8 @@ pub struct TrajectoryAssembler {
     slope_window: usize,
     open: HashMap<u64, Open>,
     pieces: HashMap<u64, u32>,
-    swept: HashMap<u64, i64>,
+    /// Trajectories closed by a sweep: last frame, and the vehicle and frame that closed them.
+    swept: HashMap<u64, (i64, u64, i64)>,
     min_open_last: i64,
     stats: AssemblyStats,
 }
@@ -111,7 +163,7 @@ impl TrajectoryAssembler {
         id: u64,
         obs: &Observation,
         emit: &mut dyn FnMut(Trajectory),
-    ) -> Result<(), Unordered> {
+    ) -> Result<(), OrderError> {
         let f = obs.frame;
         if f > self.min_open_last.saturating_add(1) {
             self.sweep(id, f, emit);
@@ -124,6 +176,7 @@ impl TrajectoryAssembler {
             open.frames.push(state);
             return Ok(());
         }
+        let mut after_backward = None;
         if let Some(open) = self.open.get(&id) {
             let last = open.last();
             if f != last + 1 {
@@ -132,16 +185,27 @@ impl TrajectoryAssembler {
                 } else if f == last {
                     self.stats.duplicates += 1;
                 } else {
+                    if let (Some(before), 1) = (open.after_backward, open.frames.len()) {
+                        return Err(OrderError::Descending {
+                            vehicle_id: id,
+                            frame: f,
+                            previous: last,
+                            before,
+                        });
+                    }
                     self.stats.backward += 1;
+                    after_backward = Some(last);
                 }
                 self.close(id, emit);
             }
-        } else if let Some(last) = self.swept.remove(&id)
+        } else if let Some((last, by, at)) = self.swept.remove(&id)
             && f == last + 1
         {
-            return Err(Unordered {
+            return Err(OrderError::Interleaved {
                 vehicle_id: id,
                 frame: f,
+                closed_by_vehicle: by,
+                closed_by_frame: at,
             });
         }
         let open = match self.open.entry(id) {
@@ -159,6 +223,7 @@ impl TrajectoryAssembler {
                     vehicle,
                     tracker: FeatureTracker::new(self.slope_window, 1.0 / self.frame_rate),
                     frames: Vec::new(),
+                    after_backward,
                 })
             }
         };
@@ -196,7 +261,7 @@ impl TrajectoryAssembler {
         done.sort_unstable();
         for id in done {
             if let Some(last) = self.open.get(&id).map(Open::last) {
-                self.swept.insert(id, last);
+                self.swept.insert(id, (last, current, f));
             }
             self.close(id, emit);
         }
@@ -317,10 +382,46 @@ mod tests {
         }
         assert_eq!(
             a.push(1, &obs(2), &mut |t| out.push(t)),
-            Err(Unordered {
+            Err(OrderError::Interleaved {
                 vehicle_id: 1,
-                frame: 2
+                frame: 2,
+                closed_by_vehicle: 2,
+                closed_by_frame: 3
             })
         );
+    }
+
+    #[test]
+    fn frames_going_down_twice_in_a_row_are_an_error() {
+        // Grouped by vehicle, each vehicle's rows in descending order.
+        let mut a = TrajectoryAssembler::new("s", 10.0, 3);
+        let mut out = Vec::new();
+        a.push(4, &obs(10), &mut |t| out.push(t)).unwrap();
+        a.push(4, &obs(9), &mut |t| out.push(t)).unwrap();
+        assert_eq!(
+            a.push(4, &obs(8), &mut |t| out.push(t)),
+            Err(OrderError::Descending {
+                vehicle_id: 4,
+                frame: 8,
+                previous: 9,
+                before: 10
+            })
+        );
+        // In descending frame order across vehicles.
+        let mut a = TrajectoryAssembler::new("s", 10.0, 3);
+        let rows = [(1, 20), (2, 20), (1, 19), (2, 19), (1, 18)];
+        let r: Vec<_> = rows
+            .iter()
+            .map(|&(id, f)| a.push(id, &obs(f), &mut |t| out.push(t)))
+            .collect();
+        assert!(r[..4].iter().all(Result::is_ok), "{r:?}");
+        assert!(matches!(
+            r[4],
+            Err(OrderError::Descending { vehicle_id: 1, .. })
+        ));
+        // One step back, then forwards again, is a counted split (not an error).
+        let (t, s) = assemble(&[(3, 5), (3, 6), (3, 7), (3, 2), (3, 3), (3, 1), (3, 2)]);
+        assert_eq!(s.backward, 2);
+        assert_eq!(t.len(), 3);
     }
 }

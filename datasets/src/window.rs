@@ -135,10 +135,7 @@ struct WriteError(csv::Error);
 
 impl WriteError {
     fn at(self, path: &Path) -> DataError {
-        DataError::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::other(self.0),
-        }
+        DataError::io(path, std::io::Error::other(self.0))
     }
 }
 
@@ -165,39 +162,32 @@ fn write_windows(out: &mut dyn Write, windows: &[Window]) -> Result<(), WriteErr
 }
 
 /// Reads a windows CSV written by [`write_windows_csv`] (or by any tool with the same header).
-/// The header must match [`csv_header`] exactly; every error names file, line and column.
+/// The header must match [`csv_header`] exactly; every error names file, line and column and
+/// says what was expected. The text rules (byte-order mark, blank lines, quoting) are those of
+/// [`crate::text`].
 pub fn read_windows_csv(path: &Path) -> Result<Vec<Window>, DataError> {
-    let file = std::fs::File::open(path).map_err(|e| DataError::io(path, e))?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .from_reader(std::io::BufReader::new(file));
-    let record_err = |e: csv::Error| DataError::Record {
-        path: path.to_path_buf(),
-        line: e.position().map_or(0, |p| p.line()),
-        message: e.to_string(),
-    };
-    let header = rdr.headers().map_err(record_err)?.clone();
-    if header.is_empty() {
-        return Err(DataError::Empty {
-            path: path.to_path_buf(),
-            what: "no header".into(),
-        });
-    }
+    let (mut rows, header) = crate::text::open(path)?;
+    let header_line = rows.line();
     let expected = csv_header();
+    let excerpt = crate::text::excerpt_str;
     for (i, want) in expected.iter().enumerate() {
         match header.get(i) {
             Some(got) if got == want => {}
             Some(got) => {
                 return Err(DataError::Inconsistent {
                     path: path.to_path_buf(),
-                    message: format!("header column {} is `{got}`, expected `{want}`", i + 1),
+                    message: format!(
+                        "line {header_line}: header column {} is `{}`, expected `{want}` (the \
+                         header of a windows CSV is `{},...,{}`)",
+                        i + 1,
+                        excerpt(got),
+                        expected[..6].join(","),
+                        expected[expected.len() - 1]
+                    ),
                 });
             }
             None => {
-                return Err(DataError::MissingColumn {
-                    path: path.to_path_buf(),
-                    column: want.clone(),
-                });
+                return Err(DataError::missing_column(path, header_line, want, &header));
             }
         }
     }
@@ -205,48 +195,56 @@ pub fn read_windows_csv(path: &Path) -> Result<Vec<Window>, DataError> {
         return Err(DataError::Inconsistent {
             path: path.to_path_buf(),
             message: format!(
-                "header has {} columns, expected {}",
+                "line {header_line}: header has {} columns, expected {} (extra column `{}`)",
                 header.len(),
-                expected.len()
+                expected.len(),
+                excerpt(&header[expected.len()])
             ),
         });
     }
     let mut windows = Vec::new();
-    let mut rec = csv::StringRecord::new();
-    while rdr.read_record(&mut rec).map_err(record_err)? {
-        let line = rec.position().map_or(0, |p| p.line());
-        let parse_err = |col: usize, reason: &str| DataError::Parse {
-            path: path.to_path_buf(),
-            line,
-            column: expected[col].clone(),
-            value: rec.get(col).unwrap_or("").to_string(),
-            reason: reason.to_string(),
-        };
-        let split: Split = rec[0].parse().map_err(|e: String| parse_err(0, &e))?;
-        let end_frame: i64 = rec[3]
+    while rows.next_row()? {
+        let split: Split = rows
+            .str(0, &expected[0])?
             .parse()
-            .map_err(|_| parse_err(3, "expected an integer frame"))?;
-        let label = rec[4]
-            .parse::<usize>()
+            .map_err(|e: String| rows.parse_error(0, &expected[0], &e))?;
+        let source = rows.str(1, &expected[1])?.to_string();
+        let vehicle = rows.str(2, &expected[2])?.to_string();
+        let end_frame = crate::text::parse_i64(rows.field(3)).ok_or_else(|| {
+            rows.parse_error(
+                3,
+                &expected[3],
+                "expected an integer frame of magnitude at most 2^53",
+            )
+        })?;
+        let label = std::str::from_utf8(rows.field(4))
             .ok()
+            .and_then(|s| s.parse::<usize>().ok())
             .and_then(Label::from_index)
-            .ok_or_else(|| parse_err(4, "expected 0 (keep), 1 (left) or 2 (right)"))?;
+            .ok_or_else(|| {
+                rows.parse_error(4, &expected[4], "expected 0 (keep), 1 (left) or 2 (right)")
+            })?;
         let mut x = [[0f32; N_FEATURES]; WINDOW_STEPS];
         for (t, step) in x.iter_mut().enumerate() {
             for (f, v) in step.iter_mut().enumerate() {
                 let col = META_COLUMNS + t * N_FEATURES + f;
-                *v = rec[col]
-                    .parse::<f32>()
-                    .map_err(|_| parse_err(col, "expected a number"))?;
+                *v = std::str::from_utf8(rows.field(col))
+                    .ok()
+                    .and_then(|s| s.parse::<f32>().ok())
+                    .ok_or_else(|| rows.parse_error(col, &expected[col], "expected a number"))?;
                 if !v.is_finite() {
-                    return Err(parse_err(col, "not finite"));
+                    return Err(rows.parse_error(
+                        col,
+                        &expected[col],
+                        "expected a finite number (within ±3.4e38)",
+                    ));
                 }
             }
         }
         windows.push(Window {
             split,
-            source: rec[1].to_string(),
-            vehicle: rec[2].to_string(),
+            source,
+            vehicle,
             end_frame,
             label,
             x,

@@ -1,5 +1,5 @@
 //! NGSIM reader on a slice of the real US-101 data (vehicles 31, 37, 49, 104, 114, 115, 555,
-//! 704 of `us101-0750.csv`), and on the full file when `../shared/data` is present.
+//! 704 of `us101-0750.csv`), and on the full file in `../shared/data` (which must be present).
 
 use spikelane_datasets::extract::{ExtractConfig, extract_ngsim};
 use spikelane_datasets::ngsim::{self, NgsimOptions};
@@ -186,19 +186,56 @@ fn lane_id_column_is_used_when_present() {
     assert_eq!(changes(&x), expected_changes());
 }
 
-#[test]
-fn full_us101_file_when_present() {
+/// The real US-101 file, which CI and every checkout have beside the repository
+/// (`../shared/data/ngsim-us101/`); its absence is a failure, not a skip.
+fn us101_file() -> PathBuf {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/ngsim-us101/us101-0750.csv");
-    if !path.exists() {
-        eprintln!("skipping: {} not found", path.display());
-        return;
-    }
+    assert!(
+        path.is_file(),
+        "{} not found: this test needs the real NGSIM US-101 sample (`us101-0750.csv`, 105,245 \
+         rows) in ../shared/data/ngsim-us101/ beside the repository",
+        path.display()
+    );
+    path
+}
+
+/// The whole file with the defaults of `spikelane extract --format ngsim`. The expected figures
+/// are the README's (212 lane changes: 140 left, 72 right; 83,200 windows: 74,877 keep, 5,595
+/// left, 2,728 right), and were recounted from the raw file by an implementation of DESIGN
+/// §2.2-2.3 that shares no code with this crate (`scripts/us101-independent-count.py`: its own
+/// histogram peaks, lanes, runs, causal slope and labels), which gives the same numbers.
+#[test]
+fn full_us101_file_gives_the_readme_figures() {
+    let path = us101_file();
     let lanes = ngsim::lanes(&path, &NgsimOptions::default()).unwrap();
     assert_eq!(lanes.centres_ft.len(), 5);
     for (got, want) in lanes.centres_ft.iter().zip(US101_CENTRES_FT) {
         assert!((got - want).abs() < 0.1, "{:?}", lanes.centres_ft);
     }
+    let x = extract_ngsim(&[path], &ExtractConfig::default()).unwrap();
+    assert_eq!(x.stats.read.rows, 105_245, "the data README's row count");
+    let left = x
+        .lane_changes
+        .iter()
+        .filter(|c| c.direction == Label::Left)
+        .count();
+    assert_eq!(
+        (x.lane_changes.len(), left, x.lane_changes.len() - left),
+        (212, 140, 72),
+        "lane changes: total, left, right"
+    );
+    let count = |l: Label| x.windows.iter().filter(|w| w.label == l).count();
+    assert_eq!(
+        (
+            x.windows.len(),
+            count(Label::Keep),
+            count(Label::Left),
+            count(Label::Right)
+        ),
+        (83_200, 74_877, 5_595, 2_728),
+        "windows: total, keep, left, right"
+    );
 }
 
 #[test]

@@ -7,7 +7,9 @@ use spikelane_datasets::highd::TrackRow;
 use spikelane_datasets::synth::{self, Recording, SynthConfig};
 use std::collections::{BTreeMap, HashMap};
 
-fn check(rec: &Recording, lanes: usize) {
+/// Checks the invariants of `rec`; returns the number of lane changes whose invariants were
+/// checked.
+fn check(rec: &Recording, lanes: usize) -> usize {
     let m = &rec.meta;
     let n = lanes as i64;
     let mut dir_of: HashMap<u64, u8> = HashMap::new();
@@ -76,7 +78,12 @@ fn check(rec: &Recording, lanes: usize) {
     }
     let transitions: i64 = rec.tracks.iter().map(|t| t.meta.num_lane_changes).sum();
     assert_eq!(transitions as usize, rec.lane_changes.len());
+    rec.lane_changes.len()
 }
+
+/// The most seeds tried for a recording with a lane change (dense or sparse traffic may have
+/// none in 30 s: about 60 % of seeds at 5,000 vehicles/h on two lanes).
+const SEED_TRIES: u64 = 40;
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(12))]
@@ -99,5 +106,18 @@ proptest! {
         };
         let rec = synth::generate(&cfg).unwrap().remove(0);
         check(&rec, lanes);
+        // The lane-change invariants must be checked on at least one change: the same traffic
+        // with the next seeds until one has a change.
+        let mut checked = rec.lane_changes.len();
+        let mut tries = 1;
+        while checked == 0 && tries < SEED_TRIES {
+            let cfg = SynthConfig { seed: seed.wrapping_add(tries), ..cfg.clone() };
+            checked = check(&synth::generate(&cfg).unwrap().remove(0), lanes);
+            tries += 1;
+        }
+        prop_assert!(
+            checked > 0,
+            "no lane change in {SEED_TRIES} recordings of this traffic from seed {seed}"
+        );
     }
 }
