@@ -281,6 +281,12 @@ impl Collector {
         .map_err(|e| invalid("split", e.to_string()))?;
         stats.windows = self.window_stats;
         stats.crossings = self.crossings;
+        if stats.windows.dropped_non_finite > 0 {
+            tracing::warn!(
+                "{} windows dropped: a feature is beyond ±3.4e38 (not a finite f32)",
+                stats.windows.dropped_non_finite
+            );
+        }
         Ok(Extraction {
             windows: self.windows,
             lane_changes: self.lane_changes,

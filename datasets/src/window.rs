@@ -139,6 +139,12 @@ impl WriteError {
     }
 }
 
+/// Writes `windows` as CSV (header first) to `out`, which is not synced or renamed: for
+/// in-memory buffers and pipes; files go through [`write_windows_csv`].
+pub fn write_windows_to(out: &mut dyn Write, windows: &[Window]) -> std::io::Result<()> {
+    write_windows(out, windows).map_err(|e| std::io::Error::other(e.0))
+}
+
 fn write_windows(out: &mut dyn Write, windows: &[Window]) -> Result<(), WriteError> {
     let mut w = csv::Writer::from_writer(out);
     w.write_record(csv_header()).map_err(WriteError)?;
@@ -177,7 +183,7 @@ pub fn read_windows_csv(path: &Path) -> Result<Vec<Window>, DataError> {
                 return Err(DataError::Inconsistent {
                     path: path.to_path_buf(),
                     message: format!(
-                        "line {header_line}: header column {} is `{}`, expected `{want}` (the \
+                        "line {header_line}: header column {} is {:?}, expected `{want}` (the \
                          header of a windows CSV is `{},...,{}`)",
                         i + 1,
                         excerpt(got),
@@ -195,7 +201,7 @@ pub fn read_windows_csv(path: &Path) -> Result<Vec<Window>, DataError> {
         return Err(DataError::Inconsistent {
             path: path.to_path_buf(),
             message: format!(
-                "line {header_line}: header has {} columns, expected {} (extra column `{}`)",
+                "line {header_line}: header has {} columns, expected {} (extra column {:?})",
                 header.len(),
                 expected.len(),
                 excerpt(&header[expected.len()])

@@ -16,6 +16,8 @@
 //! - keep: no lane crossing (see [`crate::lanechange`]) within `[t_0 − M, t_e + M]`, `M` the
 //!   margin; nothing is known beyond the trajectory's ends, and nothing there is assumed;
 //! - otherwise the window is dropped (counted).
+//!
+//! A window with a feature that is not a finite `f32` is dropped too (counted apart).
 
 use crate::features::FrameState;
 use crate::lanechange::LaneEvents;
@@ -54,6 +56,11 @@ pub struct WindowStats {
     pub candidates: u64,
     /// Dropped: neither within an intention interval nor clear of crossings by the margin.
     pub dropped_ambiguous: u64,
+    /// Dropped: a feature is not a finite `f32` (a value of the file beyond ±3.4e38, or a
+    /// speed estimated from such positions); such a window could not be read back from the
+    /// windows CSV.
+    #[serde(default)]
+    pub dropped_non_finite: u64,
 }
 
 const EPS: f64 = 1e-9;
@@ -209,6 +216,10 @@ pub fn windows_into(
         for (j, step) in x.iter_mut().enumerate() {
             *step = sample(traj, &grid, k - span + j as i64);
         }
+        if !x.iter().flatten().all(|v| v.is_finite()) {
+            stats.dropped_non_finite += 1;
+            continue;
+        }
         out.push(Window {
             split: Split::Train,
             source: traj.source.clone(),
@@ -341,6 +352,18 @@ mod tests {
                 .filter(|w| w.label == Label::Keep)
                 .all(|w| w.end_frame < 70 || w.end_frame - 11 > 130)
         );
+    }
+
+    #[test]
+    fn windows_with_features_beyond_f32_are_dropped_and_counted() {
+        let mut t = traj(10.0, 0, 40, 1000);
+        t.frames[20].vx = 1e39; // finite in f64, infinite as f32
+        let mut s = WindowStats::default();
+        let w = windows(&t, &LaneEvents::default(), &WindowParams::default(), &mut s);
+        // Warm from frame 2: ends 13..=39 (27); the 12 ending at 20..=31 hold frame 20.
+        assert_eq!(w.len(), 27 - 12);
+        assert!(w.iter().all(|w| !(20..=31).contains(&w.end_frame)));
+        assert_eq!((s.candidates, s.dropped_non_finite), (27, 12));
     }
 
     #[test]

@@ -726,3 +726,31 @@ fn a_missing_file_is_said_once() {
     assert!(std::error::Error::source(&err).is_none(), "{msg}");
     assert_eq!(msg.matches("os error 2").count(), 1, "{msg}");
 }
+
+#[test]
+fn values_beyond_f32_give_no_infinite_window() {
+    // Found by the fuzzer: v_Vel `44e51` (finite as f64) made windows holding inf, which the
+    // windows CSV reader then refused. Such windows are dropped and counted.
+    let plain = std::fs::read_to_string(us101_slice()).unwrap();
+    let mut lines: Vec<String> = plain.lines().map(String::from).collect();
+    let mut f: Vec<&str> = lines[200].split(',').collect();
+    f[6] = "44e51";
+    lines[200] = f.join(",");
+    let dir = tempfile::tempdir().unwrap();
+    let x = extract_text(dir.path(), "big.csv", lines.join("\n").as_bytes()).unwrap();
+    let want = extract_ngsim(&[us101_slice()], &slice_config()).unwrap();
+    // The 12 windows whose steps include that frame are gone.
+    assert_eq!(x.stats.windows.dropped_non_finite, 12);
+    assert_eq!(x.windows.len(), want.windows.len() - 12);
+    assert!(
+        x.windows
+            .iter()
+            .all(|w| w.x.iter().flatten().all(|v| v.is_finite()))
+    );
+    let w = dir.path().join("w.csv");
+    spikelane_datasets::write_windows_csv(&w, &x.windows).unwrap();
+    assert_eq!(
+        spikelane_datasets::read_windows_csv(&w).unwrap().len(),
+        x.windows.len()
+    );
+}
