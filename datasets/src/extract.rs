@@ -439,8 +439,48 @@ impl ExtractMeta {
     }
 }
 
-/// Writes the windows CSV at `out` and its sidecar [`meta_path`], both atomically.
+/// The input files of `meta` (NGSIM files; highD recordings' three files).
+fn input_files(meta: &ExtractMeta) -> Vec<PathBuf> {
+    let inputs: Vec<PathBuf> = meta.inputs.iter().map(PathBuf::from).collect();
+    if meta.format == "highd" {
+        crate::highd::recordings(&inputs)
+            .map(|r| {
+                r.into_iter()
+                    .flat_map(|p| [p.tracks, p.tracks_meta, p.recording_meta])
+                    .collect()
+            })
+            .unwrap_or(inputs)
+    } else {
+        inputs
+    }
+}
+
+/// Refuses to write `out` when it is one of the inputs (the same file, by whatever path).
+fn refuse_input(out: &Path, inputs: &[PathBuf]) -> Result<(), DataError> {
+    let Ok(o) = std::fs::canonicalize(out) else {
+        return Ok(());
+    };
+    for input in inputs {
+        if std::fs::canonicalize(input).is_ok_and(|i| i == o) {
+            return Err(DataError::Inconsistent {
+                path: out.to_path_buf(),
+                message: format!(
+                    "is an input of this extraction ({}): not overwritten; choose another \
+                     output path",
+                    input.display()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Writes the windows CSV at `out` and its sidecar [`meta_path`], both atomically. Neither may
+/// be one of the inputs recorded in `meta` (refused, naming both).
 pub fn write_outputs(out: &Path, x: &Extraction, meta: &ExtractMeta) -> Result<(), DataError> {
+    let inputs = input_files(meta);
+    refuse_input(out, &inputs)?;
+    refuse_input(&meta_path(out), &inputs)?;
     crate::write_windows_csv(out, &x.windows)?;
     let path = meta_path(out);
     let text = ron::ser::to_string_pretty(meta, ron::ser::PrettyConfig::default())

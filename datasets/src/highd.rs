@@ -698,7 +698,7 @@ pub fn read(paths: &HighdPaths, emit: &mut dyn FnMut(Trajectory)) -> Result<High
         asm.push(row.id, &obs, emit)
             .map_err(|e| DataError::Inconsistent {
                 path: paths.tracks.clone(),
-                message: format!("line {}: {e} (id, frame)", reader.line()),
+                message: format!("line {} (columns id, frame): {e}", reader.line()),
             })?;
     }
     if stats.rows == 0 {

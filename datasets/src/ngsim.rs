@@ -395,7 +395,7 @@ pub fn read(
         asm.push(id, &obs, emit)
             .map_err(|e| DataError::Inconsistent {
                 path: path.to_path_buf(),
-                message: format!("line {}: {e} (Vehicle_ID, Frame_ID)", rows.line()),
+                message: format!("line {} (columns Vehicle_ID, Frame_ID): {e}", rows.line()),
             })?;
     }
     if stats.rows == 0 {

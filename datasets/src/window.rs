@@ -331,7 +331,7 @@ mod tests {
         let path = dir.path().join("w.csv");
         std::fs::write(&path, "split,source,car,end_frame\n").unwrap();
         let err = read_windows_csv(&path).unwrap_err().to_string();
-        assert!(err.contains("`car`") && err.contains("`vehicle`"), "{err}");
+        assert!(err.contains("is \"car\", expected `vehicle`"), "{err}");
     }
 
     #[test]

@@ -491,7 +491,8 @@ fn rows_in_descending_frame_order_are_an_error_naming_file_and_line() {
     // The last row of the fixture is vehicle 704's; reversed, its third row (line 4) is the
     // second step back.
     assert!(
-        err.contains("rev.csv: line 4: vehicle 704") && err.contains("ascending frame order"),
+        err.contains("rev.csv: line 4 (columns Vehicle_ID, Frame_ID): vehicle 704")
+            && err.contains("ascending frame order"),
         "{err}"
     );
     // Sorted by frame, descending (another export order): also refused.
@@ -524,7 +525,8 @@ fn rows_in_descending_frame_order_are_an_error_naming_file_and_line() {
     std::fs::write(&paths.tracks, lines.join("\n")).unwrap();
     let err = highd::read(&paths, &mut |_| {}).unwrap_err().to_string();
     assert!(
-        err.contains("01_tracks.csv: line 4: vehicle 3") && err.contains("ascending frame order"),
+        err.contains("01_tracks.csv: line 4 (columns id, frame): vehicle 3")
+            && err.contains("ascending frame order"),
         "{err}"
     );
 }

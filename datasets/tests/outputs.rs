@@ -69,3 +69,35 @@ fn same_seed_same_windows_other_seed_other_split() {
     };
     assert_ne!(splits(&a), splits(&c));
 }
+
+#[test]
+fn an_input_is_never_overwritten() {
+    // Was: `extract --input same.csv --out same.csv` exited 0 and overwrote its input.
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("same.csv");
+    std::fs::copy(fixture(), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let cfg = ExtractConfig {
+        lane_centres_ft: Some(vec![7.3, 18.7, 30.0, 40.9, 52.0]),
+        ..ExtractConfig::default()
+    };
+    let inputs = vec![input.clone()];
+    let x = extract_ngsim(&inputs, &cfg).unwrap();
+    let meta = ExtractMeta::new("ngsim", &inputs, &cfg, &x);
+    // By the same path, and by another path to the same file.
+    for out in [input.clone(), dir.path().join(".").join("same.csv")] {
+        let err = write_outputs(&out, &x, &meta).unwrap_err().to_string();
+        assert!(
+            err.contains("is an input of this extraction") && err.contains("same.csv"),
+            "{err}"
+        );
+    }
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "nothing written"
+    );
+    // Another output beside it is fine.
+    write_outputs(&dir.path().join("w.csv"), &x, &meta).unwrap();
+}
