@@ -9,17 +9,44 @@
 //! - a symbolic link is followed: the file it points to is replaced and the link stays (as a
 //!   shell's `>` does).
 //!
-//! The temporary is `.<name>.<random>.spikelane-tmp` in the target's directory. One left by a
-//! killed process is removed by the next write of the same file, and
-//! [`remove_stale_temporaries`] removes every one of a directory (for a program's start).
+//! The temporary is `.tmp.spikelane.<name>.<6 random characters>` in the target's directory.
+//! One left by a killed process is removed by the next write of the same file (once a minute
+//! old), and [`remove_stale_temporaries`] removes a directory's (for a program's start).
 
 use crate::DataError;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// The suffix of every temporary (see the module docs).
-pub const TEMP_SUFFIX: &str = ".spikelane-tmp";
+/// The prefix of every temporary (see the module docs).
+pub const TEMP_PREFIX: &str = ".tmp.spikelane.";
+
+/// Random characters at the end of a temporary's name.
+const TEMP_RANDOM: usize = 6;
+
+/// True if `name` is a temporary's, of the file `of` when given.
+fn is_temporary(name: &str, of: Option<&str>) -> bool {
+    let Some(rest) = name.strip_prefix(TEMP_PREFIX) else {
+        return false;
+    };
+    let Some((file, random)) = rest.rsplit_once('.') else {
+        return false;
+    };
+    random.len() == TEMP_RANDOM
+        && random.bytes().all(|b| b.is_ascii_alphanumeric())
+        && !file.is_empty()
+        && of.is_none_or(|o| o == file)
+}
+
+/// True if `meta` is a file's, last modified at least `age` ago.
+fn older_than(meta: &std::fs::Metadata, age: Duration) -> bool {
+    meta.is_file()
+        && meta
+            .modified()
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|a| a >= age)
+}
 
 /// The file a write of `path` replaces: `path`, or the file its symbolic link points to.
 fn resolve(path: &Path) -> Result<PathBuf, DataError> {
@@ -78,12 +105,9 @@ fn check_target(path: &Path, target: &Path) -> Result<(), DataError> {
     Ok(())
 }
 
-/// Removes the temporaries of `dir` (see the module docs) not modified for `older_than`
-/// (a temporary being written is modified continually); returns the removed paths.
-pub fn remove_stale_temporaries(
-    dir: &Path,
-    older_than: Duration,
-) -> Result<Vec<PathBuf>, DataError> {
+/// Removes the temporaries of `dir` (see the module docs) not modified for `age` (one being
+/// written is modified continually); returns the removed paths.
+pub fn remove_stale_temporaries(dir: &Path, age: Duration) -> Result<Vec<PathBuf>, DataError> {
     let mut removed = Vec::new();
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
@@ -94,17 +118,7 @@ pub fn remove_stale_temporaries(
         let entry = entry.map_err(|e| DataError::io(dir, e))?;
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
-        if !(name.starts_with('.') && name.ends_with(TEMP_SUFFIX)) {
-            continue;
-        }
-        let stale = entry
-            .metadata()
-            .ok()
-            .filter(|m| m.is_file())
-            .and_then(|m| m.modified().ok())
-            .and_then(|t| t.elapsed().ok())
-            .is_some_and(|age| age >= older_than);
-        if stale {
+        if is_temporary(name, None) && entry.metadata().is_ok_and(|m| older_than(&m, age)) {
             let p = entry.path();
             std::fs::remove_file(&p).map_err(|e| DataError::io(&p, e))?;
             removed.push(p);
@@ -113,22 +127,17 @@ pub fn remove_stale_temporaries(
     Ok(removed)
 }
 
-/// Removes the temporaries of earlier writes of `target` (same name) left by a killed process.
+/// Removes the temporaries of earlier writes of the file `name` left by a killed process (a
+/// minute old or more).
 fn remove_own_temporaries(dir: &Path, name: &str) {
-    let prefix = format!(".{name}.");
     if let Ok(entries) = std::fs::read_dir(dir) {
         for entry in entries.flatten() {
             let n = entry.file_name();
             let Some(n) = n.to_str() else { continue };
-            if n.starts_with(&prefix)
-                && n.ends_with(TEMP_SUFFIX)
-                && entry.metadata().is_ok_and(|m| {
-                    m.is_file()
-                        && m.modified()
-                            .ok()
-                            .and_then(|t| t.elapsed().ok())
-                            .is_some_and(|age| age >= Duration::from_secs(60))
-                })
+            if is_temporary(n, Some(name))
+                && entry
+                    .metadata()
+                    .is_ok_and(|m| older_than(&m, Duration::from_secs(60)))
             {
                 let _ = std::fs::remove_file(entry.path());
             }
@@ -158,8 +167,8 @@ where
     );
     remove_own_temporaries(dir, &name);
     let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(TEMP_SUFFIX)
+        .prefix(&format!("{TEMP_PREFIX}{name}."))
+        .rand_bytes(TEMP_RANDOM)
         .tempfile_in(dir)
         .map_err(|e| DataError::io(&target, e))?;
     let mut writer = BufWriter::new(tmp);
@@ -275,13 +284,14 @@ mod tests {
     fn temporaries_are_named_and_stale_ones_removed() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("w.csv");
-        // A temporary left by a killed write, and one of another file.
-        let left = dir.path().join(".w.csv.abc123.spikelane-tmp");
-        let other = dir.path().join(".x.csv.def456.spikelane-tmp");
-        std::fs::write(&left, "half").unwrap();
-        std::fs::write(&other, "half").unwrap();
+        // Temporaries left by killed writes of w.csv and of x.csv; files that are not ours.
+        let left = dir.path().join(".tmp.spikelane.w.csv.abc123");
+        let other = dir.path().join(".tmp.spikelane.x.csv.def456");
+        let foreign = dir.path().join(".tmpAbCdEf");
+        let named = dir.path().join(".tmp.spikelane.notes");
         let old = std::time::SystemTime::now() - Duration::from_secs(3600);
-        for p in [&left, &other] {
+        for p in [&left, &other, &foreign, &named] {
+            std::fs::write(p, "half").unwrap();
             std::fs::File::options()
                 .write(true)
                 .open(p)
@@ -300,12 +310,12 @@ mod tests {
         })
         .unwrap();
         let seen = seen.into_inner();
-        assert!(
-            seen.iter().any(|n| n.starts_with(".w.csv.")
-                && n.ends_with(TEMP_SUFFIX)
-                && n != ".w.csv.abc123.spikelane-tmp"),
-            "{seen:?}"
-        );
+        let current: Vec<&String> = seen
+            .iter()
+            .filter(|n| is_temporary(n, Some("w.csv")) && !n.ends_with("abc123"))
+            .collect();
+        assert_eq!(current.len(), 1, "{seen:?}");
+        assert!(current[0].starts_with(".tmp.spikelane.w.csv."), "{seen:?}");
         assert!(
             !left.exists(),
             "the stale temporary of w.csv is removed by its next write"
@@ -313,11 +323,19 @@ mod tests {
         assert!(other.exists());
         let removed = remove_stale_temporaries(dir.path(), Duration::from_secs(60)).unwrap();
         assert_eq!(removed, vec![other.clone()]);
-        let names: Vec<_> = std::fs::read_dir(dir.path())
+        let mut names: Vec<_> = std::fs::read_dir(dir.path())
             .unwrap()
-            .map(|e| e.unwrap().file_name())
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
             .collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("w.csv")]);
+        names.sort();
+        assert_eq!(names, vec![".tmp.spikelane.notes", ".tmpAbCdEf", "w.csv"]);
+        // A fresh temporary (being written) is left alone.
+        std::fs::write(&other, "busy").unwrap();
+        assert!(
+            remove_stale_temporaries(dir.path(), Duration::from_secs(60))
+                .unwrap()
+                .is_empty()
+        );
     }
 
     #[test]

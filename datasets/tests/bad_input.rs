@@ -580,7 +580,15 @@ fn frames_and_frame_rates_outside_the_documented_range_are_refused() {
     );
     // NGSIM Frame_ID: 10^9 is read, 10^9 + 1 (and 2^53, 2^63 - 1) are refused by name.
     let ok = format!("{HEADER}1,1000000000,6.0,0,30,0\n1,999999999,6.0,0,30,0\n");
-    assert!(read_ngsim(&ok).is_ok());
+    let (t, s) = read_ngsim(&ok).unwrap();
+    assert_eq!(
+        t,
+        vec![
+            ("1".into(), 1_000_000_000, 1_000_000_000),
+            ("1-2".into(), 999_999_999, 999_999_999)
+        ]
+    );
+    assert_eq!(s.assembly.backward, 1);
     for big in [
         "1000000001",
         "-1000000001",
