@@ -13,6 +13,10 @@
 //! [`lanechange`] finds lane changes, [`windowing`] samples and labels windows, [`split`]
 //! assigns splits, and [`extract`] wires it all and writes the outputs. [`replay`] gives the
 //! same per-frame states in frame order, for streaming.
+//!
+//! [`limits`] holds the ranges every reader accepts (frames, frame rates, times), [`text`] the
+//! rules of the delimited text (byte-order mark, blank lines, quoting) and [`io`] how outputs
+//! are written (atomically; links, read-only files and directories at the path).
 
 #![forbid(unsafe_code)]
 
