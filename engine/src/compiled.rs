@@ -3,8 +3,9 @@
 
 use crate::counts::{OpCounts, PopulationCounts, ProjectionCounts};
 use crate::error::{BuildError, RunError};
+use crate::lif::Lif;
 use crate::network::{InputKind, Network, ReadoutKind, Source};
-use crate::precision::{Decay, Precision, QuantLif};
+use crate::precision::{Decay, Precision};
 use crate::stimulus::{EventKind, Stimulus};
 
 pub(crate) struct CompiledProjection<P: Precision> {
@@ -24,7 +25,7 @@ pub(crate) struct CompiledProjection<P: Precision> {
 
 pub(crate) struct CompiledPopulation<P: Precision> {
     pub size: usize,
-    pub lif: QuantLif<P::Value>,
+    pub lif: Lif<P::Value>,
     pub decay: Decay,
     /// `Σ_p b_p`, summed in projection order, as an accumulator.
     pub bias: Vec<P::Acc>,

@@ -45,8 +45,15 @@ struct Change<D> {
     delta: D,
 }
 
-/// Per-population state of the event executor.
+/// Per-population state of the event executor: its neurons, and how it finds the neurons that
+/// may cross θ.
 struct PopulationState<P: Precision> {
+    neurons: Neurons<P>,
+    strategy: Strategy,
+}
+
+/// The neurons of a population: segments, currents and spikes.
+struct Neurons<P: Precision> {
     /// Membrane after `done` steps; this and the other per-neuron value arrays are padded
     /// with idle lanes to a multiple of [`LANES`].
     u0: Vec<P::Value>,
@@ -61,33 +68,77 @@ struct PopulationState<P: Precision> {
     pulse: Vec<P::Acc>,
     /// Neurons whose current changes this step (bit set).
     touched: Vec<u64>,
+    /// The spikes of every step of the run, `[t * words + w]` (bit sets).
+    spikes: Vec<u64>,
+    /// Words of 64 neurons per bit set.
+    words: usize,
+}
+
+/// How a population finds the neurons that may cross θ ([`SchedulerKind`]).
+enum Strategy {
+    /// [`SchedulerKind::ActiveSet`]: no queue.
+    Active(ActiveSet),
+    /// [`SchedulerKind::Calendar`] and [`SchedulerKind::PriorityQueue`]: predicted crossings.
+    Queued(Queued),
+}
+
+/// [`SchedulerKind::ActiveSet`]'s state.
+struct ActiveSet {
+    /// Neurons that can still cross under their current and are stepped every step (bit set).
+    active: Vec<u64>,
+    /// Neurons stepped at the previous step (at the start of a run, all), whose state is that
+    /// of the start of the current step; `done` and `segment_current` are exact for the
+    /// others (bit set).
+    fresh: Vec<u64>,
+    /// Neurons that can cross from rest under their bias alone within a run of
+    /// `initial_steps` steps (the initial `active`, computed once per run length).
+    initial: Vec<u64>,
+    initial_steps: Option<u32>,
+}
+
+/// A queued strategy's state.
+struct Queued {
+    /// The crossing queue.
+    scheduler: Scheduler,
     /// Neurons whose predicted crossing is due this step (bit set).
     due: Vec<u64>,
     /// Neurons stepped at the previous step whose next crossing is not predicted yet.
     pending: Vec<u32>,
     /// Neurons stepped at the current step (the next step's `pending`).
     stepped: Vec<u32>,
-    /// The spikes of every step of the run, `[t * words + w]` (bit sets).
-    spikes: Vec<u64>,
-    /// [`SchedulerKind::ActiveSet`]: neurons stepped at the previous step (at the start of a
-    /// run, all), whose state is that of the start of the current step; `done` and
-    /// `segment_current` are exact for the others (bit set).
-    fresh: Vec<u64>,
-    /// The crossing queue; `None` with [`SchedulerKind::ActiveSet`].
-    scheduler: Option<Scheduler>,
-    /// [`SchedulerKind::ActiveSet`]: neurons that can still cross under their current and are
-    /// stepped every step (bit set).
-    active: Vec<u64>,
-    /// Neurons that can cross from rest under their bias alone within a run of
-    /// `initial_active_steps` steps (the initial `active`, computed once per run length).
-    initial_active: Vec<u64>,
-    initial_active_steps: Option<u32>,
     /// Crossings predicted from the resting state for a run of `initial_steps` steps, and the
     /// evaluations that took (computed once, counted in every run so counts do not depend on
     /// what ran before).
     initial: Vec<Option<u32>>,
-    initial_steps: u32,
+    initial_steps: Option<u32>,
     initial_evals: u64,
+}
+
+impl Strategy {
+    fn new(kind: SchedulerKind, neurons: usize) -> Self {
+        let words = neurons.div_ceil(64);
+        let queued = |scheduler| {
+            Strategy::Queued(Queued {
+                scheduler,
+                due: vec![0; words],
+                pending: Vec::with_capacity(neurons),
+                stepped: Vec::with_capacity(neurons),
+                initial: Vec::new(),
+                initial_steps: None,
+                initial_evals: 0,
+            })
+        };
+        match kind {
+            SchedulerKind::ActiveSet => Strategy::Active(ActiveSet {
+                active: vec![0; words],
+                fresh: vec![0; words],
+                initial: vec![0; words],
+                initial_steps: None,
+            }),
+            SchedulerKind::Calendar => queued(Scheduler::calendar(neurons)),
+            SchedulerKind::PriorityQueue => queued(Scheduler::priority_queue(neurons)),
+        }
+    }
 }
 
 /// What the inputs of a population do to it at one step.
@@ -133,25 +184,18 @@ impl<P: Precision> EventExecutor<P> {
                 let n = pop.size;
                 let (padded, words) = (n.next_multiple_of(LANES), n.div_ceil(64));
                 PopulationState {
-                    u0: vec![P::Value::default(); padded],
-                    spiked0: vec![0; words],
-                    done: vec![0; n],
-                    segment_current: vec![P::Value::default(); padded],
-                    held: vec![P::Acc::default(); padded],
-                    pulse: vec![P::Acc::default(); padded],
-                    touched: vec![0; words],
-                    due: vec![0; words],
-                    pending: Vec::with_capacity(n),
-                    stepped: Vec::with_capacity(n),
-                    spikes: Vec::new(),
-                    fresh: vec![0; words],
-                    scheduler: Scheduler::new(kind, n),
-                    active: vec![0; words],
-                    initial_active: vec![0; words],
-                    initial_active_steps: None,
-                    initial: Vec::new(),
-                    initial_steps: 0,
-                    initial_evals: 0,
+                    neurons: Neurons {
+                        u0: vec![P::Value::default(); padded],
+                        spiked0: vec![0; words],
+                        done: vec![0; n],
+                        segment_current: vec![P::Value::default(); padded],
+                        held: vec![P::Acc::default(); padded],
+                        pulse: vec![P::Acc::default(); padded],
+                        touched: vec![0; words],
+                        spikes: Vec::new(),
+                        words,
+                    },
+                    strategy: Strategy::new(kind, n),
                 }
             })
             .collect();
@@ -224,64 +268,13 @@ impl<P: Precision> EventExecutor<P> {
             }
         }
         for (p, (state, pop)) in self.pops.iter_mut().zip(&c.populations).enumerate() {
-            state.u0.fill(P::Value::default());
-            state.spiked0.fill(0);
-            state.done.fill(0);
-            state.held[..pop.size].copy_from_slice(&pop.bias);
-            for (current, &b) in state.segment_current.iter_mut().zip(&pop.bias) {
-                *current = c.precision.current(b);
-            }
-            state.pulse.fill(P::Acc::default());
-            state.touched.fill(0);
-            state.due.fill(0);
-            state.pending.clear();
-            state.stepped.clear();
-            state.spikes.clear();
-            state.spikes.resize(steps as usize * state.active.len(), 0);
-            let Some(scheduler) = &mut state.scheduler else {
-                if state.initial_active_steps != Some(steps) {
-                    state.initial_active.fill(0);
-                    for (i, &b) in pop.bias.iter().enumerate() {
-                        let current = c.precision.current(b);
-                        let rest = P::Value::default();
-                        if c.precision
-                            .can_cross(&pop.lif, &pop.decay, rest, false, current, steps)
-                        {
-                            state.initial_active[i / 64] |= 1 << (i % 64);
-                        }
-                    }
-                    state.initial_active_steps = Some(steps);
-                }
-                state.active.copy_from_slice(&state.initial_active);
-                for (w, fresh) in state.fresh.iter_mut().enumerate() {
-                    *fresh = u64::MAX >> (64 - (pop.size - w * 64).min(64));
-                }
-                continue;
-            };
-            scheduler.reset(steps);
-            let counts = &mut self.record.counts.populations[p];
-            // Crossings from rest under the bias alone; the same for every run of this length.
-            if state.initial_steps != steps || state.initial.len() != pop.size {
-                state.initial.clear();
-                state.initial_evals = 0;
-                for &current in &state.segment_current[..pop.size] {
-                    let (k, evals) = c.precision.next_crossing(
-                        &pop.lif,
-                        &pop.decay,
-                        P::Value::default(),
-                        false,
-                        current,
-                        steps,
-                    );
-                    state.initial.push(k);
-                    state.initial_evals += evals;
-                }
-                state.initial_steps = steps;
-            }
-            counts.prediction_evals += state.initial_evals;
-            for (n, k) in state.initial.iter().enumerate() {
-                if let Some(k) = k {
-                    counts.queue_ops += scheduler.schedule(n as u32, k - 1);
+            let neurons = &mut state.neurons;
+            neurons.reset(&c.precision, pop, steps);
+            match &mut state.strategy {
+                Strategy::Active(active) => active.reset(&c.precision, pop, steps),
+                Strategy::Queued(queued) => {
+                    let counts = &mut self.record.counts.populations[p];
+                    queued.reset(&c.precision, pop, &neurons.segment_current, steps, counts);
                 }
             }
         }
@@ -335,28 +328,32 @@ impl<P: Precision> EventExecutor<P> {
             counts: projections,
         };
         let pop = &c.populations[p];
-        if state.scheduler.is_some() {
-            for t in 0..steps {
-                feed.apply(t, &mut state.currents());
-                state.step_queued(&c.precision, pop, t, steps, population);
+        let neurons = &mut state.neurons;
+        match &mut state.strategy {
+            Strategy::Active(active) => {
+                active.run(neurons, &c.precision, pop, steps, population, &mut feed);
             }
-        } else {
-            state.run_active(&c.precision, pop, steps, population, &mut feed);
+            Strategy::Queued(queued) => {
+                for t in 0..steps {
+                    feed.apply(t, &mut neurons.currents());
+                    queued.step(neurons, &c.precision, pop, t, steps, population);
+                }
+            }
         }
     }
 
     /// Appends population `p`'s spikes, in `(step, neuron)` order, to the record.
     fn record_spikes(&mut self, p: usize) {
-        let state = &self.pops[p];
-        let words = state.active.len().max(1);
-        let fired: u32 = state.spikes.iter().map(|w| w.count_ones()).sum();
+        let neurons = &self.pops[p].neurons;
+        let words = neurons.words.max(1);
+        let fired: u32 = neurons.spikes.iter().map(|w| w.count_ones()).sum();
         self.record.counts.populations[p].spikes += u64::from(fired);
         let spikes = &mut self.record.spikes[p];
         let start = spikes.len();
         spikes.resize(start + fired as usize, Spike { step: 0, neuron: 0 });
         let (out, spike_counts) = (&mut spikes[start..], &mut self.record.spike_counts[p][..]);
         let mut k = 0;
-        for (t, row) in state.spikes.chunks_exact(words).enumerate() {
+        for (t, row) in neurons.spikes.chunks_exact(words).enumerate() {
             for (w, &bits) in row.iter().enumerate() {
                 for b in Bits(bits) {
                     let neuron = w * 64 + b;
@@ -395,7 +392,7 @@ impl<P: Precision> EventExecutor<P> {
                 for (i, r) in self.rates.iter_mut().enumerate() {
                     let (u, k) = state.membrane_at(&c.precision, pop, i, steps);
                     if k > 0 {
-                        (state.u0[i], state.done[i]) = (u, steps);
+                        (state.neurons.u0[i], state.neurons.done[i]) = (u, steps);
                         counts.membrane_updates += P::advance_cost(k);
                     }
                     *r = c.precision.to_f32(u);
@@ -447,8 +444,8 @@ impl<P: Precision> Feed<'_, P> {
             let (bits, words) = match proj.source {
                 Source::Input(id) => (&self.input_spikes[id.0], proj.n_in.div_ceil(64)),
                 Source::Population(q) => {
-                    let source = &self.earlier[q.0];
-                    (&source.spikes, source.active.len())
+                    let source = &self.earlier[q.0].neurons;
+                    (&source.spikes, source.words)
                 }
             };
             let row = &bits[t as usize * words..(t as usize + 1) * words];
@@ -511,24 +508,42 @@ impl<P: Precision> PopulationState<P> {
         i: usize,
         steps: u32,
     ) -> (P::Value, u32) {
-        let k = if bit(&self.fresh, i) {
-            0
-        } else {
-            steps - self.done[i]
+        let n = &self.neurons;
+        let fresh = match &self.strategy {
+            Strategy::Active(active) => bit(&active.fresh, i),
+            Strategy::Queued(_) => false,
         };
+        let k = if fresh { 0 } else { steps - n.done[i] };
         if k == 0 {
-            return (self.u0[i], 0);
+            return (n.u0[i], 0);
         }
-        let current = precision.current(self.held[i]);
+        let current = precision.current(n.held[i]);
         let (u, _) = precision.advance(
             &pop.lif,
             &pop.decay,
-            self.u0[i],
-            bit(&self.spiked0, i),
+            n.u0[i],
+            bit(&n.spiked0, i),
             current,
             k,
         );
         (u, k)
+    }
+}
+
+impl<P: Precision> Neurons<P> {
+    /// The resting state at the start of a run of `steps` steps: `u = 0`, currents = biases.
+    fn reset(&mut self, precision: &P, pop: &CompiledPopulation<P>, steps: u32) {
+        self.u0.fill(P::Value::default());
+        self.spiked0.fill(0);
+        self.done.fill(0);
+        self.held[..pop.size].copy_from_slice(&pop.bias);
+        for (current, &b) in self.segment_current.iter_mut().zip(&pop.bias) {
+            *current = precision.current(b);
+        }
+        self.pulse.fill(P::Acc::default());
+        self.touched.fill(0);
+        self.spikes.clear();
+        self.spikes.resize(steps as usize * self.words, 0);
     }
 
     fn currents(&mut self) -> Currents<'_, P> {
@@ -536,6 +551,28 @@ impl<P: Precision> PopulationState<P> {
             held: &mut self.held,
             pulse: &mut self.pulse,
             touched: &mut self.touched,
+        }
+    }
+}
+
+impl ActiveSet {
+    /// At the start of a run of `steps` steps: the neurons that can cross from rest under
+    /// their bias are active, and every neuron is fresh.
+    fn reset<P: Precision>(&mut self, precision: &P, pop: &CompiledPopulation<P>, steps: u32) {
+        if self.initial_steps != Some(steps) {
+            self.initial.fill(0);
+            for (i, &b) in pop.bias.iter().enumerate() {
+                let current = precision.current(b);
+                let rest = P::Value::default();
+                if precision.can_cross(&pop.lif, &pop.decay, rest, false, current, steps) {
+                    self.initial[i / 64] |= 1 << (i % 64);
+                }
+            }
+            self.initial_steps = Some(steps);
+        }
+        self.active.copy_from_slice(&self.initial);
+        for (w, fresh) in self.fresh.iter_mut().enumerate() {
+            *fresh = u64::MAX >> (64 - (pop.size - w * 64).min(64));
         }
     }
 
@@ -548,8 +585,9 @@ impl<P: Precision> PopulationState<P> {
     /// under `held` in the steps left ([`Precision::can_cross`], one prediction evaluation);
     /// any other neuron keeps its status (its current did not change, so neither did its
     /// bound). A block with no such neuron costs nothing.
-    fn run_active(
+    fn run<P: Precision>(
         &mut self,
+        neurons: &mut Neurons<P>,
         precision: &P,
         pop: &CompiledPopulation<P>,
         steps: u32,
@@ -557,8 +595,7 @@ impl<P: Precision> PopulationState<P> {
         feed: &mut Feed<'_, P>,
     ) {
         let spike_fed = !pop.spike_inputs.is_empty();
-        let words = self.active.len();
-        let Self {
+        let Neurons {
             u0,
             spiked0,
             done,
@@ -567,10 +604,10 @@ impl<P: Precision> PopulationState<P> {
             pulse,
             touched,
             spikes,
-            fresh,
-            active,
-            ..
-        } = self;
+            words,
+        } = neurons;
+        let words = *words;
+        let Self { active, fresh, .. } = self;
         let (u0, spiked0, done, segment) = (
             &mut u0[..],
             &mut spiked0[..],
@@ -645,6 +682,48 @@ impl<P: Precision> PopulationState<P> {
         counts.membrane_updates += updates;
         counts.prediction_evals += evals;
     }
+}
+
+impl Queued {
+    /// At the start of a run of `steps` steps: an empty queue holding the crossings predicted
+    /// from rest under the biases (`segment`), whose evaluations are counted in every run.
+    fn reset<P: Precision>(
+        &mut self,
+        precision: &P,
+        pop: &CompiledPopulation<P>,
+        segment: &[P::Value],
+        steps: u32,
+        counts: &mut PopulationCounts,
+    ) {
+        self.due.fill(0);
+        self.pending.clear();
+        self.stepped.clear();
+        self.scheduler.reset(steps);
+        // Crossings from rest under the bias alone; the same for every run of this length.
+        if self.initial_steps != Some(steps) {
+            self.initial.clear();
+            self.initial_evals = 0;
+            for &current in &segment[..pop.size] {
+                let (k, evals) = precision.next_crossing(
+                    &pop.lif,
+                    &pop.decay,
+                    P::Value::default(),
+                    false,
+                    current,
+                    steps,
+                );
+                self.initial.push(k);
+                self.initial_evals += evals;
+            }
+            self.initial_steps = Some(steps);
+        }
+        counts.prediction_evals += self.initial_evals;
+        for (n, k) in self.initial.iter().enumerate() {
+            if let Some(k) = k {
+                counts.queue_ops += self.scheduler.schedule(n as u32, k - 1);
+            }
+        }
+    }
 
     /// A queued scheduler: steps every touched or due neuron at step `t`, in ascending order.
     ///
@@ -653,72 +732,78 @@ impl<P: Precision> PopulationState<P> {
     /// prediction); a crossing at `t` itself makes the neuron due now, a later one is scheduled.
     /// Then a touched neuron is caught up to the start of `t` under its segment current and
     /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
-    fn step_queued(
+    fn step<P: Precision>(
         &mut self,
+        neurons: &mut Neurons<P>,
         precision: &P,
         pop: &CompiledPopulation<P>,
         t: u32,
         steps: u32,
         counts: &mut PopulationCounts,
     ) {
-        let words = self.active.len();
-        let Some(scheduler) = self.scheduler.as_mut() else {
-            return;
-        };
-        let due = &mut self.due;
+        let Self {
+            scheduler,
+            due,
+            pending,
+            stepped,
+            ..
+        } = self;
+        let cells = neurons;
         counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
-        for &n in &self.pending {
+        for &n in pending.iter() {
             let i = n as usize;
-            if bit(&self.touched, i) {
+            if bit(&cells.touched, i) {
                 continue;
             }
-            let (u, s, current) = (self.u0[i], bit(&self.spiked0, i), self.segment_current[i]);
+            let (u, s) = (cells.u0[i], bit(&cells.spiked0, i));
+            let current = cells.segment_current[i];
             let (next, evals) =
                 precision.next_crossing(&pop.lif, &pop.decay, u, s, current, steps - t);
             counts.prediction_evals += evals;
             match next {
-                Some(1) => self.due[i / 64] |= 1 << (i % 64),
+                Some(1) => due[i / 64] |= 1 << (i % 64),
                 Some(k) => counts.queue_ops += scheduler.schedule(n, t + k - 1),
                 None => {}
             }
         }
-        self.pending.clear();
+        pending.clear();
+        let words = cells.words;
         for word in 0..words {
-            let touched = std::mem::take(&mut self.touched[word]);
-            let due = std::mem::take(&mut self.due[word]);
-            let (mut spiked, mut fired) = (self.spiked0[word], 0);
+            let touched = std::mem::take(&mut cells.touched[word]);
+            let due = std::mem::take(&mut due[word]);
+            let (mut spiked, mut fired) = (cells.spiked0[word], 0);
             for b in Bits(touched | due) {
                 let i = word * 64 + b;
-                let (mut u, mut s) = (self.u0[i], spiked >> b & 1 != 0);
-                let segment = self.segment_current[i];
+                let (mut u, mut s) = (cells.u0[i], spiked >> b & 1 != 0);
+                let segment = cells.segment_current[i];
                 if touched & (1 << b) != 0 {
-                    let k = t - self.done[i];
+                    let k = t - cells.done[i];
                     if k > 0 {
                         (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
                         counts.membrane_updates += P::advance_cost(k);
                     }
-                    let current = precision.current(precision.add(self.held[i], self.pulse[i]));
-                    self.pulse[i] = P::Acc::default();
-                    (u, s) = precision.step(&pop.lif, u, s, current);
+                    let current = precision.current(precision.add(cells.held[i], cells.pulse[i]));
+                    cells.pulse[i] = P::Acc::default();
+                    (u, s) = pop.lif.step(precision, u, s, current);
                     counts.membrane_updates += 1;
-                    self.segment_current[i] = precision.current(self.held[i]);
+                    cells.segment_current[i] = precision.current(cells.held[i]);
                     counts.queue_ops += scheduler.cancel(i as u32);
                 } else {
-                    let k = t + 1 - self.done[i];
+                    let k = t + 1 - cells.done[i];
                     (u, s) = precision.advance(&pop.lif, &pop.decay, u, s, segment, k);
                     counts.membrane_updates += P::advance_cost(k);
                     counts.crossing_events += 1;
                 }
-                self.u0[i] = u;
+                cells.u0[i] = u;
                 spiked = spiked & !(1 << b) | u64::from(s) << b;
                 fired |= u64::from(s) << b;
-                self.done[i] = t + 1;
-                self.stepped.push(i as u32);
+                cells.done[i] = t + 1;
+                stepped.push(i as u32);
             }
-            self.spiked0[word] = spiked;
-            self.spikes[t as usize * words + word] = fired;
+            cells.spiked0[word] = spiked;
+            cells.spikes[t as usize * words + word] = fired;
         }
-        std::mem::swap(&mut self.pending, &mut self.stepped);
+        std::mem::swap(pending, stepped);
     }
 }
 

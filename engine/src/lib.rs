@@ -155,7 +155,7 @@ pub use dense::DenseExecutor;
 pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
 pub use error::{BuildError, PresetError, RunError, StimulusError};
 pub use event::EventExecutor;
-pub use lif::{LifParams, ResetMode, ResetTiming};
+pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, PerLane, ResetMode, ResetTiming};
 pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
     ProjectionSpec, ReadoutKind, ReadoutSpec, Source,

@@ -1,33 +1,36 @@
 //! Arithmetic of the executors: [`Float`] (f32) and [`Fixed`] (integer fixed point).
 //!
-//! Both executors are generic over a [`Precision`]; they share its step function, so the only
-//! difference between them is *which* arithmetic they perform, never *how* a step is computed.
+//! Both executors are generic over a [`Precision`], which is a [`LifMath`]: every step of
+//! every neuron is the one kernel [`Lif::step`] in that arithmetic, so the only difference
+//! between executors and precisions is *which* arithmetic they perform, never *how* a step is
+//! computed. The event executor's SIMD path runs the same kernel on eight f32 lanes.
 //!
 //! **Fixed point** ([`Fixed`], `F` fractional bits): values (inputs, weights, biases, β, θ,
-//! currents, membranes) are `i32` holding `round(x · 2^F)` (saturated to the `i32` range).
-//! Currents accumulate exactly in `i64` with `2F` fractional bits (`acc = b·2^F + Σ w·x`), so the
-//! order of accumulation cannot matter: the event executor's running sums equal the dense sums
-//! bit for bit. [`Fixed::new`] plus the build-time bound check guarantee the accumulator never
-//! overflows. A current enters the membrane as `sat_i32(round(acc / 2^F))`. Rounding is to
-//! nearest with ties towards +∞ (`(x + 2^(F-1)) >> F`); `β u` is rounded the same way; the
-//! membrane update saturates to the `i32` range.
+//! currents, membranes) are `i32` holding `round(x · 2^F)` (ties away from zero, saturated to
+//! the `i32` range). Currents accumulate exactly in `i64` with `2F` fractional bits
+//! (`acc = b·2^F + Σ w·x`; a spike adds `w·2^F`), so the order of accumulation cannot matter:
+//! the event executor's running sums equal the dense sums bit for bit. [`Fixed::new`] plus the
+//! build-time bound check guarantee the accumulator never overflows. A current enters the
+//! membrane as `sat_i32(round(acc / 2^F))`. Rounding is to nearest with ties towards +∞
+//! (`(x + 2^(F-1)) >> F`); `β u` is rounded the same way (`round(β u / 2^F)`). A step sums in
+//! `i64` and saturates once to `i32`: `sat(round(β u) + I - r θ)` (delayed subtract),
+//! `sat(round(β ((1 - r) u)) + I)` (delayed zero), `sat(round(β u) + I)` otherwise; with
+//! immediate timing the spike test and the reset (`v - θ`, `0`) follow on that saturated `v`.
+//! A spike is `u > θ`.
 
-use crate::lif::{LifParams, ResetMode, ResetTiming};
+use crate::lif::{F32_TOLERANCE, Horizon, Lif, LifMath, LifParams, may_cross, relative_slack};
 use std::fmt::Debug;
 use wide::{CmpEq, CmpGt, f32x8, i32x8};
-
-/// LIF parameters converted to a precision's value type.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct QuantLif<V> {
-    pub params: LifParams,
-    pub beta: V,
-    pub theta: V,
-}
 
 /// Lanes per SIMD chunk of [`Precision::step_lanes`] (one [`wide::f32x8`]): the event
 /// executor's [`ActiveSet`](crate::SchedulerKind::ActiveSet) steps neurons in blocks of this
 /// many and pads its per-neuron arrays to a multiple of it.
 pub const LANES: usize = 8;
+
+/// Relative margin (of `|u| + |I / (1 - β)| + θ`, in f64) within which [`Float`]'s crossing
+/// prediction still evaluates a trajectory whose asymptote lies below θ: it covers the
+/// rounding of the closed form.
+const CLOSED_FORM_MARGIN: f64 = 1e-5;
 
 /// One word (up to 64 neurons, [`LANES`]-padded) of the event executor's state for
 /// [`Precision::step_lanes`]; lane `b` is bit `b` of the bit sets.
@@ -62,7 +65,7 @@ pub struct LaneBits {
 /// [`Precision::step_lanes`] neuron by neuron, over the set bits of `stepped` only.
 pub fn step_each<P: Precision>(
     precision: &P,
-    lif: &QuantLif<P::Value>,
+    lif: &Lif<P::Value>,
     decay: &Decay,
     lanes: Lanes<'_, P>,
 ) -> LaneBits {
@@ -81,7 +84,7 @@ pub fn step_each<P: Precision>(
             .as_deref_mut()
             .map_or(P::Acc::default(), |p| std::mem::take(&mut p[b]));
         let current = precision.current(precision.add(held[b], pulse));
-        let (next, s) = precision.step(lif, u[b], spiked >> b & 1 != 0, current);
+        let (next, s) = lif.step(precision, u[b], spiked >> b & 1 != 0, current);
         u[b] = next;
         out.spiked |= u64::from(s) << b;
         if bound >> b & 1 != 0 && !s {
@@ -93,15 +96,49 @@ pub fn step_each<P: Precision>(
     out
 }
 
-/// [`Float`]'s [`Precision::step_lanes`] with the step function `lif_step(u, reset lanes,
-/// I) -> (u', spiked lanes)` of one reset mode.
+/// [`Float`]'s arithmetic on eight lanes ([`wide::f32x8`], lane masks as spikes), lane for
+/// lane bit-identical to it: the kernel of the event executor's SIMD path.
+#[derive(Clone, Copy, Debug, Default)]
+struct FloatX8;
+
+impl LifMath for FloatX8 {
+    type Value = f32x8;
+    type Sum = f32x8;
+    type Spike = f32x8;
+
+    #[inline(always)]
+    fn leak(&self, beta: f32x8, u: f32x8) -> f32x8 {
+        beta * u
+    }
+    #[inline(always)]
+    fn charge(&self, v: f32x8, i: f32x8) -> f32x8 {
+        v + i
+    }
+    #[inline(always)]
+    fn subtract(&self, v: f32x8, theta: f32x8, r: f32x8) -> f32x8 {
+        r.blend(v - theta, v)
+    }
+    #[inline(always)]
+    fn keep(&self, u: f32x8, r: f32x8) -> f32x8 {
+        r.blend(f32x8::ZERO, u)
+    }
+    #[inline(always)]
+    fn settle(&self, v: f32x8) -> f32x8 {
+        v
+    }
+    #[inline(always)]
+    fn widen(&self, u: f32x8) -> f32x8 {
+        u
+    }
+    #[inline(always)]
+    fn fires(&self, u: f32x8, theta: f32x8) -> f32x8 {
+        u.cmp_gt(theta)
+    }
+}
+
+/// [`Float`]'s [`Precision::step_lanes`]: the kernel on [`FloatX8`] chunks.
 #[inline(always)]
-fn float_lanes(
-    lif: &QuantLif<f32>,
-    decay: &Decay,
-    lanes: Lanes<'_, Float>,
-    lif_step: impl Fn(f32x8, Option<f32x8>, f32x8) -> (f32x8, f32x8),
-) -> LaneBits {
+fn float_lanes(lif: &Lif<f32>, decay: &Decay, lanes: Lanes<'_, Float>) -> LaneBits {
     let Lanes {
         u,
         held,
@@ -111,9 +148,13 @@ fn float_lanes(
         bound,
         max_k,
     } = lanes;
-    let (theta, zero, margin) = (f32x8::splat(lif.theta), f32x8::ZERO, f32x8::splat(1e-4));
-    let (pow, sum) = decay.at(max_k);
-    let (pow, sum) = (f32x8::splat(pow), f32x8::splat(sum));
+    let lif8 = lif.map(f32x8::splat);
+    let tolerance = f32x8::splat(F32_TOLERANCE);
+    let horizon = decay.horizon(max_k);
+    let horizon = Horizon {
+        pow: f32x8::splat(horizon.pow),
+        sum: f32x8::splat(horizon.sum),
+    };
     let mut out = LaneBits::default();
     let u = &mut u[..held.len()];
     for c in 0..held.len() / LANES {
@@ -131,11 +172,13 @@ fn float_lanes(
                 p.fill(0.0);
                 v
             }
-            None => zero,
+            None => f32x8::ZERO,
         };
-        let reset_bits = (spiked >> shift) as u8;
-        let reset = (reset_bits != 0).then(|| lane_mask(reset_bits));
-        let (next, s) = lif_step(u_old, reset, hold + pulse);
+        let (next, s) = match (spiked >> shift) as u8 {
+            // No lane of the chunk has a reset: with a constant mask the reset folds away.
+            0 => lif8.step(&FloatX8, u_old, f32x8::ZERO, hold + pulse),
+            reset => lif8.step(&FloatX8, u_old, lane_mask(reset), hold + pulse),
+        };
         let s_bits = s.move_mask() as u8;
         let stored = if step_bits == u8::MAX {
             next
@@ -145,11 +188,8 @@ fn float_lanes(
         u[lanes].copy_from_slice(&stored.to_array());
         out.spiked |= u64::from(s_bits) << shift;
         if max_k > 0 && (bound >> shift) as u8 & !s_bits != 0 {
-            let drive = sum * hold;
-            let end = pow * next + drive;
-            let slack = margin * (next.abs() + drive.abs() + theta);
-            let reachable = next.cmp_gt(theta) | hold.cmp_gt(zero);
-            let can = reachable & (next.fast_max(end) + slack).cmp_gt(theta);
+            let slack = relative_slack(tolerance, lif8.theta);
+            let can = may_cross(next, hold, lif8.theta, horizon, hold, slack);
             out.can |= u64::from(can.move_mask() as u8) << shift;
         }
     }
@@ -226,15 +266,26 @@ impl Decay {
         }
     }
 
-    fn at(&self, k: u32) -> (f32, f32) {
-        (self.pow[k as usize], self.sum[k as usize])
+    /// `β^k` and `Σ_{m<k} β^m`.
+    #[inline(always)]
+    fn horizon(&self, k: u32) -> Horizon<f32> {
+        Horizon {
+            pow: self.pow[k as usize],
+            sum: self.sum[k as usize],
+        }
     }
 }
 
-/// Number arithmetic of an executor.
-pub trait Precision: Clone + Debug + Send + Sync + 'static {
-    /// Inputs, weights, currents and membranes.
-    type Value: Copy + PartialOrd + Default + Debug + Send + Sync + 'static;
+/// Number arithmetic of an executor: a scalar [`LifMath`] with `bool` spikes (the neuron
+/// kernel's arithmetic), plus currents, crossing predictions and the closed-form advance.
+pub trait Precision:
+    LifMath<Spike = bool, Value: PartialOrd + Default + Debug + Send + Sync + 'static>
+    + Clone
+    + Debug
+    + Send
+    + Sync
+    + 'static
+{
     /// Current accumulators.
     type Acc: Copy + Default + Debug + Send + Sync + 'static;
     /// Input changes `Δx`.
@@ -272,32 +323,26 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
         bias: &[Self::Value],
     ) -> f64;
     /// LIF parameters in this precision.
-    fn lif(&self, params: &LifParams) -> QuantLif<Self::Value>;
-    /// One LIF step `(u_{t-1}, s_{t-1}, I_t) -> (u_t, s_t)` (see [`crate::lif`]).
-    fn step(
-        &self,
-        lif: &QuantLif<Self::Value>,
-        u: Self::Value,
-        spiked: bool,
-        i: Self::Value,
-    ) -> (Self::Value, bool);
-    /// [`step`](Self::step) for a whole population: `(u_i, s_i) <- step(u_i, s_i, current(acc_i))`.
+    fn lif(&self, params: &LifParams) -> Lif<Self::Value> {
+        params.lif(|x| self.value(x))
+    }
+    /// [`Lif::step`] for a whole population: `(u_i, s_i) <- step(u_i, s_i, current(acc_i))`.
     fn step_all(
         &self,
-        lif: &QuantLif<Self::Value>,
+        lif: &Lif<Self::Value>,
         u: &mut [Self::Value],
         spiked: &mut [bool],
         acc: &[Self::Acc],
     ) {
         for ((u, s), &a) in u.iter_mut().zip(spiked.iter_mut()).zip(acc) {
-            (*u, *s) = self.step(lif, *u, *s, self.current(a));
+            (*u, *s) = lif.step(self, *u, *s, self.current(a));
         }
     }
     /// The state `k ≥ 1` steps after `(u0, spiked0)` under the constant current `i`, assuming
     /// no spike before step `k` (guaranteed by [`next_crossing`](Self::next_crossing)).
     fn advance(
         &self,
-        lif: &QuantLif<Self::Value>,
+        lif: &Lif<Self::Value>,
         decay: &Decay,
         u0: Self::Value,
         spiked0: bool,
@@ -306,10 +351,10 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     ) -> (Self::Value, bool);
     /// Whether a neuron in state `(u, spiked)` under the constant current `i` might cross θ
     /// within the next `max_k` steps: `false` only when no crossing is possible (a conservative
-    /// O(1) bound; a neuron that just spiked always counts as able to).
+    /// O(1) bound, [`may_cross`]; a neuron that just spiked always counts as able to).
     fn can_cross(
         &self,
-        lif: &QuantLif<Self::Value>,
+        lif: &Lif<Self::Value>,
         decay: &Decay,
         u: Self::Value,
         spiked: bool,
@@ -323,7 +368,7 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     /// is [`step_each`]; an override must give the same results bit for bit.
     fn step_lanes(
         &self,
-        lif: &QuantLif<Self::Value>,
+        lif: &Lif<Self::Value>,
         decay: &Decay,
         lanes: Lanes<'_, Self>,
     ) -> LaneBits {
@@ -335,7 +380,7 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
     /// of trajectory evaluations spent finding it.
     fn next_crossing(
         &self,
-        lif: &QuantLif<Self::Value>,
+        lif: &Lif<Self::Value>,
         decay: &Decay,
         u0: Self::Value,
         spiked0: bool,
@@ -346,46 +391,69 @@ pub trait Precision: Clone + Debug + Send + Sync + 'static {
 
 /// IEEE f32 arithmetic, in the trainer's operation order. Between events the event executor
 /// advances neurons in closed form (`β^k u + I Σβ^m`), so its membranes differ from the dense
-/// executor's step-by-step values by rounding only (see the crate docs for the tolerance).
+/// executor's step-by-step values by rounding only (within [`F32_TOLERANCE`], see the crate
+/// docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Float;
+
+impl LifMath for Float {
+    type Value = f32;
+    type Sum = f32;
+    type Spike = bool;
+
+    #[inline(always)]
+    fn leak(&self, beta: f32, u: f32) -> f32 {
+        beta * u
+    }
+    #[inline(always)]
+    fn charge(&self, v: f32, i: f32) -> f32 {
+        v + i
+    }
+    /// `v - θ · r` with `r` as 0.0 or 1.0: for a finite θ bit-identical to
+    /// `if r { v - θ } else { v }`, without a branch.
+    #[inline(always)]
+    fn subtract(&self, v: f32, theta: f32, r: bool) -> f32 {
+        v - theta * f32::from(u8::from(r))
+    }
+    #[inline(always)]
+    fn keep(&self, u: f32, r: bool) -> f32 {
+        if r { 0.0 } else { u }
+    }
+    #[inline(always)]
+    fn settle(&self, v: f32) -> f32 {
+        v
+    }
+    #[inline(always)]
+    fn widen(&self, u: f32) -> f32 {
+        u
+    }
+    #[inline(always)]
+    fn fires(&self, u: f32, theta: f32) -> bool {
+        u > theta
+    }
+}
 
 impl Float {
     /// `pow[k] base + sum[k] i`.
     #[inline(always)]
     fn closed_form(decay: &Decay, base: f32, i: f32, k: u32) -> f32 {
-        let (pow, sum) = decay.at(k);
+        let Horizon { pow, sum } = decay.horizon(k);
         pow * base + sum * i
     }
 
     /// The closed form's starting point: after a spike with delayed reset the first step is
     /// taken explicitly (it subtracts θ or zeroes the membrane), then the closed form runs.
     #[inline(always)]
-    fn origin(lif: &QuantLif<f32>, u0: f32, spiked0: bool, i: f32) -> (f32, u32) {
-        if spiked0 && lif.params.delayed_reset() {
-            (lif.params.step(u0, true, i).0, 1)
+    fn origin(lif: &Lif<f32>, u0: f32, spiked0: bool, i: f32) -> (f32, u32) {
+        if spiked0 && lif.delayed_reset() {
+            (lif.step(&Float, u0, true, i).0, 1)
         } else {
             (u0, 0)
-        }
-    }
-
-    #[inline(always)]
-    fn finish(lif: &QuantLif<f32>, v: f32) -> (f32, bool) {
-        let spiked = v > lif.theta;
-        if spiked && lif.params.timing == ResetTiming::Immediate {
-            match lif.params.reset {
-                ResetMode::Subtract => (v - lif.theta, true),
-                ResetMode::Zero => (0.0, true),
-                ResetMode::None => (v, true),
-            }
-        } else {
-            (v, spiked)
         }
     }
 }
 
 impl Precision for Float {
-    type Value = f32;
     type Acc = f32;
     type Delta = f32;
     const EXACT: bool = false;
@@ -429,49 +497,13 @@ impl Precision for Float {
     fn accumulator_bound(&self, _fan_in: usize, _weights: &[f32], _bias: &[f32]) -> f64 {
         0.0
     }
-    fn lif(&self, params: &LifParams) -> QuantLif<f32> {
-        QuantLif {
-            params: *params,
-            beta: params.beta,
-            theta: params.threshold,
-        }
-    }
-    #[inline(always)]
-    fn step(&self, lif: &QuantLif<f32>, u: f32, spiked: bool, i: f32) -> (f32, bool) {
-        lif.params.step(u, spiked, i)
-    }
 
-    /// The same arithmetic as [`LifParams::step`], with the reset mode chosen once per call.
-    fn step_all(&self, lif: &QuantLif<f32>, u: &mut [f32], spiked: &mut [bool], acc: &[f32]) {
-        let (beta, theta) = (lif.beta, lif.theta);
-        let cells = u.iter_mut().zip(spiked.iter_mut()).zip(acc);
-        match (lif.params.timing, lif.params.reset) {
-            (ResetTiming::Delayed, ResetMode::Subtract) => {
-                // `v - θ·r` with `r ∈ {0, 1}` is bit-identical to `if r { v - θ } else { v }`.
-                for ((u, s), &i) in cells {
-                    let v = beta * *u + i;
-                    *u = v - theta * f32::from(u8::from(*s));
-                    *s = *u > theta;
-                }
-            }
-            (ResetTiming::Delayed, ResetMode::None) => {
-                for ((u, s), &i) in cells {
-                    *u = beta * *u + i;
-                    *s = *u > theta;
-                }
-            }
-            _ => {
-                for ((u, s), &i) in cells {
-                    (*u, *s) = lif.params.step(*u, *s, i);
-                }
-            }
-        }
-    }
-
+    /// The closed form from [`origin`](Float::origin), then the end of a step
+    /// ([`Lif::fire`]: the spike test and an immediate reset).
     #[inline(always)]
     fn advance(
         &self,
-        lif: &QuantLif<f32>,
+        lif: &Lif<f32>,
         decay: &Decay,
         u0: f32,
         spiked0: bool,
@@ -479,79 +511,37 @@ impl Precision for Float {
         k: u32,
     ) -> (f32, bool) {
         let (base, offset) = Self::origin(lif, u0, spiked0, i);
-        Self::finish(lif, Self::closed_form(decay, base, i, k - offset))
+        lif.fire(self, Self::closed_form(decay, base, i, k - offset))
     }
 
-    /// Without a spike, `u_k = A + β^k (u - A)` with `A = I/(1-β)` moves monotonically from `u`
-    /// towards `A`, so `max_{1≤k≤K} u_k ≤ max(u, β^K u + I Σ_{m<K} β^m)` (also for β = 1); no
-    /// crossing when that bound plus a rounding margin of `1e-4 (|u| + |I Σβ^m| + θ)` (the
-    /// crate's f32 tolerance) stays at or below θ.
+    /// [`may_cross`] with the decay tables and the slack `F32_TOLERANCE (|u| + |I Σβ^m| + θ)`,
+    /// far above the f32 rounding (~1e-7 relative) of the bound's few operations.
     #[inline(always)]
     fn can_cross(
         &self,
-        lif: &QuantLif<f32>,
+        lif: &Lif<f32>,
         decay: &Decay,
         u: f32,
         spiked: bool,
         i: f32,
         max_k: u32,
     ) -> bool {
-        if spiked {
-            return true;
-        }
-        if max_k == 0 || (u <= lif.theta && i <= 0.0) {
-            return false;
-        }
-        // f32 rounding of these few operations (~1e-7 relative) is far inside the margin.
-        let (pow, sum) = decay.at(max_k);
-        let drive = sum * i;
-        let end = pow * u + drive;
-        let margin = 1e-4 * (u.abs() + drive.abs() + lif.theta);
-        u.max(end) + margin > lif.theta
+        spiked
+            || max_k > 0 && {
+                let slack = relative_slack(F32_TOLERANCE, lif.theta);
+                may_cross(u, i, lif.theta, decay.horizon(max_k), i, slack)
+            }
     }
 
-    /// Eight lanes at a time in [`wide::f32x8`] with the scalar path's operations in the
-    /// scalar path's order (no fused multiply-add), so every lane equals
-    /// [`step`](Precision::step) and [`can_cross`](Precision::can_cross) bit for bit. A chunk
-    /// with no stepped lane is skipped, and the bound only evaluated where it is needed.
-    fn step_lanes(&self, lif: &QuantLif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
-        let (beta, theta) = (f32x8::splat(lif.beta), f32x8::splat(lif.theta));
-        let zero = f32x8::ZERO;
-        // `(u_{t-1}, reset lanes, I_t) -> u_t`, and whether `u_t` (delayed) or `v` (immediate)
-        // spiked, per reset mode; `reset` is `None` when no lane of the chunk just spiked.
-        match (lif.params.timing, lif.params.reset) {
-            (ResetTiming::Delayed, ResetMode::Subtract) => {
-                float_lanes(lif, decay, lanes, |u, reset, i| {
-                    let v = beta * u + i;
-                    let next = reset.map_or(v, |r| r.blend(v - theta, v));
-                    (next, next.cmp_gt(theta))
-                })
-            }
-            (ResetTiming::Delayed, ResetMode::Zero) => {
-                float_lanes(lif, decay, lanes, |u, reset, i| {
-                    let next = beta * reset.map_or(u, |r| r.blend(zero, u)) + i;
-                    (next, next.cmp_gt(theta))
-                })
-            }
-            (_, ResetMode::None) => float_lanes(lif, decay, lanes, |u, _, i| {
-                let next = beta * u + i;
-                (next, next.cmp_gt(theta))
-            }),
-            (ResetTiming::Immediate, ResetMode::Subtract) => {
-                float_lanes(lif, decay, lanes, |u, _, i| {
-                    let v = beta * u + i;
-                    let s = v.cmp_gt(theta);
-                    (s.blend(v - theta, v), s)
-                })
-            }
-            (ResetTiming::Immediate, ResetMode::Zero) => {
-                float_lanes(lif, decay, lanes, |u, _, i| {
-                    let v = beta * u + i;
-                    let s = v.cmp_gt(theta);
-                    (s.blend(zero, v), s)
-                })
-            }
-        }
+    /// [`float_lanes`]: eight lanes at a time in [`wide::f32x8`], the kernel's operations in
+    /// the kernel's order (no fused multiply-add), so every lane equals [`Lif::step`] and
+    /// [`can_cross`](Precision::can_cross) bit for bit. A chunk with no stepped lane is
+    /// skipped, and the bound only evaluated where it is needed.
+    fn step_lanes(&self, lif: &Lif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
+        lif.specialise(
+            #[inline(always)]
+            |lif| float_lanes(&lif, decay, lanes),
+        )
     }
 
     fn advance_cost(_k: u32) -> u64 {
@@ -560,7 +550,7 @@ impl Precision for Float {
 
     fn next_crossing(
         &self,
-        lif: &QuantLif<f32>,
+        lif: &Lif<f32>,
         decay: &Decay,
         u0: f32,
         spiked0: bool,
@@ -584,7 +574,7 @@ impl Precision for Float {
         }
         if let Some(gain) = decay.gain {
             let (b, asymptote) = (f64::from(base), f64::from(i) * gain);
-            let margin = 1e-5 * (b.abs() + asymptote.abs() + f64::from(theta));
+            let margin = CLOSED_FORM_MARGIN * (b.abs() + asymptote.abs() + f64::from(theta));
             if b.max(asymptote) + margin < f64::from(theta) {
                 return (None, work);
             }
@@ -636,14 +626,45 @@ impl Fixed {
     fn saturate(x: i64) -> i32 {
         x.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
     }
+}
 
-    fn decay(&self, beta: i32, u: i32) -> i64 {
+impl LifMath for Fixed {
+    type Value = i32;
+    type Sum = i64;
+    type Spike = bool;
+
+    /// `round(β u / 2^F)`.
+    #[inline(always)]
+    fn leak(&self, beta: i32, u: i32) -> i64 {
         self.round_shift(i64::from(beta) * i64::from(u))
+    }
+    #[inline(always)]
+    fn charge(&self, v: i64, i: i32) -> i64 {
+        v + i64::from(i)
+    }
+    #[inline(always)]
+    fn subtract(&self, v: i64, theta: i32, r: bool) -> i64 {
+        if r { v - i64::from(theta) } else { v }
+    }
+    #[inline(always)]
+    fn keep(&self, u: i32, r: bool) -> i32 {
+        if r { 0 } else { u }
+    }
+    #[inline(always)]
+    fn settle(&self, v: i64) -> i32 {
+        Self::saturate(v)
+    }
+    #[inline(always)]
+    fn widen(&self, u: i32) -> i64 {
+        i64::from(u)
+    }
+    #[inline(always)]
+    fn fires(&self, u: i32, theta: i32) -> bool {
+        u > theta
     }
 }
 
 impl Precision for Fixed {
-    type Value = i32;
     type Acc = i64;
     type Delta = i64;
     const EXACT: bool = true;
@@ -691,45 +712,11 @@ impl Precision for Fixed {
         fan_in as f64 * max_abs(weights) * 2f64.powi(31)
             + max_abs(bias) * f64::from(1u32 << self.frac_bits)
     }
-    fn lif(&self, params: &LifParams) -> QuantLif<i32> {
-        QuantLif {
-            params: *params,
-            beta: self.value(params.beta),
-            theta: self.value(params.threshold),
-        }
-    }
 
-    fn step(&self, lif: &QuantLif<i32>, u: i32, spiked: bool, i: i32) -> (i32, bool) {
-        let theta = lif.theta;
-        match lif.params.timing {
-            ResetTiming::Delayed => {
-                let v = match (lif.params.reset, spiked) {
-                    (ResetMode::Subtract, true) => {
-                        self.decay(lif.beta, u) + i64::from(i) - i64::from(theta)
-                    }
-                    (ResetMode::Zero, true) => i64::from(i),
-                    _ => self.decay(lif.beta, u) + i64::from(i),
-                };
-                let u = Self::saturate(v);
-                (u, u > theta)
-            }
-            ResetTiming::Immediate => {
-                let v = Self::saturate(self.decay(lif.beta, u) + i64::from(i));
-                let spiked = v > theta;
-                let u = match (lif.params.reset, spiked) {
-                    (ResetMode::Subtract, true) => v - theta,
-                    (ResetMode::Zero, true) => 0,
-                    _ => v,
-                };
-                (u, spiked)
-            }
-        }
-    }
-
-    /// Replays the step function `k` times: fixed point has no exact closed form.
+    /// Replays [`Lif::step`] `k` times: fixed point has no exact closed form.
     fn advance(
         &self,
-        lif: &QuantLif<i32>,
+        lif: &Lif<i32>,
         _decay: &Decay,
         u0: i32,
         spiked0: bool,
@@ -738,18 +725,17 @@ impl Precision for Fixed {
     ) -> (i32, bool) {
         let (mut u, mut spiked) = (u0, spiked0);
         for _ in 0..k {
-            (u, spiked) = self.step(lif, u, spiked, i);
+            (u, spiked) = lif.step(self, u, spiked, i);
         }
         (u, spiked)
     }
 
-    /// `round(β u) ≤ b u + 1/2` with `b = β·2^-F ∈ [0, 1]`, so without a spike
-    /// `u_k ≤ b^k u + (I + 1/2) Σ_{m<k} b^m`, a sequence monotone in `k`: within `K` steps the
-    /// membrane stays at or below `max(u, b^K u + (I + 1/2) Σ_{m<K} b^m)` (raw units, plus 1
-    /// for the f64 arithmetic of the bound), and no crossing is possible when that is `≤ θ`.
+    /// `round(β u) ≤ b u + 1/2` with `b = β·2^-F ∈ [0, 1]`, so [`may_cross`] (in f64, raw
+    /// units) holds with the per-step input `I + 1/2`, `b^K` and `Σ_{m<K} b^m`, and the
+    /// slack 1 for the f64 arithmetic of the bound.
     fn can_cross(
         &self,
-        lif: &QuantLif<i32>,
+        lif: &Lif<i32>,
         _decay: &Decay,
         u: i32,
         spiked: bool,
@@ -759,7 +745,7 @@ impl Precision for Fixed {
         if spiked {
             return true;
         }
-        if max_k == 0 || (u <= lif.theta && i <= 0) {
+        if max_k == 0 {
             return false;
         }
         let b = f64::from(lif.beta) / f64::from(1u32 << self.frac_bits);
@@ -770,9 +756,16 @@ impl Precision for Fixed {
         } else {
             f64::from(k)
         };
-        let u = f64::from(u);
-        let end = pow * u + (f64::from(i) + 0.5) * sum;
-        u.max(end) + 1.0 > f64::from(lif.theta)
+        let i = f64::from(i);
+        let horizon = Horizon { pow, sum };
+        may_cross(
+            f64::from(u),
+            i,
+            f64::from(lif.theta),
+            horizon,
+            i + 0.5,
+            |_, _| 1.0,
+        )
     }
 
     fn advance_cost(k: u32) -> u64 {
@@ -781,7 +774,7 @@ impl Precision for Fixed {
 
     fn next_crossing(
         &self,
-        lif: &QuantLif<i32>,
+        lif: &Lif<i32>,
         _decay: &Decay,
         u0: i32,
         spiked0: bool,
@@ -791,7 +784,7 @@ impl Precision for Fixed {
         let (mut u, mut spiked) = (u0, spiked0);
         for k in 1..=max_k {
             let prev = u;
-            (u, spiked) = self.step(lif, u, spiked, i);
+            (u, spiked) = lif.step(self, u, spiked, i);
             if spiked {
                 return (Some(k), u64::from(k));
             }
@@ -809,6 +802,7 @@ mod tests {
     //! [`Float`]'s SIMD [`Precision::step_lanes`] against the neuron-by-neuron [`step_each`].
 
     use super::*;
+    use crate::lif::{ResetMode, ResetTiming};
     use proptest::prelude::*;
 
     fn lif() -> impl Strategy<Value = LifParams> {

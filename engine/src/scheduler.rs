@@ -48,18 +48,17 @@ pub(crate) enum Scheduler {
 }
 
 impl Scheduler {
-    /// The queue of `kind`; `None` for [`SchedulerKind::ActiveSet`], which has no queue.
-    pub fn new(kind: SchedulerKind, neurons: usize) -> Option<Self> {
-        match kind {
-            SchedulerKind::ActiveSet => None,
-            SchedulerKind::Calendar => Some(Scheduler::Calendar {
-                due: vec![NONE; neurons],
-                buckets: Vec::new(),
-            }),
-            SchedulerKind::PriorityQueue => {
-                Some(Scheduler::Queue(PriorityQueue::with_capacity(neurons)))
-            }
+    /// A calendar for `neurons` neurons.
+    pub fn calendar(neurons: usize) -> Self {
+        Scheduler::Calendar {
+            due: vec![NONE; neurons],
+            buckets: Vec::new(),
         }
+    }
+
+    /// A priority queue for `neurons` neurons.
+    pub fn priority_queue(neurons: usize) -> Self {
+        Scheduler::Queue(PriorityQueue::with_capacity(neurons))
     }
 
     /// Empties the scheduler for a run of `steps` steps.
