@@ -21,6 +21,9 @@
 //! Reset to zero, no reset and snnTorch's immediate reset (`reset_delay=False`) are options
 //! ([`ResetMode`], [`ResetTiming`], equations in [`lif`]). The bias is a constant current every
 //! step. Spikes of a population feed later populations in the same step (no synaptic delay).
+//! The step is written once, [`Lif::step`] over a [`LifMath`] (the number type and lane
+//! width): both executors, every [`Precision`], the SIMD path and the trainer of
+//! `spikelane-models` run it.
 //!
 //! # Inputs
 //!
@@ -85,7 +88,8 @@
 //!   bit** (spikes, membranes, logits; property-tested over random networks).
 //! - [`Float`] (f32): the event executor's running-sum currents and its closed-form advance
 //!   `u_{t+k} = β^k u_t + I Σ_{m<k} β^m` differ from the dense values by rounding only.
-//!   **Tolerance**: membranes agree within `1e-4 · max(1, θ, max_t |u_t|)` (measured worst
+//!   **Tolerance**: membranes agree within [`F32_TOLERANCE`] `· max(1, θ, max_t |u_t|)`
+//!   ([`F32_TOLERANCE`] = 1e-4; measured worst
 //!   `4.7e-6` relative over 3,000 random networks of up to 64 inputs x 64 + 16 neurons and 50
 //!   steps, all with identical spikes); spikes agree unless a membrane lies within that
 //!   tolerance of θ, and identical spikes give bit-identical rate readouts.
@@ -155,7 +159,7 @@ pub use dense::DenseExecutor;
 pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
 pub use error::{BuildError, PresetError, RunError, StimulusError};
 pub use event::EventExecutor;
-pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, PerLane, ResetMode, ResetTiming};
+pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, ResetMode, ResetTiming};
 pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
     ProjectionSpec, ReadoutKind, ReadoutSpec, Source,

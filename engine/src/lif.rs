@@ -17,10 +17,9 @@
 //! The kernel is written once over a [`LifMath`], which says what `β u`, `+ I`, `- r θ`,
 //! `(1 - r) u` and `H` mean in one number type at one lane width: f32 and fixed point
 //! ([`Float`](crate::Float), [`Fixed`](crate::Fixed)), eight f32 lanes
-//! ([`wide::f32x8`]), f32 or f64 with graded spikes `r ∈ [0, 1]` ([`Graded`], the trainer), and
-//! arrays of any of them ([`PerLane`]). The operation order is fixed by the kernel: `(β u + I) - θ`,
-//! no fused multiply-add. The crossing bound of the event executor is written once too
-//! ([`may_cross`]).
+//! ([`wide::f32x8`]), and f32 or f64 with graded spikes `r ∈ [0, 1]` ([`Graded`], the trainer).
+//! The operation order is fixed by the kernel: `(β u + I) - θ`, no fused multiply-add. The
+//! crossing bound of the event executor is written once too ([`may_cross`]).
 
 use serde::{Deserialize, Serialize};
 use std::marker::PhantomData;
@@ -287,46 +286,6 @@ impl<T: num_traits::Float> LifMath for Graded<T> {
     #[inline(always)]
     fn fires(&self, u: T, theta: T) -> T {
         if u > theta { T::one() } else { T::zero() }
-    }
-}
-
-/// `M` on arrays of `N` lanes, element by element, so that one kernel call steps a whole row
-/// with the reset mode decided once (the trainer's 24 hidden neurons).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct PerLane<M, const N: usize>(pub M);
-
-impl<M: LifMath, const N: usize> LifMath for PerLane<M, N> {
-    type Value = [M::Value; N];
-    type Sum = [M::Sum; N];
-    type Spike = [M::Spike; N];
-
-    #[inline(always)]
-    fn leak(&self, beta: Self::Value, u: Self::Value) -> Self::Sum {
-        std::array::from_fn(|k| self.0.leak(beta[k], u[k]))
-    }
-    #[inline(always)]
-    fn charge(&self, v: Self::Sum, i: Self::Value) -> Self::Sum {
-        std::array::from_fn(|k| self.0.charge(v[k], i[k]))
-    }
-    #[inline(always)]
-    fn subtract(&self, v: Self::Sum, theta: Self::Value, r: Self::Spike) -> Self::Sum {
-        std::array::from_fn(|k| self.0.subtract(v[k], theta[k], r[k]))
-    }
-    #[inline(always)]
-    fn keep(&self, u: Self::Value, r: Self::Spike) -> Self::Value {
-        std::array::from_fn(|k| self.0.keep(u[k], r[k]))
-    }
-    #[inline(always)]
-    fn settle(&self, v: Self::Sum) -> Self::Value {
-        std::array::from_fn(|k| self.0.settle(v[k]))
-    }
-    #[inline(always)]
-    fn widen(&self, u: Self::Value) -> Self::Sum {
-        std::array::from_fn(|k| self.0.widen(u[k]))
-    }
-    #[inline(always)]
-    fn fires(&self, u: Self::Value, theta: Self::Value) -> Self::Spike {
-        std::array::from_fn(|k| self.0.fires(u[k], theta[k]))
     }
 }
 

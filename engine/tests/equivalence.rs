@@ -128,6 +128,7 @@ fn f32_agrees(case: &Case) -> Result<(), TestCaseError> {
     let mut event = EventExecutor::new(&net, Float).unwrap();
     let d = dense.run(&stim).unwrap().clone();
     let e = event.run(&stim).unwrap().clone();
+    // The documented f32 tolerance, relative to the largest membrane magnitude reached (plus θ).
     let scale = membrane_scale(&dense, &net);
     let tolerance = F32_TOLERANCE * scale;
     match first_divergence(&d, &e) {
@@ -163,9 +164,6 @@ fn f32_agrees(case: &Case) -> Result<(), TestCaseError> {
     }
     Ok(())
 }
-
-/// The documented f32 tolerance, relative to the largest membrane magnitude reached (plus θ).
-const F32_TOLERANCE: f32 = 1e-4;
 
 fn membrane_scale(dense: &DenseExecutor<Float>, net: &Network) -> f32 {
     (0..net.populations().len())

@@ -21,8 +21,9 @@ use spikelane_engine::{
     DenseExecutor, EventExecutor, Float, FrameEvents, InputId, RunError, Spike, Stimulus,
 };
 
-/// `|u − θ|` below which a spike difference counts as an f32 tie at threshold.
-pub const TIE_TOLERANCE: f32 = 1e-4;
+/// `|u − θ|` below which a spike difference counts as an f32 tie at threshold: the engine's f32
+/// tolerance ([`spikelane_engine::F32_TOLERANCE`], relative to `max(1, θ, |u|)`) at that scale.
+pub const TIE_TOLERANCE: f32 = spikelane_engine::F32_TOLERANCE;
 
 /// How the engine's executors agree with the trainer over a set of windows.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]

@@ -27,5 +27,6 @@ pub use lstm::{Lstm, LstmConfig};
 pub use metrics::Metrics;
 pub use model_file::{ModelError, ModelFile, ModelSummary, Storable};
 pub use normalise::Normalisation;
-pub use snn::{Reset, Snn, SnnConfig, SpikeFn};
+pub use snn::{Snn, SnnConfig, SpikeFn};
+pub use spikelane_engine::ResetMode;
 pub use trainer::{Balance, TrainConfig, TrainReport, train};

@@ -6,14 +6,19 @@
 //! ```text
 //! I_t     = W1 x_t + b1                          (5 → 24)
 //! r_t     = S(u_{t-1} − θ)                       reset from the previous step (= s_{t-1})
-//! u_t     = β u_{t-1} + I_t − r_t θ              Reset::Subtract (default)
-//!         = β (1 − r_t) u_{t-1} + I_t            Reset::Zero
-//!         = β u_{t-1} + I_t                      Reset::None
+//! u_t     = β u_{t-1} + I_t − r_t θ              ResetMode::Subtract (default)
+//!         = β (1 − r_t) u_{t-1} + I_t            ResetMode::Zero
+//!         = β u_{t-1} + I_t                      ResetMode::None
 //! s_t     = S(u_t − θ)                           S = Heaviside, H(x) = 1 if x > 0
 //! rate    = (1/12) Σ_t s_t
 //! z       = W2 rate + b2                         (24 → 3)
 //! p       = softmax(z),  L = Σ_i w_i (−log p_i[y_i]) / Σ_i w_i
 //! ```
+//!
+//! The membrane update is the engine's LIF kernel ([`Lif::integrate`], delayed reset) in f32 or
+//! f64 with graded resets ([`Graded`]: `r_t` is real-valued under the smooth
+//! [`SpikeFn::Sigmoid`]); binary spikes are its `H(u − θ)`. So the trainer and the engine's
+//! executors run the same step, operation for operation.
 //!
 //! β is `clamp(β, 0, 1)` as in snnTorch; learnable only with [`SnnConfig::learn_beta`].
 //! Backward pass: exact BPTT of the equations above where `dS/du` is replaced by the
@@ -56,8 +61,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_engine::{
-    BuildError, InputKind, LifParams, Network, NetworkBuilder, ReadoutKind, ResetMode, ResetTiming,
-    Source,
+    BuildError, Graded, InputKind, Lif, LifMath, LifParams, Network, NetworkBuilder, ReadoutKind,
+    ResetMode, ResetTiming, Source,
 };
 
 /// Hidden LIF neurons (the paper's 24).
@@ -71,17 +76,6 @@ const OFF_W2: usize = OFF_B1 + HIDDEN;
 const OFF_B2: usize = OFF_W2 + N_CLASSES * HIDDEN;
 const OFF_BETA: usize = OFF_B2 + N_CLASSES;
 const WINDOW_LEN: usize = WINDOW_STEPS * N_FEATURES;
-
-/// How the membrane is reset after a spike (snnTorch `reset_mechanism`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Reset {
-    /// `u_t = β u_{t-1} + I_t − r_t θ` (snnTorch `"subtract"`, the default).
-    Subtract,
-    /// `u_t = β (1 − r_t) u_{t-1} + I_t` (snnTorch `"zero"`).
-    Zero,
-    /// `u_t = β u_{t-1} + I_t` (snnTorch `"none"`).
-    None,
-}
 
 /// The spike non-linearity `S` and the derivative used for it in the backward pass.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -111,7 +105,8 @@ pub struct SnnConfig {
     pub beta: f32,
     /// Firing threshold θ.
     pub threshold: f32,
-    pub reset: Reset,
+    /// What a spike does to the membrane (snnTorch `reset_mechanism`); delayed timing.
+    pub reset: ResetMode,
     pub spike: SpikeFn,
     /// Train β as the 220th parameter.
     pub learn_beta: bool,
@@ -126,7 +121,7 @@ impl Default for SnnConfig {
         SnnConfig {
             beta: 0.9,
             threshold: 1.0,
-            reset: Reset::Subtract,
+            reset: ResetMode::Subtract,
             spike: SpikeFn::Atan { alpha: 2.0 },
             learn_beta: false,
             detach_reset: true,
@@ -307,13 +302,8 @@ impl Snn {
         if !self.config.spike.is_binary() {
             return Err(ExportError::NotSpiking);
         }
-        let reset = match self.config.reset {
-            Reset::Subtract => ResetMode::Subtract,
-            Reset::Zero => ResetMode::Zero,
-            Reset::None => ResetMode::None,
-        };
         let lif = LifParams::new(self.beta(), self.config.threshold)
-            .with_reset(reset)
+            .with_reset(self.config.reset)
             .with_timing(ResetTiming::Delayed);
         let mut b = NetworkBuilder::new();
         let input = b.input("features", N_FEATURES, InputKind::Real);
@@ -419,11 +409,10 @@ struct Kernel<T> {
     b1: [T; HIDDEN],
     w2: [[T; HIDDEN]; N_CLASSES],
     b2: [T; N_CLASSES],
-    beta: T,
+    /// β (clamped), θ and the reset mode, with delayed timing.
+    lif: Lif<T>,
     /// 1 when `β` lies in [0, 1] (the clamp passes the gradient), else 0.
     beta_gate: T,
-    theta: T,
-    reset: Reset,
     spike: SpikeFn,
     detach_reset: bool,
     learn_beta: bool,
@@ -468,6 +457,9 @@ impl<T: Real> Grads<T> {
 }
 
 impl<T: Real> Kernel<T> {
+    /// The engine kernel's arithmetic: `T` with graded resets.
+    const GRADED: Graded<T> = Graded::new();
+
     fn new(params: &[T], config: &SnnConfig) -> Self {
         let mut w1t = [[T::zero(); HIDDEN]; N_FEATURES];
         for (h, row) in params[OFF_W1..OFF_B1].chunks_exact(N_FEATURES).enumerate() {
@@ -494,10 +486,13 @@ impl<T: Real> Kernel<T> {
             b2: params[OFF_B2..OFF_BETA]
                 .try_into()
                 .expect("b2 has N_CLASSES entries"),
-            beta: raw_beta.max(T::zero()).min(T::one()),
+            lif: Lif {
+                beta: raw_beta.max(T::zero()).min(T::one()),
+                theta: lit(config.threshold),
+                reset: config.reset,
+                timing: ResetTiming::Delayed,
+            },
             beta_gate: if inside { T::one() } else { T::zero() },
-            theta: lit(config.threshold),
-            reset: config.reset,
             spike: config.spike,
             detach_reset: config.detach_reset,
             learn_beta: config.learn_beta,
@@ -520,14 +515,15 @@ impl<T: Real> Kernel<T> {
         out[0]
     }
 
-    /// `out[h] = S(u[h] − θ)`; the match sits outside the loop so that each arm vectorises.
+    /// `out[h] = S(u[h] − θ)` (the kernel's `H` for binary spike functions); the match sits
+    /// outside the loop so that each arm vectorises.
     #[inline(always)]
     fn spike_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
-        let theta = self.theta;
+        let theta = self.lif.theta;
         match self.spike {
             SpikeFn::Atan { .. } | SpikeFn::FastSigmoid { .. } => {
                 for h in 0..HIDDEN {
-                    out[h] = if u[h] > theta { T::one() } else { T::zero() };
+                    out[h] = Self::GRADED.fires(u[h], theta);
                 }
             }
             SpikeFn::Sigmoid { k } => {
@@ -542,7 +538,7 @@ impl<T: Real> Kernel<T> {
     /// `out[h] = dS/du` at `u[h]` (the surrogate for binary spike functions).
     #[inline(always)]
     fn spike_grad_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
-        let theta = self.theta;
+        let theta = self.lif.theta;
         match self.spike {
             SpikeFn::Atan { alpha } => {
                 let half = lit::<T>(alpha * 0.5);
@@ -582,25 +578,28 @@ impl<T: Real> Kernel<T> {
         current
     }
 
-    /// One LIF step: `u ← β u + I − s θ` (or the configured reset), then `s ← S(u − θ)`.
+    /// One LIF step of the row: `u ← β u + I − s θ` (or the configured reset: the kernel's
+    /// [`Lif::integrate`] with the previous spikes as resets), then `s ← S(u − θ)`.
     #[inline(always)]
     fn membrane_step(&self, current: &[T; HIDDEN], u: &mut [T; HIDDEN], s: &mut [T; HIDDEN]) {
-        match self.reset {
-            Reset::Subtract => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * u[h] + current[h] - s[h] * self.theta;
-                }
-            }
-            Reset::Zero => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * (T::one() - s[h]) * u[h] + current[h];
-                }
-            }
-            Reset::None => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * u[h] + current[h];
-                }
-            }
+        self.lif.specialise(
+            #[inline(always)]
+            |lif| self.step_row(&lif, current, u, s),
+        );
+    }
+
+    /// [`membrane_step`](Self::membrane_step) with `lif`, whose reset mode is a constant where
+    /// [`Lif::specialise`] inlines this, so that the loop has no branch on it and vectorises.
+    #[inline(always)]
+    fn step_row(
+        &self,
+        lif: &Lif<T>,
+        current: &[T; HIDDEN],
+        u: &mut [T; HIDDEN],
+        s: &mut [T; HIDDEN],
+    ) {
+        for h in 0..HIDDEN {
+            u[h] = lif.integrate(&Self::GRADED, u[h], s[h], current[h]);
         }
         self.spike_row(u, s);
     }
@@ -617,15 +616,21 @@ impl<T: Real> Kernel<T> {
         let mut u = [T::zero(); HIDDEN];
         let mut s = [T::zero(); HIDDEN];
         let mut count = [T::zero(); HIDDEN];
-        for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
-            let current = self.current(xt);
-            self.membrane_step(&current, &mut u, &mut s);
-            for h in 0..HIDDEN {
-                count[h] = count[h] + s[h];
-            }
-            u_hist[t] = u;
-            s_hist[t] = s;
-        }
+        // The reset mode is decided once per window.
+        self.lif.specialise(
+            #[inline(always)]
+            |lif| {
+                for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
+                    let current = self.current(xt);
+                    self.step_row(&lif, &current, &mut u, &mut s);
+                    for h in 0..HIDDEN {
+                        count[h] = count[h] + s[h];
+                    }
+                    u_hist[t] = u;
+                    s_hist[t] = s;
+                }
+            },
+        );
         let steps = lit::<T>(WINDOW_STEPS as f32);
         count.map(|c| c / steps)
     }
@@ -681,14 +686,14 @@ impl<T: Real> Kernel<T> {
             }
             // dL/dβ: ∂u_t/∂β = u_{t-1} (subtract, none) or (1 − r_t) u_{t-1} (zero).
             let mut dbeta = T::zero();
-            match self.reset {
+            match self.lif.reset {
                 _ if !self.learn_beta => {}
-                Reset::Subtract | Reset::None => {
+                ResetMode::Subtract | ResetMode::None => {
                     for h in 0..HIDDEN {
                         dbeta = dbeta + du[h] * u_prev[h];
                     }
                 }
-                Reset::Zero => {
+                ResetMode::Zero => {
                     for h in 0..HIDDEN {
                         dbeta = dbeta + du[h] * (T::one() - r[h]) * u_prev[h];
                     }
@@ -722,26 +727,26 @@ impl<T: Real> Kernel<T> {
         r: &[T; HIDDEN],
         carry: &mut [T; HIDDEN],
     ) {
-        let beta = self.beta;
-        match (self.reset, self.detach_reset) {
-            (Reset::None, _) | (Reset::Subtract, true) => {
+        let (beta, theta) = (self.lif.beta, self.lif.theta);
+        match (self.lif.reset, self.detach_reset) {
+            (ResetMode::None, _) | (ResetMode::Subtract, true) => {
                 for h in 0..HIDDEN {
                     carry[h] = du[h] * beta;
                 }
             }
-            (Reset::Subtract, false) => {
+            (ResetMode::Subtract, false) => {
                 let mut dr = [T::zero(); HIDDEN];
                 self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
-                    carry[h] = du[h] * (beta - self.theta * dr[h]);
+                    carry[h] = du[h] * (beta - theta * dr[h]);
                 }
             }
-            (Reset::Zero, true) => {
+            (ResetMode::Zero, true) => {
                 for h in 0..HIDDEN {
                     carry[h] = du[h] * beta * (T::one() - r[h]);
                 }
             }
-            (Reset::Zero, false) => {
+            (ResetMode::Zero, false) => {
                 let mut dr = [T::zero(); HIDDEN];
                 self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
@@ -778,7 +783,11 @@ mod tests {
 
     #[test]
     fn prepared_forward_matches_predict_proba_bit_for_bit() {
-        for (reset, seed) in [(Reset::Subtract, 1), (Reset::Zero, 2), (Reset::None, 3)] {
+        for (reset, seed) in [
+            (ResetMode::Subtract, 1),
+            (ResetMode::Zero, 2),
+            (ResetMode::None, 3),
+        ] {
             let config = SnnConfig {
                 reset,
                 ..SnnConfig::default()
@@ -857,7 +866,7 @@ mod tests {
         assert!(worst.is_finite());
     }
 
-    fn smooth(reset: Reset, learn_beta: bool) -> SnnConfig {
+    fn smooth(reset: ResetMode, learn_beta: bool) -> SnnConfig {
         SnnConfig {
             beta: 0.8,
             spike: SpikeFn::Sigmoid { k: 3.0 },
@@ -870,22 +879,22 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences_subtract() {
-        check_gradient(smooth(Reset::Subtract, true));
+        check_gradient(smooth(ResetMode::Subtract, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_zero() {
-        check_gradient(smooth(Reset::Zero, true));
+        check_gradient(smooth(ResetMode::Zero, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_none() {
-        check_gradient(smooth(Reset::None, true));
+        check_gradient(smooth(ResetMode::None, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_fixed_beta() {
-        check_gradient(smooth(Reset::Subtract, false));
+        check_gradient(smooth(ResetMode::Subtract, false));
     }
 
     #[test]
@@ -897,7 +906,7 @@ mod tests {
             y: &y,
             weight: None,
         };
-        let mut a = smooth(Reset::None, true);
+        let mut a = smooth(ResetMode::None, true);
         let params = active_params(&a, 1);
         let mut ga = vec![0f64; params.len()];
         loss_grad_generic(&params, &a, &batch, &mut ga);
@@ -911,7 +920,7 @@ mod tests {
     fn detached_reset_drops_exactly_the_reset_term() {
         // Hand-derived single-neuron check of the carry: du_{t-1} gets β·du_t when detached and
         // (β − θ S'(u_{t-1}))·du_t when not.
-        let mut cfg = smooth(Reset::Subtract, false);
+        let mut cfg = smooth(ResetMode::Subtract, false);
         let params = active_params(&cfg, 5);
         let k = Kernel::<f64>::new(&params, &cfg);
         let du = [1.0; HIDDEN];

@@ -5,9 +5,9 @@
 use spikelane_datasets::Split;
 use spikelane_models::dataset::{Dataset, synthetic_windows};
 use spikelane_models::engine_check::compare_with_engine;
-use spikelane_models::{Normalisation, Reset, Snn, SnnConfig, TrainConfig, train};
+use spikelane_models::{Normalisation, ResetMode, Snn, SnnConfig, TrainConfig, train};
 
-fn trained(reset: Reset) -> (Snn, Dataset) {
+fn trained(reset: ResetMode) -> (Snn, Dataset) {
     let windows = synthetic_windows(2500, 21);
     let norm = Normalisation::fit(windows.iter().filter(|w| w.split == Split::Train)).unwrap();
     let train_set = Dataset::from_windows(&windows, Split::Train, &norm);
@@ -31,7 +31,7 @@ fn trained(reset: Reset) -> (Snn, Dataset) {
 
 #[test]
 fn engine_executors_agree_with_the_trainer() {
-    for reset in [Reset::Subtract, Reset::Zero, Reset::None] {
+    for reset in [ResetMode::Subtract, ResetMode::Zero, ResetMode::None] {
         let (snn, test_set) = trained(reset);
         let a = compare_with_engine(&snn, &test_set).unwrap();
         eprintln!("{reset:?}: {a:?}");

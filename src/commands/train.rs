@@ -17,7 +17,7 @@ use spikelane_models::model_file::{Provenance, SplitCounts, Storable, fnv1a64_fi
 use spikelane_models::trainer::{StopReason, peak_rss_bytes};
 use spikelane_models::{
     Balance, Esn, EsnConfig, Lstm, LstmConfig, Metrics, ModelFile, ModelSummary, Normalisation,
-    Reset, Snn, SnnConfig, SpikeFn, TrainConfig, train,
+    ResetMode, Snn, SnnConfig, SpikeFn, TrainConfig, train,
 };
 use std::path::{Path, PathBuf};
 
@@ -105,9 +105,9 @@ pub fn build_model(args: &Args, seen: &[&Dataset]) -> anyhow::Result<Box<dyn Sto
     match args.model.as_str() {
         "snn" => {
             let reset = match args.reset.as_str() {
-                "zero" => Reset::Zero,
-                "none" => Reset::None,
-                _ => Reset::Subtract,
+                "zero" => ResetMode::Zero,
+                "none" => ResetMode::None,
+                _ => ResetMode::Subtract,
             };
             let spike = match args.surrogate.as_str() {
                 "fast-sigmoid" => SpikeFn::FastSigmoid { slope: args.slope },
