@@ -7,6 +7,7 @@
 
 use crate::compiled::Compiled;
 use crate::error::{BuildError, RunError};
+use crate::executor::Executor;
 use crate::network::{InputKind, Network, PopulationId, ReadoutKind, Source};
 use crate::precision::{Float, Precision};
 use crate::record::{RunRecord, Spike};
@@ -246,6 +247,21 @@ impl<P: Precision> DenseExecutor<P> {
             &mut self.record.logits,
             &mut self.record.counts.readout,
         );
+    }
+}
+
+impl<P: Precision> Executor for DenseExecutor<P> {
+    fn network(&self) -> &Network {
+        DenseExecutor::network(self)
+    }
+    fn run(&mut self, stimulus: &Stimulus) -> Result<&RunRecord, RunError> {
+        DenseExecutor::run(self, stimulus)
+    }
+    fn record(&self) -> &RunRecord {
+        DenseExecutor::record(self)
+    }
+    fn membranes(&self, pop: usize) -> Vec<f32> {
+        DenseExecutor::membranes(self, pop)
     }
 }
 

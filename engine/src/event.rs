@@ -31,6 +31,7 @@
 use crate::compiled::{Compiled, CompiledPopulation, CompiledProjection};
 use crate::counts::{PopulationCounts, ProjectionCounts};
 use crate::error::{BuildError, RunError};
+use crate::executor::Executor;
 use crate::network::{InputKind, Network, ReadoutKind, Source};
 use crate::precision::{Bits, Float, LANES, Lanes, Precision};
 use crate::record::{RunRecord, Spike};
@@ -404,6 +405,21 @@ impl<P: Precision> EventExecutor<P> {
             &mut self.record.logits,
             &mut self.record.counts.readout,
         );
+    }
+}
+
+impl<P: Precision> Executor for EventExecutor<P> {
+    fn network(&self) -> &Network {
+        EventExecutor::network(self)
+    }
+    fn run(&mut self, stimulus: &Stimulus) -> Result<&RunRecord, RunError> {
+        EventExecutor::run(self, stimulus)
+    }
+    fn record(&self) -> &RunRecord {
+        EventExecutor::record(self)
+    }
+    fn membranes(&self, pop: usize) -> Vec<f32> {
+        EventExecutor::membranes(self, pop)
     }
 }
 

@@ -77,7 +77,8 @@
 //! updates. The benchmarks `event_vs_dense` and `break_even` measure the rest.
 //!
 //! Both executors are reusable: build once, then `run` any number of times; scratch state is
-//! allocated up front and reset per run (no allocation per run once warmed up).
+//! allocated up front and reset per run (no allocation per run once warmed up). Both implement
+//! [`Executor`] (`run`, `record`, `membranes`, `counts`).
 //!
 //! # Exactness
 //!
@@ -147,6 +148,7 @@ pub mod dense;
 pub mod energy;
 pub mod error;
 pub mod event;
+pub mod executor;
 pub mod lif;
 pub mod network;
 pub mod precision;
@@ -159,6 +161,7 @@ pub use dense::DenseExecutor;
 pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
 pub use error::{BuildError, PresetError, RunError, StimulusError};
 pub use event::EventExecutor;
+pub use executor::Executor;
 pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, ResetMode, ResetTiming};
 pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,

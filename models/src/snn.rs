@@ -916,6 +916,102 @@ mod tests {
         assert_eq!(ga, gb);
     }
 
+    /// One neuron driven once, β = 0.5, θ = 1, atan surrogate, reset detached, β learnable:
+    /// `w1[0][0] = 1.5`, `w2[0][0] = 1`, everything else 0; input `x_0[0] = 1`, then 0; label 1.
+    /// Neuron 0 gets `I_0 = 1.5` and spikes at step 0 only (every other neuron stays at 0):
+    ///
+    /// ```text
+    /// subtract: u_0 = 1.5, u_1 = 0.75 − 1 = −0.25, u_t = −0.25 · 0.5^(t−1)
+    /// zero:     u_0 = 1.5, u_1 = 0.5 (1 − 1) 1.5 = 0, u_t = 0
+    /// none:     u_0 = 1.5, u_t = 1.5 · 0.5^t            (u_1 = 0.75 < θ)
+    /// ```
+    ///
+    /// `rate_0 = 1/12`, `z = (1/12, 0, 0)`, `L = −log p_1`, `∂L/∂z_0 = p_0`, so
+    /// `ds = ∂L/∂s_t = p_0 / 12` at every step. With the reset detached,
+    /// `du_t = ds S'(u_t) + c_{t+1} du_{t+1}` where `c_{t+1} = ∂u_{t+1}/∂u_t` is β for subtract
+    /// and none and `β (1 − r_{t+1}) = β (1 − s_t)` for zero (0 at t = 0, β after). Hence
+    /// `∂L/∂w1[0][0] = du_0` (only `x_0` is non-zero), `∂L/∂b1[0] = Σ_t du_t` and
+    /// `∂L/∂β = Σ_{t≥1} du_t ∂u_t/∂β` with `∂u_t/∂β = u_{t−1}`, or `(1 − r_t) u_{t−1}` for zero
+    /// (0 at t = 1 since r_1 = 1, and u_{t−1} = 0 after): zero reset's ∂L/∂β is exactly 0.
+    #[test]
+    fn detached_reset_gradients_match_a_hand_derivation() {
+        // S'(u) = 1 / (1 + (π (u − θ))²); the trainer's π and 1/12 are f32 constants.
+        let pi = f64::from(std::f32::consts::PI);
+        let twelfth = f64::from(1.0f32 / 12.0);
+        let sp = |u: f64| 1.0 / (1.0 + (pi * (u - 1.0)).powi(2));
+        let beta = 0.5f64;
+        let steps = WINDOW_STEPS;
+        for reset in [ResetMode::Subtract, ResetMode::Zero, ResetMode::None] {
+            let config = SnnConfig {
+                beta: 0.5,
+                reset,
+                learn_beta: true,
+                ..SnnConfig::default()
+            };
+            let mut params = vec![0f64; config.n_params()];
+            params[OFF_W1] = 1.5;
+            params[OFF_W2] = 1.0;
+            params[OFF_BETA] = beta;
+            let mut x = vec![0f32; WINDOW_LEN];
+            x[0] = 1.0;
+            let batch = Batch {
+                x: &x,
+                y: &[1],
+                weight: None,
+            };
+            let mut grad = vec![0f64; params.len()];
+            loss_grad_generic(&params, &config, &batch, &mut grad);
+
+            let u: Vec<f64> = (0..steps)
+                .map(|t| match (reset, t) {
+                    (_, 0) => 1.5,
+                    (ResetMode::Subtract, t) => -0.25 * beta.powi(t as i32 - 1),
+                    (ResetMode::Zero, _) => 0.0,
+                    (ResetMode::None, t) => 1.5 * beta.powi(t as i32),
+                })
+                .collect();
+            let e = (1.0f64 / 12.0).exp();
+            let p0 = e / (e + 2.0);
+            let ds = p0 * twelfth;
+            // c_{t+1}: the carry from step t + 1 back to t.
+            let c = |t: usize| match reset {
+                ResetMode::Zero if t == 1 => 0.0,
+                _ => beta,
+            };
+            let mut du = vec![0f64; steps];
+            for t in (0..steps).rev() {
+                let later = if t + 1 < steps {
+                    c(t + 1) * du[t + 1]
+                } else {
+                    0.0
+                };
+                du[t] = ds * sp(u[t]) + later;
+            }
+            let dbeta: f64 = (1..steps)
+                .map(|t| match reset {
+                    ResetMode::Zero => 0.0,
+                    _ => du[t] * u[t - 1],
+                })
+                .sum();
+            let want = [
+                ("w1[0][0]", OFF_W1, du[0]),
+                ("b1[0]", OFF_B1, du.iter().sum()),
+                ("beta", OFF_BETA, dbeta),
+            ];
+            for (name, i, want) in want {
+                assert!(
+                    (grad[i] - want).abs() < 1e-12,
+                    "{reset:?} {name}: trainer {} vs hand {want}",
+                    grad[i]
+                );
+            }
+            // Zero reset: the spike cuts the chain, so w1 sees step 0 alone.
+            if reset == ResetMode::Zero {
+                assert!((grad[OFF_W1] - ds * sp(1.5)).abs() < 1e-12);
+            }
+        }
+    }
+
     #[test]
     fn detached_reset_drops_exactly_the_reset_term() {
         // Hand-derived single-neuron check of the carry: du_{t-1} gets β·du_t when detached and
