@@ -6,14 +6,19 @@
 //! ```text
 //! I_t     = W1 x_t + b1                          (5 → 24)
 //! r_t     = S(u_{t-1} − θ)                       reset from the previous step (= s_{t-1})
-//! u_t     = β u_{t-1} + I_t − r_t θ              Reset::Subtract (default)
-//!         = β (1 − r_t) u_{t-1} + I_t            Reset::Zero
-//!         = β u_{t-1} + I_t                      Reset::None
+//! u_t     = β u_{t-1} + I_t − r_t θ              ResetMode::Subtract (default)
+//!         = β (1 − r_t) u_{t-1} + I_t            ResetMode::Zero
+//!         = β u_{t-1} + I_t                      ResetMode::None
 //! s_t     = S(u_t − θ)                           S = Heaviside, H(x) = 1 if x > 0
 //! rate    = (1/12) Σ_t s_t
 //! z       = W2 rate + b2                         (24 → 3)
 //! p       = softmax(z),  L = Σ_i w_i (−log p_i[y_i]) / Σ_i w_i
 //! ```
+//!
+//! The membrane update is the engine's LIF kernel ([`Lif::integrate`], delayed reset) in f32 or
+//! f64 with graded resets ([`Graded`]: `r_t` is real-valued under the smooth
+//! [`SpikeFn::Sigmoid`]); binary spikes are its `H(u − θ)`. So the trainer and the engine's
+//! executors run the same step, operation for operation.
 //!
 //! β is `clamp(β, 0, 1)` as in snnTorch; learnable only with [`SnnConfig::learn_beta`].
 //! Backward pass: exact BPTT of the equations above where `dS/du` is replaced by the
@@ -51,14 +56,14 @@
 
 pub mod store;
 use crate::classifier::{Batch, Classifier};
-use num_traits::Float;
+use crate::numeric::{Real, softmax};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_engine::{
-    BuildError, InputKind, LifParams, Network, NetworkBuilder, ReadoutKind, ResetMode, ResetTiming,
-    Source,
+    BuildError, Graded, InputKind, Lif, LifMath, LifParams, Network, NetworkBuilder, ReadoutKind,
+    ResetMode, ResetTiming, Source,
 };
 
 /// Hidden LIF neurons (the paper's 24).
@@ -72,17 +77,6 @@ const OFF_W2: usize = OFF_B1 + HIDDEN;
 const OFF_B2: usize = OFF_W2 + N_CLASSES * HIDDEN;
 const OFF_BETA: usize = OFF_B2 + N_CLASSES;
 const WINDOW_LEN: usize = WINDOW_STEPS * N_FEATURES;
-
-/// How the membrane is reset after a spike (snnTorch `reset_mechanism`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Reset {
-    /// `u_t = β u_{t-1} + I_t − r_t θ` (snnTorch `"subtract"`, the default).
-    Subtract,
-    /// `u_t = β (1 − r_t) u_{t-1} + I_t` (snnTorch `"zero"`).
-    Zero,
-    /// `u_t = β u_{t-1} + I_t` (snnTorch `"none"`).
-    None,
-}
 
 /// The spike non-linearity `S` and the derivative used for it in the backward pass.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -112,7 +106,8 @@ pub struct SnnConfig {
     pub beta: f32,
     /// Firing threshold θ.
     pub threshold: f32,
-    pub reset: Reset,
+    /// What a spike does to the membrane (snnTorch `reset_mechanism`); delayed timing.
+    pub reset: ResetMode,
     pub spike: SpikeFn,
     /// Train β as the 220th parameter.
     pub learn_beta: bool,
@@ -127,7 +122,7 @@ impl Default for SnnConfig {
         SnnConfig {
             beta: 0.9,
             threshold: 1.0,
-            reset: Reset::Subtract,
+            reset: ResetMode::Subtract,
             spike: SpikeFn::Atan { alpha: 2.0 },
             learn_beta: false,
             detach_reset: true,
@@ -308,13 +303,8 @@ impl Snn {
         if !self.config.spike.is_binary() {
             return Err(ExportError::NotSpiking);
         }
-        let reset = match self.config.reset {
-            Reset::Subtract => ResetMode::Subtract,
-            Reset::Zero => ResetMode::Zero,
-            Reset::None => ResetMode::None,
-        };
         let lif = LifParams::new(self.beta(), self.config.threshold)
-            .with_reset(reset)
+            .with_reset(self.config.reset)
             .with_timing(ResetTiming::Delayed);
         let mut b = NetworkBuilder::new();
         let input = b.input("features", N_FEATURES, InputKind::Real);
@@ -364,10 +354,6 @@ impl Classifier for Snn {
         }
     }
 }
-
-/// A float type the kernel runs in: f32 for training, f64 for gradient checks.
-pub(crate) trait Real: Float + From<f32> {}
-impl<T: Float + From<f32>> Real for T {}
 
 #[inline(always)]
 fn lit<T: Real>(v: f32) -> T {
@@ -420,11 +406,10 @@ struct Kernel<T> {
     b1: [T; HIDDEN],
     w2: [[T; HIDDEN]; N_CLASSES],
     b2: [T; N_CLASSES],
-    beta: T,
+    /// β (clamped), θ and the reset mode, with delayed timing.
+    lif: Lif<T>,
     /// 1 when `β` lies in [0, 1] (the clamp passes the gradient), else 0.
     beta_gate: T,
-    theta: T,
-    reset: Reset,
     spike: SpikeFn,
     detach_reset: bool,
     learn_beta: bool,
@@ -469,6 +454,9 @@ impl<T: Real> Grads<T> {
 }
 
 impl<T: Real> Kernel<T> {
+    /// The engine kernel's arithmetic: `T` with graded resets.
+    const GRADED: Graded<T> = Graded::new();
+
     fn new(params: &[T], config: &SnnConfig) -> Self {
         let mut w1t = [[T::zero(); HIDDEN]; N_FEATURES];
         for (h, row) in params[OFF_W1..OFF_B1].chunks_exact(N_FEATURES).enumerate() {
@@ -495,10 +483,13 @@ impl<T: Real> Kernel<T> {
             b2: params[OFF_B2..OFF_BETA]
                 .try_into()
                 .expect("b2 has N_CLASSES entries"),
-            beta: raw_beta.max(T::zero()).min(T::one()),
+            lif: Lif {
+                beta: raw_beta.max(T::zero()).min(T::one()),
+                theta: lit(config.threshold),
+                reset: config.reset,
+                timing: ResetTiming::Delayed,
+            },
             beta_gate: if inside { T::one() } else { T::zero() },
-            theta: lit(config.threshold),
-            reset: config.reset,
             spike: config.spike,
             detach_reset: config.detach_reset,
             learn_beta: config.learn_beta,
@@ -521,14 +512,15 @@ impl<T: Real> Kernel<T> {
         out[0]
     }
 
-    /// `out[h] = S(u[h] − θ)`; the match sits outside the loop so that each arm vectorises.
+    /// `out[h] = S(u[h] − θ)` (the kernel's `H` for binary spike functions); the match sits
+    /// outside the loop so that each arm vectorises.
     #[inline(always)]
     fn spike_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
-        let theta = self.theta;
+        let theta = self.lif.theta;
         match self.spike {
             SpikeFn::Atan { .. } | SpikeFn::FastSigmoid { .. } => {
                 for h in 0..HIDDEN {
-                    out[h] = if u[h] > theta { T::one() } else { T::zero() };
+                    out[h] = Self::GRADED.fires(u[h], theta);
                 }
             }
             SpikeFn::Sigmoid { k } => {
@@ -543,7 +535,7 @@ impl<T: Real> Kernel<T> {
     /// `out[h] = dS/du` at `u[h]` (the surrogate for binary spike functions).
     #[inline(always)]
     fn spike_grad_row(&self, u: &[T; HIDDEN], out: &mut [T; HIDDEN]) {
-        let theta = self.theta;
+        let theta = self.lif.theta;
         match self.spike {
             SpikeFn::Atan { alpha } => {
                 let half = lit::<T>(alpha * 0.5);
@@ -583,25 +575,28 @@ impl<T: Real> Kernel<T> {
         current
     }
 
-    /// One LIF step: `u ← β u + I − s θ` (or the configured reset), then `s ← S(u − θ)`.
+    /// One LIF step of the row: `u ← β u + I − s θ` (or the configured reset: the kernel's
+    /// [`Lif::integrate`] with the previous spikes as resets), then `s ← S(u − θ)`.
     #[inline(always)]
     fn membrane_step(&self, current: &[T; HIDDEN], u: &mut [T; HIDDEN], s: &mut [T; HIDDEN]) {
-        match self.reset {
-            Reset::Subtract => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * u[h] + current[h] - s[h] * self.theta;
-                }
-            }
-            Reset::Zero => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * (T::one() - s[h]) * u[h] + current[h];
-                }
-            }
-            Reset::None => {
-                for h in 0..HIDDEN {
-                    u[h] = self.beta * u[h] + current[h];
-                }
-            }
+        self.lif.specialise(
+            #[inline(always)]
+            |lif| self.step_row(&lif, current, u, s),
+        );
+    }
+
+    /// [`membrane_step`](Self::membrane_step) with `lif`, whose reset mode is a constant where
+    /// [`Lif::specialise`] inlines this, so that the loop has no branch on it and vectorises.
+    #[inline(always)]
+    fn step_row(
+        &self,
+        lif: &Lif<T>,
+        current: &[T; HIDDEN],
+        u: &mut [T; HIDDEN],
+        s: &mut [T; HIDDEN],
+    ) {
+        for h in 0..HIDDEN {
+            u[h] = lif.integrate(&Self::GRADED, u[h], s[h], current[h]);
         }
         self.spike_row(u, s);
     }
@@ -618,15 +613,21 @@ impl<T: Real> Kernel<T> {
         let mut u = [T::zero(); HIDDEN];
         let mut s = [T::zero(); HIDDEN];
         let mut count = [T::zero(); HIDDEN];
-        for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
-            let current = self.current(xt);
-            self.membrane_step(&current, &mut u, &mut s);
-            for h in 0..HIDDEN {
-                count[h] = count[h] + s[h];
-            }
-            u_hist[t] = u;
-            s_hist[t] = s;
-        }
+        // The reset mode is decided once per window.
+        self.lif.specialise(
+            #[inline(always)]
+            |lif| {
+                for (t, xt) in x.chunks_exact(N_FEATURES).enumerate() {
+                    let current = self.current(xt);
+                    self.step_row(&lif, &current, &mut u, &mut s);
+                    for h in 0..HIDDEN {
+                        count[h] = count[h] + s[h];
+                    }
+                    u_hist[t] = u;
+                    s_hist[t] = s;
+                }
+            },
+        );
         let steps = lit::<T>(WINDOW_STEPS as f32);
         count.map(|c| c / steps)
     }
@@ -682,14 +683,14 @@ impl<T: Real> Kernel<T> {
             }
             // dL/dβ: ∂u_t/∂β = u_{t-1} (subtract, none) or (1 − r_t) u_{t-1} (zero).
             let mut dbeta = T::zero();
-            match self.reset {
+            match self.lif.reset {
                 _ if !self.learn_beta => {}
-                Reset::Subtract | Reset::None => {
+                ResetMode::Subtract | ResetMode::None => {
                     for h in 0..HIDDEN {
                         dbeta = dbeta + du[h] * u_prev[h];
                     }
                 }
-                Reset::Zero => {
+                ResetMode::Zero => {
                     for h in 0..HIDDEN {
                         dbeta = dbeta + du[h] * (T::one() - r[h]) * u_prev[h];
                     }
@@ -723,26 +724,26 @@ impl<T: Real> Kernel<T> {
         r: &[T; HIDDEN],
         carry: &mut [T; HIDDEN],
     ) {
-        let beta = self.beta;
-        match (self.reset, self.detach_reset) {
-            (Reset::None, _) | (Reset::Subtract, true) => {
+        let (beta, theta) = (self.lif.beta, self.lif.theta);
+        match (self.lif.reset, self.detach_reset) {
+            (ResetMode::None, _) | (ResetMode::Subtract, true) => {
                 for h in 0..HIDDEN {
                     carry[h] = du[h] * beta;
                 }
             }
-            (Reset::Subtract, false) => {
+            (ResetMode::Subtract, false) => {
                 let mut dr = [T::zero(); HIDDEN];
                 self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
-                    carry[h] = du[h] * (beta - self.theta * dr[h]);
+                    carry[h] = du[h] * (beta - theta * dr[h]);
                 }
             }
-            (Reset::Zero, true) => {
+            (ResetMode::Zero, true) => {
                 for h in 0..HIDDEN {
                     carry[h] = du[h] * beta * (T::one() - r[h]);
                 }
             }
-            (Reset::Zero, false) => {
+            (ResetMode::Zero, false) => {
                 let mut dr = [T::zero(); HIDDEN];
                 self.spike_grad_row(u_prev, &mut dr);
                 for h in 0..HIDDEN {
@@ -752,15 +753,6 @@ impl<T: Real> Kernel<T> {
             }
         }
     }
-}
-
-/// `softmax(z)`, shifted by `max z` for stability.
-#[inline]
-fn softmax<T: Real>(z: &[T; N_CLASSES]) -> [T; N_CLASSES] {
-    let m = z.iter().fold(T::neg_infinity(), |a, &b| a.max(b));
-    let e = z.map(|v| (v - m).exp());
-    let sum = e.iter().fold(T::zero(), |a, &b| a + b);
-    e.map(|v| v / sum)
 }
 
 #[cfg(test)]
@@ -779,7 +771,11 @@ mod tests {
 
     #[test]
     fn prepared_forward_matches_predict_proba_bit_for_bit() {
-        for (reset, seed) in [(Reset::Subtract, 1), (Reset::Zero, 2), (Reset::None, 3)] {
+        for (reset, seed) in [
+            (ResetMode::Subtract, 1),
+            (ResetMode::Zero, 2),
+            (ResetMode::None, 3),
+        ] {
             let config = SnnConfig {
                 reset,
                 ..SnnConfig::default()
@@ -858,7 +854,7 @@ mod tests {
         assert!(worst.is_finite());
     }
 
-    fn smooth(reset: Reset, learn_beta: bool) -> SnnConfig {
+    fn smooth(reset: ResetMode, learn_beta: bool) -> SnnConfig {
         SnnConfig {
             beta: 0.8,
             spike: SpikeFn::Sigmoid { k: 3.0 },
@@ -871,22 +867,22 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences_subtract() {
-        check_gradient(smooth(Reset::Subtract, true));
+        check_gradient(smooth(ResetMode::Subtract, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_zero() {
-        check_gradient(smooth(Reset::Zero, true));
+        check_gradient(smooth(ResetMode::Zero, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_none() {
-        check_gradient(smooth(Reset::None, true));
+        check_gradient(smooth(ResetMode::None, true));
     }
 
     #[test]
     fn gradient_matches_finite_differences_fixed_beta() {
-        check_gradient(smooth(Reset::Subtract, false));
+        check_gradient(smooth(ResetMode::Subtract, false));
     }
 
     #[test]
@@ -898,7 +894,7 @@ mod tests {
             y: &y,
             weight: None,
         };
-        let mut a = smooth(Reset::None, true);
+        let mut a = smooth(ResetMode::None, true);
         let params = active_params(&a, 1);
         let mut ga = vec![0f64; params.len()];
         loss_grad_generic(&params, &a, &batch, &mut ga);
@@ -908,11 +904,107 @@ mod tests {
         assert_eq!(ga, gb);
     }
 
+    /// One neuron driven once, β = 0.5, θ = 1, atan surrogate, reset detached, β learnable:
+    /// `w1[0][0] = 1.5`, `w2[0][0] = 1`, everything else 0; input `x_0[0] = 1`, then 0; label 1.
+    /// Neuron 0 gets `I_0 = 1.5` and spikes at step 0 only (every other neuron stays at 0):
+    ///
+    /// ```text
+    /// subtract: u_0 = 1.5, u_1 = 0.75 − 1 = −0.25, u_t = −0.25 · 0.5^(t−1)
+    /// zero:     u_0 = 1.5, u_1 = 0.5 (1 − 1) 1.5 = 0, u_t = 0
+    /// none:     u_0 = 1.5, u_t = 1.5 · 0.5^t            (u_1 = 0.75 < θ)
+    /// ```
+    ///
+    /// `rate_0 = 1/12`, `z = (1/12, 0, 0)`, `L = −log p_1`, `∂L/∂z_0 = p_0`, so
+    /// `ds = ∂L/∂s_t = p_0 / 12` at every step. With the reset detached,
+    /// `du_t = ds S'(u_t) + c_{t+1} du_{t+1}` where `c_{t+1} = ∂u_{t+1}/∂u_t` is β for subtract
+    /// and none and `β (1 − r_{t+1}) = β (1 − s_t)` for zero (0 at t = 0, β after). Hence
+    /// `∂L/∂w1[0][0] = du_0` (only `x_0` is non-zero), `∂L/∂b1[0] = Σ_t du_t` and
+    /// `∂L/∂β = Σ_{t≥1} du_t ∂u_t/∂β` with `∂u_t/∂β = u_{t−1}`, or `(1 − r_t) u_{t−1}` for zero
+    /// (0 at t = 1 since r_1 = 1, and u_{t−1} = 0 after): zero reset's ∂L/∂β is exactly 0.
+    #[test]
+    fn detached_reset_gradients_match_a_hand_derivation() {
+        // S'(u) = 1 / (1 + (π (u − θ))²); the trainer's π and 1/12 are f32 constants.
+        let pi = f64::from(std::f32::consts::PI);
+        let twelfth = f64::from(1.0f32 / 12.0);
+        let sp = |u: f64| 1.0 / (1.0 + (pi * (u - 1.0)).powi(2));
+        let beta = 0.5f64;
+        let steps = WINDOW_STEPS;
+        for reset in [ResetMode::Subtract, ResetMode::Zero, ResetMode::None] {
+            let config = SnnConfig {
+                beta: 0.5,
+                reset,
+                learn_beta: true,
+                ..SnnConfig::default()
+            };
+            let mut params = vec![0f64; config.n_params()];
+            params[OFF_W1] = 1.5;
+            params[OFF_W2] = 1.0;
+            params[OFF_BETA] = beta;
+            let mut x = vec![0f32; WINDOW_LEN];
+            x[0] = 1.0;
+            let batch = Batch {
+                x: &x,
+                y: &[1],
+                weight: None,
+            };
+            let mut grad = vec![0f64; params.len()];
+            loss_grad_generic(&params, &config, &batch, &mut grad);
+
+            let u: Vec<f64> = (0..steps)
+                .map(|t| match (reset, t) {
+                    (_, 0) => 1.5,
+                    (ResetMode::Subtract, t) => -0.25 * beta.powi(t as i32 - 1),
+                    (ResetMode::Zero, _) => 0.0,
+                    (ResetMode::None, t) => 1.5 * beta.powi(t as i32),
+                })
+                .collect();
+            let e = (1.0f64 / 12.0).exp();
+            let p0 = e / (e + 2.0);
+            let ds = p0 * twelfth;
+            // c_{t+1}: the carry from step t + 1 back to t.
+            let c = |t: usize| match reset {
+                ResetMode::Zero if t == 1 => 0.0,
+                _ => beta,
+            };
+            let mut du = vec![0f64; steps];
+            for t in (0..steps).rev() {
+                let later = if t + 1 < steps {
+                    c(t + 1) * du[t + 1]
+                } else {
+                    0.0
+                };
+                du[t] = ds * sp(u[t]) + later;
+            }
+            let dbeta: f64 = (1..steps)
+                .map(|t| match reset {
+                    ResetMode::Zero => 0.0,
+                    _ => du[t] * u[t - 1],
+                })
+                .sum();
+            let want = [
+                ("w1[0][0]", OFF_W1, du[0]),
+                ("b1[0]", OFF_B1, du.iter().sum()),
+                ("beta", OFF_BETA, dbeta),
+            ];
+            for (name, i, want) in want {
+                assert!(
+                    (grad[i] - want).abs() < 1e-12,
+                    "{reset:?} {name}: trainer {} vs hand {want}",
+                    grad[i]
+                );
+            }
+            // Zero reset: the spike cuts the chain, so w1 sees step 0 alone.
+            if reset == ResetMode::Zero {
+                assert!((grad[OFF_W1] - ds * sp(1.5)).abs() < 1e-12);
+            }
+        }
+    }
+
     #[test]
     fn detached_reset_drops_exactly_the_reset_term() {
         // Hand-derived single-neuron check of the carry: du_{t-1} gets β·du_t when detached and
         // (β − θ S'(u_{t-1}))·du_t when not.
-        let mut cfg = smooth(Reset::Subtract, false);
+        let mut cfg = smooth(ResetMode::Subtract, false);
         let params = active_params(&cfg, 5);
         let k = Kernel::<f64>::new(&params, &cfg);
         let du = [1.0; HIDDEN];

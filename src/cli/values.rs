@@ -7,7 +7,7 @@ use crate::pipeline::{Format, Subset};
 use clap::ValueEnum;
 use spikelane_datasets::Split;
 use spikelane_datasets::split::SplitKind;
-use spikelane_models::{Balance, Reset};
+use spikelane_models::{Balance, ResetMode};
 
 /// `--format`: a recording format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -103,12 +103,12 @@ pub enum ResetArg {
     None,
 }
 
-impl From<ResetArg> for Reset {
-    fn from(v: ResetArg) -> Reset {
+impl From<ResetArg> for ResetMode {
+    fn from(v: ResetArg) -> ResetMode {
         match v {
-            ResetArg::Subtract => Reset::Subtract,
-            ResetArg::Zero => Reset::Zero,
-            ResetArg::None => Reset::None,
+            ResetArg::Subtract => ResetMode::Subtract,
+            ResetArg::Zero => ResetMode::Zero,
+            ResetArg::None => ResetMode::None,
         }
     }
 }
