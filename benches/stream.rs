@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("{mode:?}_1000_vehicles_one_frame"), |b| {
             b.iter(|| {
                 let base = (frame % frames as usize) * VEHICLES as usize;
-                if frame > 0 && frame % frames as usize == 0 {
+                if frame > 0 && frame.is_multiple_of(frames as usize) {
                     // Out of precomputed frames: a fresh stream (rare; not a per-update cost).
                     (s, _) = setup(mode, 0);
                 }

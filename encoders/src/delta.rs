@@ -79,14 +79,14 @@ impl Encoder for SendOnDelta {
         out: &mut Stimulus,
     ) -> Result<(), EncodeError> {
         let features = samples.features();
-        if let Thresholds::PerFeature(d) = &self.thresholds {
-            if d.len() != features {
-                return Err(EncodeError::FeatureCount {
-                    encoder: "delta",
-                    given: d.len(),
-                    features,
-                });
-            }
+        if let Thresholds::PerFeature(d) = &self.thresholds
+            && d.len() != features
+        {
+            return Err(EncodeError::FeatureCount {
+                encoder: "delta",
+                given: d.len(),
+                features,
+            });
         }
         out.clear(samples.steps() as u32);
         let mut sent = vec![0.0f32; features];

@@ -13,7 +13,7 @@ pub struct Samples<'a> {
 impl<'a> Samples<'a> {
     /// A view of `data` (step-major, `features` per step); checks shape and finiteness.
     pub fn new(data: &'a [f32], features: usize) -> Result<Self, EncodeError> {
-        if features == 0 || data.is_empty() || data.len() % features != 0 {
+        if features == 0 || data.is_empty() || !data.len().is_multiple_of(features) {
             return Err(EncodeError::Shape {
                 len: data.len(),
                 features,

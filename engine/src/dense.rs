@@ -137,14 +137,14 @@ impl<P: Precision> DenseExecutor<P> {
             for (g, group) in self.compiled.network.inputs().iter().enumerate() {
                 let offset = self.compiled.input_offsets[g];
                 let values = &frame[offset..offset + group.size];
-                if group.kind == InputKind::Spike {
-                    if let Some(j) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
-                        return Err(RunError::NotASpike {
-                            step: t,
-                            input: offset + j,
-                            value: values[j],
-                        });
-                    }
+                if group.kind == InputKind::Spike
+                    && let Some(j) = values.iter().position(|&x| x != 0.0 && x != 1.0)
+                {
+                    return Err(RunError::NotASpike {
+                        step: t,
+                        input: offset + j,
+                        value: values[j],
+                    });
                 }
                 for (slot, &x) in self.inputs[g].iter_mut().zip(values) {
                     *slot = self.compiled.precision.value(x);

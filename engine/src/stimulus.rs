@@ -144,17 +144,17 @@ impl Stimulus {
                 steps: self.steps,
             });
         }
-        if let Some(prev) = self.events.last() {
-            if (prev.step, prev.group.0, prev.index) >= (event.step, event.group.0, event.index) {
-                return Err(StimulusError::OutOfOrder {
-                    step: event.step,
-                    group: event.group.0,
-                    index: event.index,
-                    prev_step: prev.step,
-                    prev_group: prev.group.0,
-                    prev_index: prev.index,
-                });
-            }
+        if let Some(prev) = self.events.last()
+            && (prev.step, prev.group.0, prev.index) >= (event.step, event.group.0, event.index)
+        {
+            return Err(StimulusError::OutOfOrder {
+                step: event.step,
+                group: event.group.0,
+                index: event.index,
+                prev_step: prev.step,
+                prev_group: prev.group.0,
+                prev_index: prev.index,
+            });
         }
         self.events.push(event);
         Ok(())

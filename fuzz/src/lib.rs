@@ -437,7 +437,7 @@ pub fn run(target: &Target, opts: &Options) -> Figures {
         if failed {
             save(opts, target, &case);
         }
-        if opts.progress_every > 0 && fig.cases % opts.progress_every == 0 {
+        if opts.progress_every > 0 && fig.cases.is_multiple_of(opts.progress_every) {
             eprintln!(
                 "{}: {} cases, {:.0} s, {} failed, {} MiB live",
                 target.name,

@@ -135,7 +135,7 @@ fn check_extraction(x: &Extraction) -> Vec<String> {
 }
 
 fn run_ngsim(case: &Case) -> Outcome {
-    let cfg = if case.index % 2 == 0 {
+    let cfg = if case.index.is_multiple_of(2) {
         ExtractConfig::default()
     } else {
         ExtractConfig {
@@ -233,7 +233,7 @@ fn highd_seeds() -> Vec<Seed> {
 }
 
 fn run_highd(case: &Case) -> Outcome {
-    let input = if case.index % 2 == 0 {
+    let input = if case.index.is_multiple_of(2) {
         case.dir.clone()
     } else {
         case.files[0].clone()
