@@ -750,7 +750,7 @@ impl Queued {
     /// takes one step with `held + pulse`; a due (untouched) neuron is advanced in one go to `t`.
     fn step<P: Precision>(
         &mut self,
-        neurons: &mut Neurons<P>,
+        cells: &mut Neurons<P>,
         precision: &P,
         pop: &CompiledPopulation<P>,
         t: u32,
@@ -764,7 +764,6 @@ impl Queued {
             stepped,
             ..
         } = self;
-        let cells = neurons;
         counts.queue_ops += scheduler.pop_due(t, |n| due[n as usize / 64] |= 1 << (n % 64));
         for &n in pending.iter() {
             let i = n as usize;

@@ -498,8 +498,8 @@ impl Precision for Float {
         0.0
     }
 
-    /// The closed form from [`origin`](Float::origin), then the end of a step
-    /// ([`Lif::fire`]: the spike test and an immediate reset).
+    /// The closed form (after one explicit [`Lif::step`] when a delayed reset is pending),
+    /// then the end of a step ([`Lif::fire`]: the spike test and an immediate reset).
     #[inline(always)]
     fn advance(
         &self,
@@ -533,10 +533,11 @@ impl Precision for Float {
             }
     }
 
-    /// [`float_lanes`]: eight lanes at a time in [`wide::f32x8`], the kernel's operations in
-    /// the kernel's order (no fused multiply-add), so every lane equals [`Lif::step`] and
-    /// [`can_cross`](Precision::can_cross) bit for bit. A chunk with no stepped lane is
-    /// skipped, and the bound only evaluated where it is needed.
+    /// Eight lanes at a time: the kernel and [`may_cross`] on [`wide::f32x8`] (no fused
+    /// multiply-add), so every lane equals [`Lif::step`] and
+    /// [`can_cross`](Precision::can_cross) bit for bit; one copy of the loop per reset mode and
+    /// timing ([`Lif::specialise`]). A chunk with no stepped lane is skipped, and the bound only
+    /// evaluated where it is needed.
     fn step_lanes(&self, lif: &Lif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
         lif.specialise(
             #[inline(always)]
