@@ -160,9 +160,9 @@ impl<V: Copy> Lif<V> {
         }
     }
 
-    /// `f(self)` with the reset mode and timing as constants: when `f` is inlined, each of the
-    /// six combinations gets its own copy of it with the kernel's branches on them folded away
-    /// (for a loop that steps many lanes with one set of parameters).
+    /// `f(self)` with the reset mode and timing as constants: with an `#[inline(always)]`
+    /// closure, each of the six combinations gets its own copy of `f` with the kernel's
+    /// branches on them folded away (for a loop that steps many lanes with one parameter set).
     #[inline(always)]
     pub fn specialise<R>(&self, f: impl FnOnce(Self) -> R) -> R {
         use ResetMode::{None, Subtract, Zero};
@@ -228,8 +228,8 @@ impl<V: Copy> Lif<V> {
 
 /// f32 or f64 arithmetic with graded spikes `r ∈ [0, 1]` in the same type: `v - r θ`,
 /// `(1 - r) u`, and `H` as 0 or 1. The trainer's forward pass (its smooth spike function feeds
-/// graded resets back); for `r ∈ {0, 1}` and finite membranes it computes what
-/// [`Float`](crate::Float) does, bit for bit.
+/// graded resets back). With the spikes `H` gives (`r = 1` only after `u > θ > 0`) and finite
+/// membranes it computes what [`Float`](crate::Float) does, bit for bit.
 #[derive(Debug)]
 pub struct Graded<T>(PhantomData<T>);
 

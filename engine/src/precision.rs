@@ -32,6 +32,9 @@ pub const LANES: usize = 8;
 /// rounding of the closed form.
 const CLOSED_FORM_MARGIN: f64 = 1e-5;
 
+/// Slack (raw units) of [`Fixed`]'s crossing bound, for the f64 arithmetic of the bound.
+const FIXED_BOUND_SLACK: f64 = 1.0;
+
 /// One word (up to 64 neurons, [`LANES`]-padded) of the event executor's state for
 /// [`Precision::step_lanes`]; lane `b` is bit `b` of the bit sets.
 pub struct Lanes<'a, P: Precision> {
@@ -732,8 +735,8 @@ impl Precision for Fixed {
     }
 
     /// `round(β u) ≤ b u + 1/2` with `b = β·2^-F ∈ [0, 1]`, so [`may_cross`] (in f64, raw
-    /// units) holds with the per-step input `I + 1/2`, `b^K` and `Σ_{m<K} b^m`, and the
-    /// slack 1 for the f64 arithmetic of the bound.
+    /// units) holds with the per-step input `I + 1/2`, `b^K` and `Σ_{m<K} b^m`, and a slack of
+    /// one raw unit for the f64 arithmetic of the bound.
     fn can_cross(
         &self,
         lif: &Lif<i32>,
@@ -759,13 +762,14 @@ impl Precision for Fixed {
         };
         let i = f64::from(i);
         let horizon = Horizon { pow, sum };
+        let slack = |_, _| FIXED_BOUND_SLACK;
         may_cross(
             f64::from(u),
             i,
             f64::from(lif.theta),
             horizon,
             i + 0.5,
-            |_, _| 1.0,
+            slack,
         )
     }
 
