@@ -32,6 +32,9 @@ pub const LANES: usize = 8;
 /// rounding of the closed form.
 const CLOSED_FORM_MARGIN: f64 = 1e-5;
 
+/// Slack (raw units) of [`Fixed`]'s crossing bound, for the f64 arithmetic of the bound.
+const FIXED_BOUND_SLACK: f64 = 1.0;
+
 /// One word (up to 64 neurons, [`LANES`]-padded) of the event executor's state for
 /// [`Precision::step_lanes`]; lane `b` is bit `b` of the bit sets.
 pub struct Lanes<'a, P: Precision> {
@@ -498,8 +501,8 @@ impl Precision for Float {
         0.0
     }
 
-    /// The closed form from [`origin`](Float::origin), then the end of a step
-    /// ([`Lif::fire`]: the spike test and an immediate reset).
+    /// The closed form (after one explicit [`Lif::step`] when a delayed reset is pending),
+    /// then the end of a step ([`Lif::fire`]: the spike test and an immediate reset).
     #[inline(always)]
     fn advance(
         &self,
@@ -533,10 +536,11 @@ impl Precision for Float {
             }
     }
 
-    /// [`float_lanes`]: eight lanes at a time in [`wide::f32x8`], the kernel's operations in
-    /// the kernel's order (no fused multiply-add), so every lane equals [`Lif::step`] and
-    /// [`can_cross`](Precision::can_cross) bit for bit. A chunk with no stepped lane is
-    /// skipped, and the bound only evaluated where it is needed.
+    /// Eight lanes at a time: the kernel and [`may_cross`] on [`wide::f32x8`] (no fused
+    /// multiply-add), so every lane equals [`Lif::step`] and
+    /// [`can_cross`](Precision::can_cross) bit for bit; one copy of the loop per reset mode and
+    /// timing ([`Lif::specialise`]). A chunk with no stepped lane is skipped, and the bound only
+    /// evaluated where it is needed.
     fn step_lanes(&self, lif: &Lif<f32>, decay: &Decay, lanes: Lanes<'_, Self>) -> LaneBits {
         lif.specialise(
             #[inline(always)]
@@ -731,8 +735,8 @@ impl Precision for Fixed {
     }
 
     /// `round(β u) ≤ b u + 1/2` with `b = β·2^-F ∈ [0, 1]`, so [`may_cross`] (in f64, raw
-    /// units) holds with the per-step input `I + 1/2`, `b^K` and `Σ_{m<K} b^m`, and the
-    /// slack 1 for the f64 arithmetic of the bound.
+    /// units) holds with the per-step input `I + 1/2`, `b^K` and `Σ_{m<K} b^m`, and a slack of
+    /// one raw unit for the f64 arithmetic of the bound.
     fn can_cross(
         &self,
         lif: &Lif<i32>,
@@ -758,13 +762,14 @@ impl Precision for Fixed {
         };
         let i = f64::from(i);
         let horizon = Horizon { pow, sum };
+        let slack = |_, _| FIXED_BOUND_SLACK;
         may_cross(
             f64::from(u),
             i,
             f64::from(lif.theta),
             horizon,
             i + 0.5,
-            |_, _| 1.0,
+            slack,
         )
     }
 
