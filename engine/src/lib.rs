@@ -168,6 +168,6 @@ pub use network::{
     ProjectionSpec, ReadoutKind, ReadoutSpec, Source,
 };
 pub use precision::{Fixed, Float, LANES, LaneBits, Lanes, Precision, step_each};
-pub use record::{RunRecord, Spike, argmax, softmax};
+pub use record::{RunRecord, Spike, argmax, softmax, softmax_in_place};
 pub use scheduler::SchedulerKind;
 pub use stimulus::{EventKind, FrameEvents, InputEvent, Stimulus};

@@ -66,10 +66,25 @@ pub fn argmax(values: &[f32]) -> usize {
         .0
 }
 
-/// `p_i = exp(z_i - max z) / Σ_k exp(z_k - max z)`.
+/// `softmax(logits)` as a new vector (see [`softmax_in_place`]).
 pub fn softmax(logits: &[f32]) -> Vec<f32> {
-    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let exps: Vec<f32> = logits.iter().map(|&z| (z - max).exp()).collect();
-    let total: f32 = exps.iter().sum();
-    exps.iter().map(|e| e / total).collect()
+    let mut p = logits.to_vec();
+    softmax_in_place(&mut p);
+    p
+}
+
+/// Replaces the logits `z` by `p_i = exp(z_i − max z) / Σ_k exp(z_k − max z)`: shifted by the
+/// maximum so that it never overflows, the sum in index order. The workspace's one softmax
+/// (f32 for inference, f64 for the models' gradient checks).
+#[inline]
+pub fn softmax_in_place<T: num_traits::Float>(z: &mut [T]) {
+    let m = z.iter().fold(T::neg_infinity(), |a, &b| a.max(b));
+    let mut total = T::zero();
+    for v in z.iter_mut() {
+        *v = (*v - m).exp();
+        total = total + *v;
+    }
+    for v in z.iter_mut() {
+        *v = *v / total;
+    }
 }

@@ -3,15 +3,11 @@
 //! compared at tight tolerances), the models' [`softmax`], a bounds-checked wrapper around
 //! matrixmultiply's GEMM, and activations that the compiler can vectorise.
 //!
-//! # Why the softmax is here and the argmax is the engine's
-//! The models need a softmax generic over [`Real`] (the SNN's gradient checks run in `f64`) that
-//! works in place or on a fixed-size row without allocating (it runs once per window in training
-//! and inference). The engine's `spikelane_engine::softmax` is `f32` only and returns a `Vec`, which
-//! is what `RunRecord::probabilities` needs and no more, so the engine keeps it for itself; both
-//! compute `exp(z_i − max z) / Σ_k exp(z_k − max z)` in the same order, so they agree bit for bit
-//! on `f32` (tested). The argmax is the reverse case: the models only ever take it of `f32`
-//! probabilities or logits, and must decide classes exactly as the engine's
-//! `RunRecord::predicted_class` does, so [`crate::metrics::argmax`] is `spikelane_engine::argmax`.
+//! # The softmax and the argmax are the engine's
+//! One softmax serves the workspace: `spikelane_engine::softmax_in_place`, generic over the float
+//! type (the SNN's gradient checks run in `f64`) and allocation-free; [`softmax`] is its
+//! fixed-size-row form. The models decide classes exactly as the engine's
+//! `RunRecord::predicted_class` does: [`crate::metrics::argmax`] is `spikelane_engine::argmax`.
 //!
 //! # Why this module holds `unsafe`
 //! matrixmultiply (the well-kept GEMM crate DESIGN §1 names) only exposes raw-pointer entry points.
@@ -225,20 +221,7 @@ impl Real for f64 {
     gemm_impl!(dgemm);
 }
 
-/// Replaces the logits `z` by `p_i = exp(z_i − max z) / Σ_k exp(z_k − max z)` (shifted by the
-/// maximum so that it never overflows; the sum runs in index order).
-#[inline]
-pub fn softmax_in_place<T: Real>(z: &mut [T]) {
-    let m = z.iter().fold(T::neg_infinity(), |a, &b| a.max(b));
-    let mut total = T::ZERO;
-    for v in z.iter_mut() {
-        *v = (*v - m).exp();
-        total = total + *v;
-    }
-    for v in z.iter_mut() {
-        *v = *v / total;
-    }
-}
+pub use spikelane_engine::softmax_in_place;
 
 /// The softmax of a fixed-size row of logits (see [`softmax_in_place`]).
 #[inline]
@@ -342,18 +325,12 @@ mod tests {
     }
 
     #[test]
-    fn softmax_matches_the_engines_bit_for_bit() {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        for n in 1..=5 {
-            for _ in 0..2000 {
-                let z: Vec<f32> = (0..n).map(|_| rng.random_range(-40.0..40.0)).collect();
-                let mut p = z.clone();
-                softmax_in_place(&mut p);
-                assert_eq!(bits(&p), bits(&spikelane_engine::softmax(&z)), "{z:?}");
-            }
-        }
+    fn softmax_of_hand_computed_rows() {
+        // softmax([ln 3, 0]) = [3/4, 1/4]; a shift leaves it unchanged.
+        let p = softmax(&[3f64.ln(), 0.0]);
+        assert!((p[0] - 0.75).abs() < 1e-15 && (p[1] - 0.25).abs() < 1e-15);
+        let q = softmax(&[3f64.ln() + 500.0, 500.0]);
+        assert!((q[0] - 0.75).abs() < 1e-12 && (q[1] - 0.25).abs() < 1e-12);
         assert_eq!(softmax(&[1000.0f32, 0.0, -1000.0]), [1.0, 0.0, 0.0]);
         let p = softmax(&[2.0f64, 0.0, -2.0]);
         let total = 2f64.exp() + 1.0 + (-2f64).exp();
