@@ -75,11 +75,27 @@ impl Default for LstmConfig {
     }
 }
 
+impl LstmConfig {
+    /// The largest hidden size accepted (67 M parameters).
+    pub const MAX_HIDDEN: usize = 4096;
+
+    /// Checks the hidden size: 1 to [`Self::MAX_HIDDEN`].
+    pub fn validate(&self) -> Result<(), LstmError> {
+        if (1..=Self::MAX_HIDDEN).contains(&self.hidden) {
+            Ok(())
+        } else {
+            Err(LstmError::HiddenRange(self.hidden))
+        }
+    }
+}
+
 /// Why an LSTM could not be built from a configuration or saved parts.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LstmError {
     #[error("LSTM hidden size must be at least 1, got {0}")]
     ZeroHidden(usize),
+    #[error("hidden is {0}, expected 1 to {max}", max = LstmConfig::MAX_HIDDEN)]
+    HiddenRange(usize),
     #[error("LSTM with hidden size {hidden} has {expected} parameters, but {found} were given")]
     ParamCount {
         hidden: usize,

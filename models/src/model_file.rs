@@ -20,7 +20,7 @@
 //!         // (the forward pass uses clamp(β, 0, 1)); without it β is neuron.beta.
 //!     ],
 //!     normalisation: (mean: (5 values), std: (5 values)),   // x' = (x − mean) / std
-//!     step_seconds: 0.1,                // the windows' step
+//!     step_seconds: 0.1,                // the windows' step, 0.001 to 10 s
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
 //! )
@@ -217,7 +217,16 @@ impl ModelFile {
             path: path.to_path_buf(),
             message: e.to_string(),
         };
-        let probe: VersionProbe = ron::from_str(text).map_err(parse_err)?;
+        let probe: VersionProbe = ron::from_str(text).map_err(|e| match looks_like_csv(text) {
+            Some(first) => ModelError::Parse {
+                path: path.to_path_buf(),
+                message: format!(
+                    "it looks like a CSV file (first line `{first}`), not RON written by \
+                     `spikelane train` or `spikelane run`"
+                ),
+            },
+            None => parse_err(e),
+        })?;
         if probe.version != FORMAT_VERSION {
             return Err(ModelError::Version {
                 path: path.to_path_buf(),
@@ -240,13 +249,24 @@ impl ModelFile {
                 Label::NAMES
             )));
         }
-        if !(file.step_seconds.is_finite() && file.step_seconds > 0.0) {
+        if !STEP_SECONDS.contains(&file.step_seconds) {
             return Err(invalid(format!(
-                "step_seconds is {}, expected a positive number",
-                file.step_seconds
+                "step_seconds is {}, expected seconds in [{}, {}]",
+                file.step_seconds,
+                STEP_SECONDS.start(),
+                STEP_SECONDS.end()
             )));
         }
         file.normalisation.check().map_err(invalid)?;
+        match &file.architecture {
+            Architecture::Snn(a) => a
+                .neuron
+                .validate()
+                .map_err(|e| format!("architecture.neuron.{e}")),
+            Architecture::Esn(c) => c.validate().map_err(|e| format!("architecture: {e}")),
+            Architecture::Lstm(c) => c.validate().map_err(|e| format!("architecture.{e}")),
+        }
+        .map_err(invalid)?;
         Ok(file)
     }
 
@@ -332,6 +352,20 @@ impl ModelFile {
     }
 }
 
+/// The steps a model file may have (s): from 1 ms to 10 s.
+pub const STEP_SECONDS: std::ops::RangeInclusive<f32> = 0.001..=10.0;
+
+/// The first line of `text` (cut to 60 characters) when it looks like a CSV header: commas
+/// and no parenthesis.
+fn looks_like_csv(text: &str) -> Option<String> {
+    let first = text.lines().find(|l| !l.trim().is_empty())?.trim();
+    let csv = first.contains(',') && !first.contains('(') && !first.starts_with("//");
+    csv.then(|| match first.char_indices().nth(60) {
+        Some((i, _)) => format!("{}…", &first[..i]),
+        None => first.to_string(),
+    })
+}
+
 /// FNV-1a 64-bit hash of `bytes` as 16 hex digits.
 pub fn fnv1a64_hex(bytes: &[u8]) -> String {
     use std::hash::Hasher;
@@ -360,6 +394,7 @@ pub fn fnv1a64_file(path: &Path) -> Result<String, DataError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::snn::SpikeFn;
     use crate::trainer::Balance;
 
     fn provenance() -> Provenance {
@@ -499,6 +534,95 @@ mod tests {
         f.weights[3].data[1] = f32::NAN;
         let err = reload(&f.to_ron()).err().unwrap().to_string();
         assert!(err.contains("weights.b2[1]"), "{err}");
+    }
+
+    #[test]
+    fn hyper_parameters_out_of_range_are_refused_naming_the_field() {
+        let (_, f) = file(false);
+        let text = f.to_ron();
+        let cases = [
+            ("beta: 0.9", "beta: NaN", "architecture.neuron.beta is NaN"),
+            ("beta: 0.9", "beta: inf", "architecture.neuron.beta is inf"),
+            (
+                "beta: 0.9",
+                "beta: 1.5",
+                "neuron.beta is 1.5, expected a number in [0, 1]",
+            ),
+            (
+                "threshold: 1.0",
+                "threshold: 0.0",
+                "neuron.threshold is 0, expected a finite",
+            ),
+            (
+                "threshold: 1.0",
+                "threshold: -1.0",
+                "neuron.threshold is -1",
+            ),
+            (
+                "threshold: 1.0",
+                "threshold: NaN",
+                "neuron.threshold is NaN",
+            ),
+            (
+                "threshold: 1.0",
+                "threshold: inf",
+                "neuron.threshold is inf",
+            ),
+            ("alpha: 2.0", "alpha: NaN", "neuron.spike.alpha is NaN"),
+            ("alpha: 2.0", "alpha: -2.0", "neuron.spike.alpha is -2"),
+            (
+                "step_seconds: 0.1",
+                "step_seconds: 1e30",
+                "step_seconds is 1000000000000000000000000000000, expected seconds in [0.001, 10]",
+            ),
+            (
+                "step_seconds: 0.1",
+                "step_seconds: 0.0",
+                "step_seconds is 0",
+            ),
+        ];
+        for (from, to, want) in cases {
+            assert!(text.contains(from), "{from}");
+            let err = reload(&text.replacen(from, to, 1))
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(err.contains(want), "{to}: {err}");
+        }
+        let slope = SnnConfig {
+            spike: SpikeFn::FastSigmoid {
+                slope: f32::INFINITY,
+            },
+            ..SnnConfig::default()
+        };
+        assert_eq!(
+            slope.validate().unwrap_err().to_string(),
+            "spike.slope is inf, expected a finite number > 0"
+        );
+        assert_eq!(
+            LstmConfig {
+                hidden: 1 << 20,
+                seed: 0
+            }
+            .validate()
+            .unwrap_err()
+            .to_string(),
+            "hidden is 1048576, expected 1 to 4096"
+        );
+    }
+
+    #[test]
+    fn a_csv_is_named_as_such() {
+        let err = reload("split,source,vehicle,end_frame,label,dy_0\ntest,01,1,30,0,0.06\n")
+            .err()
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            err,
+            "snn.ron: not a spikelane model file: it looks like a CSV file (first line \
+             `split,source,vehicle,end_frame,label,dy_0`), not RON written by `spikelane train` \
+             or `spikelane run`"
+        );
     }
 
     #[test]

@@ -135,6 +135,40 @@ impl SnnConfig {
     pub fn n_params(&self) -> usize {
         N_PARAMS + usize::from(self.learn_beta)
     }
+
+    /// Checks every field's range: β in [0, 1], θ finite and > 0, the spike function's
+    /// parameter (`spike.alpha`, `spike.slope`, `spike.k`) finite and > 0.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |field, value: f32, expected| ConfigError {
+            field,
+            value: f64::from(value),
+            expected,
+        };
+        if !(0.0..=1.0).contains(&self.beta) {
+            return Err(bad("beta", self.beta, "a number in [0, 1]"));
+        }
+        if !(self.threshold.is_finite() && self.threshold > 0.0) {
+            return Err(bad("threshold", self.threshold, "a finite number > 0"));
+        }
+        let (field, value) = match self.spike {
+            SpikeFn::Atan { alpha } => ("spike.alpha", alpha),
+            SpikeFn::FastSigmoid { slope } => ("spike.slope", slope),
+            SpikeFn::Sigmoid { k } => ("spike.k", k),
+        };
+        if !(value.is_finite() && value > 0.0) {
+            return Err(bad(field, value, "a finite number > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// A hyper-parameter outside its range: which, its value and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field} is {value}, expected {expected}")]
+pub struct ConfigError {
+    pub field: &'static str,
+    pub value: f64,
+    pub expected: &'static str,
 }
 
 /// The paper's SNN: its configuration and flat parameters (layout in the module docs).
