@@ -9,8 +9,7 @@ fn main() -> ExitCode {
     match spikelane::commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            tracing::error!("{err:#}");
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", spikelane::logging::error_line(&err));
             ExitCode::FAILURE
         }
     }
