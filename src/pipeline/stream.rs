@@ -9,7 +9,7 @@
 //! horizon `H` as its windows.
 
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
-use crate::stream::source::{StateInput, parse_line};
+use crate::stream::source::{self, LineReader, StateInput};
 use crate::stream::summary::{GroundTruthSummary, ScoreParams, Scores};
 use crate::stream::{
     Latency, Mode, Scorer, StreamConfig, StreamCounts, StreamSummary, Streamer, Update,
@@ -155,22 +155,25 @@ pub fn stream(
             frame_rate,
             strict,
         } => {
-            if !(frame_rate.is_finite() && frame_rate > 0.0) {
-                bail!("--frame-rate must be positive, got {frame_rate}");
-            }
+            source::check_frame_rate(frame_rate, model.step_s).map_err(anyhow::Error::msg)?;
             let cfg = config(job, frame_rate, model.step_s);
             let mut s: Streamer<String> = Streamer::new(model.snn, model.norm.clone(), &cfg);
             let mut malformed = 0u64;
-            for (i, line) in input.lines().enumerate() {
-                let line = line.context("reading stdin")?;
-                let n = i as u64 + 1;
-                let state = match parse_line(&line, n, frame_rate) {
-                    Ok(Some(s)) => s,
-                    Ok(None) => continue,
-                    Err(e) if strict => bail!("stdin {e}"),
+            let mut lines = LineReader::new(input, frame_rate);
+            while let Some(line) = lines.next_state().context("reading stdin")? {
+                let state = match line {
+                    Ok(s) => s,
+                    Err(e) if strict => bail!("stdin {}", crate::logging::cut(&e.to_string())),
                     Err(e) => {
-                        tracing::warn!("stdin {e} (skipped)");
                         malformed += 1;
+                        if malformed <= 20 {
+                            tracing::warn!(
+                                "stdin {} (skipped)",
+                                crate::logging::cut(&e.to_string())
+                            );
+                        } else if malformed == 21 {
+                            tracing::warn!("more malformed stdin lines: counted, not shown");
+                        }
                         continue;
                     }
                 };
@@ -179,6 +182,12 @@ pub fn stream(
                     StateInput::Features(f) => s.push_state(&state.vehicle, f, emit),
                     StateInput::Raw(o) => s.push_observation(&state.vehicle, o, emit),
                 }
+            }
+            if malformed > 0 {
+                tracing::warn!("stdin: {malformed} malformed line(s) skipped");
+            }
+            if s.counts().updates == 0 && s.counts().states > 0 {
+                tracing::warn!("{}", source::no_update_hint(model.step_s));
             }
             (s.counts(), s.latency().clone(), malformed, None)
         }

@@ -206,7 +206,7 @@ fn scoring_can_be_restricted_to_listed_vehicles() {
     );
 }
 
-fn run_stdin(model: &Path, extra: &[&str], input: &str) -> (bool, String, String) {
+fn run_stdin(model: &Path, extra: &[&str], input: &[u8]) -> (bool, String, String) {
     let mut child = spikelane()
         .args(["stream", "--model"])
         .arg(model)
@@ -217,12 +217,7 @@ fn run_stdin(model: &Path, extra: &[&str], input: &str) -> (bool, String, String
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
+    child.stdin.take().unwrap().write_all(input).unwrap();
     let o = child.wait_with_output().unwrap();
     (
         o.status.success(),
@@ -247,7 +242,7 @@ fn json_lines_skip_or_stop_on_malformed_lines() {
             );
         }
     }
-    let (ok, stdout, stderr) = run_stdin(&model, &[], &input);
+    let (ok, stdout, stderr) = run_stdin(&model, &[], input.as_bytes());
     assert!(ok, "{stderr}");
     assert!(stderr.contains("line 6"), "{stderr}");
     let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
@@ -257,10 +252,77 @@ fn json_lines_skip_or_stop_on_malformed_lines() {
     assert_eq!(s["counts"]["updates"], 4, "frames 11..=14");
     assert_eq!(stdout.lines().count(), 5);
 
-    let (ok, _, stderr) = run_stdin(&model, &["--strict"], &input);
+    let (ok, _, stderr) = run_stdin(&model, &["--strict"], input.as_bytes());
     assert!(!ok);
     assert!(
         stderr.contains("line 6") && stderr.contains("has 2 values"),
+        "{stderr}"
+    );
+}
+
+/// The lines the fuzzer found: a byte that is not UTF-8, frames and times far out of range.
+/// Each is skipped and reported with its number; the updates before and after are all there,
+/// no vehicle is evicted, and the messages carry no colour codes (stderr is a pipe).
+#[test]
+fn bad_bytes_and_out_of_range_frames_are_skipped_and_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let state = |f: i64| {
+        format!("{{\"frame\": {f}, \"vehicle\": \"a\", \"features\": [0.1, 30, 0, 0.2, 0]}}\n")
+    };
+    let mut input: Vec<u8> = (0..8).flat_map(|f| state(f).into_bytes()).collect();
+    input.extend_from_slice(b"{\"frame\": 8, \"vehicle\": \"\xff\"}\n");
+    for bad in [
+        r#"{"frame": 9223372036854775807, "vehicle": 1, "features": [0,30,0,0,0]}"#,
+        r#"{"t": 1e18, "vehicle": 1, "features": [0,30,0,0,0]}"#,
+        r#"{"frame": 1152921504606846976, "vehicle": "a", "features": [0,30,0,0,0]}"#,
+        r#"{"frame": 2000000000, "vehicle": "a", "features": [0,30,0,0,0]}"#,
+    ] {
+        input.extend_from_slice(bad.as_bytes());
+        input.push(b'\n');
+    }
+    input.extend((8..15).flat_map(|f| state(f).into_bytes()));
+    let (ok, stdout, stderr) = run_stdin(&model, &[], &input);
+    assert!(ok, "{stderr}");
+    for want in [
+        "line 9: not UTF-8 (byte 0xff at column 26)",
+        "line 10: field `frame` is 9223372036854775807, expected a frame from 0 to 2147483647",
+        "line 11: field `t` is 1000000000000000000, expected seconds",
+        "line 12: field `frame` is 1152921504606846976",
+        "line 13: frame 2000000000 is 199999999.3 s ahead of the newest frame 7",
+        "stdin: 5 malformed line(s) skipped",
+    ] {
+        assert!(stderr.contains(want), "missing {want:?} in {stderr}");
+    }
+    assert!(!stderr.contains('\x1b'), "colour codes: {stderr:?}");
+    let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let s = &last["summary"];
+    assert_eq!(s["malformed_lines"], 5);
+    assert_eq!(s["counts"]["states"], 15);
+    assert_eq!(s["counts"]["evicted"], 0);
+    assert_eq!(s["counts"]["gaps"], 0);
+    assert_eq!(
+        s["counts"]["updates"], 4,
+        "frames 11..=14, as without the bad lines"
+    );
+}
+
+/// Two lines give no update (a vehicle needs 12 steps first): the stream says so.
+#[test]
+fn a_stream_without_updates_says_what_a_vehicle_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let input = concat!(
+        r#"{"frame": 120, "vehicle": "31", "features": [0.1, 30, 0, 0.2, 0]}"#,
+        "\n",
+        r#"{"t": 12.1, "vehicle": 31, "lat": 1.9, "lane": 1, "lane_centre": 1.85, "vx": 30.2, "ax": 0.1}"#,
+        "\n"
+    );
+    let (ok, stdout, stderr) = run_stdin(&model, &[], input.as_bytes());
+    assert!(ok, "{stderr}");
+    assert_eq!(stdout.lines().count(), 1, "only the summary");
+    assert!(
+        stderr.contains("no update: a vehicle gives its first update once it has 12 model steps of warm states (1.2 s"),
         "{stderr}"
     );
 }
