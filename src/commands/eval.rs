@@ -59,6 +59,11 @@ struct EvalSummary {
 
 /// Runs `spikelane eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    super::check_input("model file", &args.model)?;
+    super::check_input("windows file", &args.windows)?;
+    if let Some(path) = &args.predictions {
+        crate::output::check_out("--predictions", path, &[&args.model, &args.windows])?;
+    }
     let file = ModelFile::load(&args.model)?;
     let mut model = file.model(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;

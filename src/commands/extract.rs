@@ -3,14 +3,14 @@
 //! ([`crate::pipeline::extract`]).
 
 use crate::cli::values::{FormatArg, SplitKindArg};
-use crate::pipeline::Recordings;
 use crate::pipeline::extract::{self, ExtractJob, Extracted};
+use crate::pipeline::{Format, Recordings};
 use spikelane_datasets::extract::{ExtractConfig, Extraction, meta_path};
 use spikelane_datasets::lanechange::LaneChangeParams;
 use spikelane_datasets::split::SplitConfig;
 use spikelane_datasets::windowing::WindowParams;
-use spikelane_datasets::{Label, Split};
-use std::path::PathBuf;
+use spikelane_datasets::{Label, Split, highd};
+use std::path::{Path, PathBuf};
 
 /// Flags of `spikelane extract`.
 #[derive(Debug, clap::Args)]
@@ -114,7 +114,12 @@ impl Args {
 
 /// Runs `spikelane extract`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let x = extract::extract(&args.job()?)?;
+    let job = args.job()?;
+    let read = files_read(&job.recordings);
+    let read: Vec<&Path> = read.iter().map(PathBuf::as_path).collect();
+    crate::output::check_out("--out", &args.out, &read)?;
+    crate::output::check_out("--out's sidecar", &meta_path(&args.out), &read)?;
+    let x = extract::extract(&job)?;
     extract::write(&args.out, &x)?;
     let meta = meta_path(&args.out);
     tracing::info!(
@@ -142,6 +147,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print!("{}", report(&x.extraction));
     }
     Ok(())
+}
+
+/// The files an extraction of `recordings` reads (for highD, the three of each recording; the
+/// inputs as given when they do not resolve, which the extraction then reports).
+fn files_read(recordings: &Recordings) -> Vec<PathBuf> {
+    match recordings.format {
+        Format::Ngsim => recordings.inputs.clone(),
+        Format::Highd => highd::recordings(&recordings.inputs).map_or_else(
+            |_| recordings.inputs.clone(),
+            |r| {
+                r.into_iter()
+                    .flat_map(|p| [p.tracks, p.tracks_meta, p.recording_meta])
+                    .collect()
+            },
+        ),
+    }
 }
 
 /// The text printed on stdout: lanes, then per split the windows per class and the lane

@@ -33,6 +33,19 @@ pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
     anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
 }
 
+/// Checks that the input file `path`, a `what` (e.g. "windows file"), can be opened: an error
+/// "cannot open {what} {path}: {reason}" otherwise.
+pub(crate) fn check_input(what: &str, path: &std::path::Path) -> anyhow::Result<()> {
+    let shown = path.display();
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => anyhow::bail!("cannot open {what} {shown}: it is a directory"),
+        Ok(_) => std::fs::File::open(path)
+            .map(drop)
+            .map_err(|e| anyhow::anyhow!("cannot open {what} {shown}: {e}")),
+        Err(e) => anyhow::bail!("cannot open {what} {shown}: {e}"),
+    }
+}
+
 /// The windows of `subset` of `windows`, normalised with `norm`; an error naming the file
 /// `path` when there is none.
 pub(crate) fn select_split(

@@ -142,6 +142,16 @@ impl Args {
 /// Runs `spikelane profile`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let job = args.job()?;
+    super::check_input("model file", &args.model)?;
+    super::check_input("windows file", &args.windows)?;
+    if let Some(path) = &args.per_window {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let mut inputs = vec![args.model.as_path(), args.windows.as_path()];
+        inputs.extend(args.energy_file.iter().map(PathBuf::as_path));
+        crate::output::check_out("--per-window", path, &inputs)?;
+    }
     let (file, network) = load_network(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
     let subset = Subset::from(args.split);
@@ -159,9 +169,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     )?;
     if let (Some(path), Some(csv)) = (&args.per_window, &output.per_window_csv) {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
         crate::output::write_text(path, csv)?;
     }
     if let Some(dir) = &args.out {

@@ -9,6 +9,11 @@
 //! SNN and ESN, and at most 8 epochs for the LSTM (`--lstm-epochs`), whose epoch costs about
 //! three orders of magnitude more than the SNN's.
 //!
+//! The output directory is built in `OUT.partial-PID` and renamed to `OUT` when the run
+//! completes ([`RunDir`]): `OUT` holds exactly one run, and a previous run's `OUT` (marked by
+//! its `.spikelane-run` file) is replaced whole; any other non-empty directory is refused
+//! unless `--force`.
+//!
 //! `summary.json` holds `config` (everything needed to repeat the run), `data` (windows and
 //! lane changes per split), `models` (per model: `kind`, `n_params`, `weight_bytes`,
 //! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
@@ -18,6 +23,7 @@
 //! `summary`: the stream's summary as `spikelane stream --json` prints it) and `seconds`.
 
 use crate::cli::values::{BalanceArg, FormatArg};
+use crate::output::RunDir;
 use crate::pipeline::Recordings;
 use crate::pipeline::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;
@@ -34,9 +40,13 @@ pub struct Args {
     /// Input recordings (highD: directories or *_tracks.csv files; NGSIM: files).
     #[arg(long, num_args = 1.., requires = "format")]
     pub input: Vec<PathBuf>,
-    /// Output directory.
+    /// Output directory: built aside and put in place whole when the run completes; a
+    /// previous run's output is replaced, any other non-empty directory refused.
     #[arg(long, default_value = "spikelane-out")]
     pub out: PathBuf,
+    /// Replace a non-empty `--out` that is not a previous run's output (whole).
+    #[arg(long)]
+    pub force: bool,
     /// Seed of the synthetic highway, the split, the weights and the shuffling.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
@@ -112,12 +122,15 @@ impl Args {
 /// Runs `spikelane run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = args.config();
-    let result = study::run_study(&cfg)?;
+    let dir = RunDir::prepare(&cfg.out, args.force, &args.input)?;
+    let result = study::run_study(&cfg, dir.work())?;
     let json = serde_json::to_string_pretty(&result)?;
+    crate::output::write_text(&dir.work().join("summary.json"), &json)?;
+    let report_md = crate::pipeline::report::render(&result);
+    crate::output::write_text(&dir.work().join("REPORT.md"), &report_md)?;
+    dir.commit()?;
     let summary = cfg.out.join("summary.json");
     let report = cfg.out.join("REPORT.md");
-    crate::output::write_text(&summary, &json)?;
-    crate::output::write_text(&report, &crate::pipeline::report::render(&result))?;
     tracing::info!(
         "wrote {} and {} in {:.1} s",
         report.display(),

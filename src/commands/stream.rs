@@ -151,6 +151,15 @@ fn recorded_extraction(
 /// Runs `spikelane stream`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let job = args.job();
+    super::check_input("model file", &args.model)?;
+    let mut inputs = vec![args.model.as_path()];
+    inputs.extend(args.input.iter().map(PathBuf::as_path));
+    inputs.extend(args.score_vehicles.as_deref());
+    for (flag, path) in [("--out", &args.out), ("--plot-out", &args.plot_out)] {
+        if let Some(path) = path {
+            crate::output::check_out(flag, path, &inputs)?;
+        }
+    }
     let (snn, file) = load_snn(&args.model)?;
     let (extract, step_s) = match recorded_extraction(&file, &args.model)? {
         Some(cfg) => {

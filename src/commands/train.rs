@@ -17,6 +17,7 @@ use crate::pipeline::extract::WindowsFile;
 use crate::pipeline::train::{self, ModelSpec, Splits, TrainJob};
 use anyhow::{Context, bail};
 use serde::Serialize;
+use spikelane_datasets::extract::meta_path;
 use spikelane_datasets::read_windows_csv;
 use spikelane_models::trainer::StopReason;
 use spikelane_models::{
@@ -107,13 +108,7 @@ impl Args {
     pub fn job(&self) -> anyhow::Result<TrainJob> {
         let model = match self.model {
             ModelKindArg::Snn => {
-                if !(self.beta.is_finite() && (0.0..=1.0).contains(&self.beta)) {
-                    bail!("--beta must lie in [0, 1], got {}", self.beta);
-                }
-                if !(self.threshold.is_finite() && self.threshold > 0.0) {
-                    bail!("--threshold must be positive, got {}", self.threshold);
-                }
-                ModelSpec::Snn(SnnConfig {
+                let config = SnnConfig {
                     beta: self.beta,
                     threshold: self.threshold,
                     reset: self.reset.into(),
@@ -123,7 +118,13 @@ impl Args {
                     },
                     learn_beta: self.learn_beta,
                     ..SnnConfig::default()
-                })
+                };
+                // The fields are the flags (`spike.alpha` is `--alpha`).
+                config.validate().map_err(|e| {
+                    let flag = e.field.trim_start_matches("spike.");
+                    anyhow::anyhow!("--{flag} is {}, expected {}", e.value, e.expected)
+                })?;
+                ModelSpec::Snn(config)
             }
             ModelKindArg::Esn => ModelSpec::Esn {
                 config: EsnConfig {
@@ -153,10 +154,21 @@ impl Args {
 
 /// Runs `spikelane train`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if let Some(step) = args.step.filter(|s| !(s.is_finite() && *s > 0.0)) {
-        bail!("--step must be a positive number of seconds, got {step}");
+    let steps = spikelane_models::model_file::STEP_SECONDS;
+    if let Some(step) = args
+        .step
+        .filter(|s| !(f64::from(*steps.start())..=f64::from(*steps.end())).contains(s))
+    {
+        bail!(
+            "--step is {step}, expected seconds in [{}, {}]",
+            steps.start(),
+            steps.end()
+        );
     }
     let job = args.job()?;
+    super::check_input("windows file", &args.windows)?;
+    let sidecar = meta_path(&args.windows);
+    crate::output::check_out("--out", &args.out, &[&args.windows, &sidecar])?;
     let windows_file = WindowsFile::open(&args.windows)?;
     let step_s = windows_file.step_s(args.step)?;
     let windows = read_windows_csv(&args.windows)?;

@@ -4,9 +4,10 @@
 //! distribution, the SNN profiled on the engine and streamed over the recordings, and the
 //! figures.
 //!
-//! Every stage logs through `tracing`; every file is written atomically, so an interrupted run
-//! leaves only complete files behind. The files are outputs: the trained SNN goes to the
-//! profile and the stream in memory, and the profile's figures are drawn once.
+//! Every stage logs through `tracing`; every file is written atomically into a directory that
+//! replaces the output directory whole once the run completes ([`crate::output::RunDir`]).
+//! The files are outputs: the trained SNN goes to the profile and the stream in memory, and
+//! the profile's figures are drawn once.
 
 use super::evaluate::evaluate;
 use super::extract::{self, ExtractJob, WindowsFile};
@@ -145,14 +146,18 @@ pub struct StreamResult {
     pub summary: StreamSummary,
 }
 
-/// Runs the study of `cfg`, writing windows, models, figures, the profile and the stream under
-/// `cfg.out`.
-pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
+/// Runs the study of `cfg`, writing windows, models, figures, the profile and the stream into
+/// `work` (the directory that becomes `cfg.out` once the run completes, see
+/// [`crate::output::RunDir`]); every path the results record is under `cfg.out`.
+pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> {
     let started = std::time::Instant::now();
-    std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
+    let recorded = |p: &Path| {
+        p.strip_prefix(work)
+            .map_or_else(|_| p.to_path_buf(), |r| cfg.out.join(r))
+    };
     let recordings = match &cfg.data {
         DataSource::Synthetic(synth_cfg) => {
-            let dir = cfg.out.join("data");
+            let dir = work.join("data");
             synth::synthesize(synth_cfg, &dir)?;
             Recordings {
                 format: Format::Highd,
@@ -161,13 +166,21 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
         }
         DataSource::Recordings(r) => r.clone(),
     };
-    let extracted = extract::extract(&ExtractJob {
+    let mut extracted = extract::extract(&ExtractJob {
         recordings: recordings.clone(),
         config: cfg.extract.clone(),
     })?;
-    let csv = cfg.out.join("windows.csv");
+    extracted.meta.inputs = recordings
+        .inputs
+        .iter()
+        .map(|p| recorded(p).display().to_string())
+        .collect();
+    let csv = work.join("windows.csv");
     let record = extract::write(&csv, &extracted)?;
-    let windows_file = WindowsFile::new(&csv, Some(record))?;
+    let windows_file = WindowsFile {
+        path: recorded(&csv),
+        ..WindowsFile::new(&csv, Some(record))?
+    };
     let x = &extracted.extraction;
     tracing::info!(
         "{} windows, {} lane changes -> {}",
@@ -183,7 +196,7 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     };
     let mut snn = train::train(&snn_job, &splits)?;
     let snn_model = "snn.ron".to_string();
-    let snn_path = cfg.out.join(&snn_model);
+    let snn_path = work.join(&snn_model);
     let step_s = windows_file.step_s(None)?;
     snn.model_file(
         &snn_job,
@@ -215,7 +228,7 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
     }
     let snn = snn.model.snn().context("the SNN job trains an SNN")?;
 
-    let mut figures = write_figures(&cfg.out, &models)?;
+    let mut figures = write_figures(work, &models)?;
     let network = snn
         .to_network()
         .context("the trained SNN cannot run on the engine")?;
@@ -230,14 +243,14 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
             network: &network,
             windows: &splits.test,
             meta: &ReportMeta {
-                model_file: snn_path.display().to_string(),
-                windows_file: csv.display().to_string(),
+                model_file: recorded(&snn_path).display().to_string(),
+                windows_file: windows_file.path.display().to_string(),
                 split: Split::Test.name().into(),
             },
         },
     )?;
     figures.extend(
-        profile::write(&cfg.out.join("profile"), &profile)?
+        profile::write(&work.join("profile"), &profile)?
             .into_iter()
             .map(|name| format!("profile/{name}")),
     );
@@ -247,7 +260,7 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
         step_s,
     };
     let stream = match sample_vehicle(x) {
-        Some(vehicle) => Some(stream_snn(cfg, &recordings, model, x, vehicle)?),
+        Some(vehicle) => Some(stream_snn(cfg, work, &recordings, model, x, vehicle)?),
         None => None,
     };
     if let Some(s) = &stream {
@@ -260,7 +273,7 @@ pub fn run_study(cfg: &StudyConfig) -> anyhow::Result<StudyResult> {
             windows: x.windows.len(),
             lane_changes: x.lane_changes.len(),
             summary: x.summary(),
-            windows_csv: csv,
+            windows_csv: windows_file.path.clone(),
         },
         models,
         figures,
@@ -323,9 +336,10 @@ fn test_vehicles(x: &Extraction) -> Vec<(String, String)> {
 
 /// Streams the recordings through the trained SNN (windowed mode, the stream command's
 /// defaults), plotting `vehicle` and scoring the test split's vehicles, which it also lists in
-/// `out/test_vehicles.csv`; the updates go to `out/stream.jsonl`.
+/// `work/test_vehicles.csv`; the updates go to `work/stream.jsonl`.
 fn stream_snn(
     cfg: &StudyConfig,
+    work: &Path,
     recordings: &Recordings,
     model: StreamModel<'_>,
     x: &Extraction,
@@ -338,7 +352,7 @@ fn stream_snn(
         csv.write_record([source, vehicle])?;
     }
     crate::output::write_text(
-        &cfg.out.join("test_vehicles.csv"),
+        &work.join("test_vehicles.csv"),
         &String::from_utf8(csv.into_inner()?)?,
     )?;
     let scored: HashSet<(String, String)> = pairs.into_iter().collect();
@@ -355,10 +369,10 @@ fn stream_snn(
             scored: Some(&scored),
         },
     )?;
-    crate::output::write_bytes(&cfg.out.join("stream.jsonl"), &streamed.updates)?;
+    crate::output::write_bytes(&work.join("stream.jsonl"), &streamed.updates)?;
     let figure = format!("sample_{vehicle}.svg");
     if let Some(plot) = &streamed.plot {
-        plot.write(&cfg.out.join(&figure))?;
+        plot.write(&work.join(&figure))?;
     }
     Ok(StreamResult {
         vehicle,

@@ -73,6 +73,40 @@ fn extract_errors_are_clear_and_fail() {
     assert!(!out.exists());
 }
 
+/// An extraction never overwrites what it reads: the input, or a file of its recording.
+#[test]
+fn extract_refuses_to_overwrite_its_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("same.csv");
+    std::fs::copy(fixture(), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let i = input.to_str().unwrap();
+    let o = spikelane(&["extract", "--format", "ngsim", "--input", i, "--out", i]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("is also an input"), "{err}");
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+
+    let highd = dir.path().join("01_tracks.csv");
+    std::fs::write(&highd, "id\n").unwrap();
+    let meta = dir.path().join("01_recordingMeta.csv");
+    std::fs::write(&meta, "id\n").unwrap();
+    let o = spikelane(&[
+        "extract",
+        "--format",
+        "highd",
+        "--input",
+        highd.to_str().unwrap(),
+        "--out",
+        meta.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("01_recordingMeta.csv is also an input"),
+        "{err}"
+    );
+}
+
 #[test]
 fn extract_json_summary_has_the_documented_keys() {
     let dir = tempfile::tempdir().unwrap();

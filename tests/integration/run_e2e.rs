@@ -226,3 +226,91 @@ fn run_scores_the_stream_with_the_extraction_horizon() {
         "the test cannot tell H = 0 from H = 3"
     );
 }
+
+/// `run --format ngsim` on the US-101 fixture into `out` (1 epoch each): its exit status and
+/// stderr.
+fn fixture_run(out: &Path, extra: &[&str]) -> (bool, String) {
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["run", "--format", "ngsim", "--input"])
+        .arg(&fixture)
+        .args(["--epochs", "1", "--lstm-epochs", "1", "--out"])
+        .arg(out)
+        .args(extra)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// `run` replaces its own previous output whole (no file of the earlier run survives), refuses
+/// a directory it did not write unless `--force`, and a killed run leaves the previous output
+/// as it was; its partial directory is removed by the next run.
+#[test]
+fn run_replaces_its_own_output_whole_and_nothing_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("thesis.tex"), "mine").unwrap();
+    let (ok, err) = fixture_run(&out, &[]);
+    assert!(
+        !ok && err.contains("give --force to replace it whole"),
+        "{err}"
+    );
+    assert_eq!(names(&out), ["thesis.tex"]);
+    let (ok, err) = fixture_run(&out, &["--force"]);
+    assert!(ok, "{err}");
+    assert!(!out.join("thesis.tex").exists());
+
+    // Files of an earlier (synthetic) run in the output: the next run leaves none of them.
+    std::fs::write(out.join("sample_13.svg"), "<svg/>").unwrap();
+    std::fs::create_dir(out.join("data")).unwrap();
+    let (ok, err) = fixture_run(&out, &[]);
+    assert!(ok, "{err}");
+    let written = names(&out);
+    assert!(!written.contains(&"sample_13.svg".into()) && !written.contains(&"data".into()));
+    assert!(written.contains(&".spikelane-run".into()) && written.contains(&"REPORT.md".into()));
+    assert_eq!(
+        names(dir.path()),
+        ["out"],
+        "no partial or old directory left"
+    );
+
+    // Killed while running: the output is untouched, the partial directory removed next time.
+    let report = std::fs::read(out.join("REPORT.md")).unwrap();
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["run", "--format", "ngsim", "--input"])
+        .arg(&fixture)
+        .args(["--epochs", "100000", "--patience", "100000", "--out"])
+        .arg(&out)
+        .env("RUST_LOG", "warn")
+        .spawn()
+        .unwrap();
+    let partial = dir.path().join(format!("out.partial-{}", child.id()));
+    let started = std::time::Instant::now();
+    while !partial.join("windows.csv").exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(partial.exists());
+    assert_eq!(std::fs::read(out.join("REPORT.md")).unwrap(), report);
+    let (ok, err) = fixture_run(&out, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(names(dir.path()), ["out"]);
+}

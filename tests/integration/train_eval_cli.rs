@@ -130,6 +130,55 @@ fn bad_inputs_fail_with_clear_messages() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.ron: model file version 9"), "{err}");
+
+    // The messages the issue found unclear, each now printed once, without colour.
+    let missing = dir.path().join("nonexist.csv");
+    let m = missing.to_str().unwrap();
+    let out = spikelane(&["train", "--model", "snn", "--windows", m, "--out", "x.ron"]);
+    assert!(!out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        format!("error: cannot open windows file {m}: No such file or directory (os error 2)\n")
+    );
+    let out = spikelane(&["eval", "--model", w, "--windows", w]);
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        format!(
+            "error: {w}: not a spikelane model file: it looks like a CSV file (first line \
+             `split,source,vehicle,end_frame,label,dy_0,vx_0,ax_0,vy_0,ay_…`), \
+             not RON written by `spikelane train` or `spikelane run`\n"
+        )
+    );
+    let out = spikelane(&["train", "--model", "snn", "--windows", w, "--out", w]);
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        format!("error: --out {w} is also an input ({w}): refusing to overwrite it\n")
+    );
+    let d = dir.path().to_str().unwrap();
+    let out = spikelane(&["train", "--model", "snn", "--windows", w, "--out", d]);
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        format!("error: --out {d} is a directory; give a file name\n")
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args([
+            "train",
+            "--model",
+            "snn",
+            "--alpha",
+            "NaN",
+            "--windows",
+            w,
+            "--out",
+            "x.ron",
+        ])
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "error: --alpha is NaN, expected a finite number > 0\n"
+    );
 }
 
 /// The baselines go through the same trainer, model files and evaluation as the SNN.
