@@ -5,6 +5,7 @@
 
 use super::Recordings;
 use super::study::{DataSource, ModelResult, StudyResult};
+use crate::format::{count, duration_ns};
 use spikelane_datasets::{Label, Split};
 use std::fmt::Write;
 
@@ -38,7 +39,9 @@ pub fn render(r: &StudyResult) -> String {
     let _ = writeln!(
         md,
         "Data: {source}. {} windows, {} lane changes; the study took {:.1} s.\n",
-        r.data.windows, r.data.lane_changes, r.seconds
+        count(r.data.windows as u64),
+        count(r.data.lane_changes as u64),
+        r.seconds
     );
     data_table(&mut md, r);
     table_one(&mut md, &r.models);
@@ -46,7 +49,9 @@ pub fn render(r: &StudyResult) -> String {
     energy_section(&mut md, r);
     stream_section(&mut md, r);
     let _ = writeln!(md, "## Figures\n");
-    for f in &r.figures {
+    // The sample case is already shown in the streaming section.
+    let shown = r.stream.as_ref().map(|s| s.figure.as_str());
+    for f in r.figures.iter().filter(|f| Some(f.as_str()) != shown) {
         let _ = writeln!(md, "![{f}]({f})");
     }
     let _ = writeln!(md, "\n## Configuration\n");
@@ -113,15 +118,15 @@ fn stream_section(md: &mut String, r: &StudyResult) {
     let _ = writeln!(
         md,
         "The trained SNN streamed over the recordings ({} mode, one update per vehicle and \
-         step, `stream.jsonl`): {} updates of {} vehicles, {:.0} updates/s end to end \
-         (reading, updating, writing JSON), update latency p50 {} ns, p99 {} ns, max {} ns.",
+         step, `stream.jsonl`): {} updates of {} vehicles, {} updates/s end to end \
+         (reading, updating, writing JSON), update latency p50 {}, p99 {}, max {}.",
         s.mode,
-        s.counts.updates,
-        s.counts.vehicles,
-        s.updates_per_second,
-        s.latency.p50_ns,
-        s.latency.p99_ns,
-        s.latency.max_ns
+        count(s.counts.updates),
+        count(s.counts.vehicles),
+        count(s.updates_per_second.round() as u64),
+        duration_ns(s.latency.p50_ns),
+        duration_ns(s.latency.p99_ns),
+        duration_ns(s.latency.max_ns)
     );
     if let Some(g) = &s.ground_truth {
         let _ = writeln!(
@@ -129,21 +134,26 @@ fn stream_section(md: &mut String, r: &StudyResult) {
             "\nAgainst the lane changes of the {} test-split vehicles (held out from training, \
              `test_vehicles.csv`): {} of {} anticipated by a prediction stable for {} updates, \
              mean {} s, median {} s before the vehicle enters the new lane; {} false alarms in \
-             {:.2} vehicle-hours ({} per vehicle-hour).",
-            g.vehicles,
-            g.anticipated,
-            g.lane_changes,
+             {:.2} vehicle-hours: {} per vehicle-hour{}.",
+            count(g.vehicles as u64),
+            count(g.anticipated as u64),
+            count(g.lane_changes as u64),
             g.params.stable_updates,
             opt(g.mean_anticipation_s, 2),
             opt(g.median_anticipation_s, 2),
-            g.false_alarms,
+            count(g.false_alarms),
             g.vehicle_hours,
-            opt(g.false_alarms_per_vehicle_hour, 1)
+            opt(g.false_alarms_per_vehicle_hour, 1),
+            g.false_alarms_per_vehicle_hour.filter(|r| *r > 0.0).map_or(
+                String::new(),
+                |r| format!(", one every {:.0} s of a vehicle's driving", 3600.0 / r)
+            )
         );
     }
     let _ = writeln!(
         md,
-        "\nSample case, test vehicle `{}` (lane change marked): ![{}]({})\n",
+        "\nSample case, test vehicle `{}` (its lane changes' initiation `t_s` and crossing `t_c` \
+         marked): ![{}]({})\n",
         st.vehicle, st.figure, st.figure
     );
 }

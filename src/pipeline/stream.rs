@@ -84,7 +84,7 @@ pub enum StreamSource<'a> {
     },
 }
 
-/// A vehicle's probabilities over time, with its lane-change moments `t_c`.
+/// A vehicle's probabilities over time, with its lane-change moments `t_s` and `t_c`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VehiclePlot {
     pub vehicle: String,
@@ -300,14 +300,16 @@ fn config(job: &StreamJob, frame_rate: f64, step_s: f64) -> StreamConfig {
     }
 }
 
+/// The initiation `t_s` and the crossing `t_c` of every change.
 fn lane_change_markers(changes: &[LaneChange], rate: f64) -> Vec<(f64, String)> {
     changes
         .iter()
-        .map(|c| {
-            (
-                c.cross_frame as f64 / rate,
-                format!("t_c ({})", c.direction.name()),
-            )
+        .flat_map(|c| {
+            let d = c.direction.name();
+            [
+                (c.start_frame as f64 / rate, format!("t_s ({d})")),
+                (c.cross_frame as f64 / rate, format!("t_c ({d})")),
+            ]
         })
         .collect()
 }
@@ -349,7 +351,7 @@ impl VehiclePlot {
             series,
             markers: self.markers.clone(),
             y_range: Some((0.0, 1.0)),
-            log_x: false,
+            ..Default::default()
         };
         write_svg(path, &render_line_chart(&chart)?)?;
         tracing::info!("wrote {}", path.display());

@@ -381,6 +381,9 @@ fn stream_snn(
     })
 }
 
+/// How far a drawn ROC curve may stray from the computed one (rates; 0.4 px of the plot).
+const ROC_TOLERANCE: f64 = 5e-4;
+
 /// Loss curves, ROC curves and seconds per epoch, as SVG files in `out`.
 fn write_figures(out: &Path, models: &[ModelResult]) -> anyhow::Result<Vec<String>> {
     let mut written = Vec::new();
@@ -411,6 +414,7 @@ fn write_figures(out: &Path, models: &[ModelResult]) -> anyhow::Result<Vec<Strin
                 ]
             })
             .collect(),
+        x_integer: true,
         ..Default::default()
     };
     save("loss.svg", plot::render_line_chart(&loss)?)?;
@@ -424,9 +428,13 @@ fn write_figures(out: &Path, models: &[ModelResult]) -> anyhow::Result<Vec<Strin
                 .iter()
                 .zip(spikelane_datasets::Label::NAMES)
                 .filter_map(|(r, name)| {
-                    r.as_ref().map(|r| Series {
-                        name: format!("{name} (AUC {:.3})", r.auc()),
-                        points: r.fpr.iter().copied().zip(r.tpr.iter().copied()).collect(),
+                    r.as_ref().map(|r| {
+                        let points: Vec<(f64, f64)> =
+                            r.fpr.iter().copied().zip(r.tpr.iter().copied()).collect();
+                        Series {
+                            name: format!("{name} (AUC {:.3})", r.auc()),
+                            points: plot::thin(&points, ROC_TOLERANCE),
+                        }
                     })
                 })
                 .collect(),

@@ -1,6 +1,7 @@
 //! The profile report as Markdown (tables generated from the report; nothing typed in).
 
 use super::report::{CountSummary, ProfileReport};
+use crate::format::{count, grouped, percent};
 use std::fmt::Write;
 
 /// Picks one count of a summary.
@@ -39,12 +40,12 @@ pub fn render(r: &ProfileReport) -> String {
     let _ = writeln!(md, "## Accuracy\n");
     let _ = writeln!(
         md,
-        "Event executor {} (balanced {}), dense executor {} (balanced {}); the executors agree on {:.4} of the windows. {}.\n",
+        "Event executor {} (balanced {}), dense executor {} (balanced {}); the executors agree on {} of the windows. {}.\n",
         opt(a.event, 4),
         opt(a.balanced_event, 4),
         opt(a.dense, 4),
         opt(a.balanced_dense, 4),
-        a.executors_agree,
+        percent(a.executors_agree),
         a.note
     );
     let _ = writeln!(md, "## Operations (mean per window; totals over the set)\n");
@@ -69,11 +70,11 @@ pub fn render(r: &ProfileReport) -> String {
     for (name, f) in rows {
         let _ = writeln!(
             md,
-            "| {name} | {:.2} | {:.2} | {} | {} |",
-            f(ev) as f64 / n,
-            f(de) as f64 / n,
-            f(ev),
-            f(de)
+            "| {name} | {} | {} | {} | {} |",
+            grouped(f(ev) as f64 / n, 2),
+            grouped(f(de) as f64 / n, 2),
+            count(f(ev)),
+            count(f(de))
         );
     }
     let _ = writeln!(
@@ -127,14 +128,14 @@ pub fn render(r: &ProfileReport) -> String {
         let e = &p.per_window_pj;
         let _ = writeln!(
             md,
-            "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} | {:.3} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} |",
             p.preset,
-            e.event,
-            e.dense,
-            e.dense_zero_skip,
-            e.ann,
-            opt(e.esn, 1),
-            opt(e.lstm, 1),
+            grouped(e.event, 2),
+            grouped(e.dense, 2),
+            grouped(e.dense_zero_skip, 2),
+            grouped(e.ann, 2),
+            e.esn.map_or("–".into(), |v| grouped(v, 1)),
+            e.lstm.map_or("–".into(), |v| grouped(v, 1)),
             p.event_over_dense,
             p.event_over_ann
         );
@@ -171,7 +172,9 @@ pub fn render(r: &ProfileReport) -> String {
         let _ = writeln!(
             md,
             "| {} | {} | {} |",
-            b.model, b.macs_per_window, b.formula
+            b.model,
+            count(b.macs_per_window),
+            b.formula
         );
     }
     let _ = writeln!(md, "\n## Verdict\n");

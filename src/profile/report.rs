@@ -313,11 +313,13 @@ impl ProfileReport {
         };
         let event_layers = run.event.layers();
         let dense_layers = run.dense.layers();
+        let names = layer_names(&run.network);
         let layers: Vec<LayerReport> = event_layers
             .iter()
             .zip(&dense_layers)
-            .map(|(e, d)| LayerReport {
-                name: e.name.clone(),
+            .zip(&names)
+            .map(|((e, d), name)| LayerReport {
+                name: name.clone(),
                 event: e.clone(),
                 dense: d.clone(),
                 activation_sparsity: (e.neuron_steps > 0)
@@ -350,6 +352,32 @@ impl ProfileReport {
     }
 }
 
+/// The name of each layer as the engine counts it (its populations, then the readout): a
+/// population is named with the projections into it, whose synapses it counts, e.g.
+/// `fc1 → lif`; the readout by its own name.
+fn layer_names(network: &Network) -> Vec<String> {
+    let mut names: Vec<String> = network
+        .populations()
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let into: Vec<&str> = network
+                .projections()
+                .iter()
+                .filter(|j| j.target.0 == i)
+                .map(|j| j.name.as_str())
+                .collect();
+            if into.is_empty() {
+                p.name.clone()
+            } else {
+                format!("{} → {}", into.join(" + "), p.name)
+            }
+        })
+        .collect();
+    names.push(network.readout().name.clone());
+    names
+}
+
 fn preset_energy(
     run: &EncoderRun,
     preset: &EnergyPreset,
@@ -360,14 +388,16 @@ fn preset_energy(
     let event = EnergyReport::new(&run.event, preset);
     let dense = EnergyReport::new(&run.dense, preset);
     let counts = run.event.layers();
+    let names = layer_names(&run.network);
     let layers: Vec<LayerEnergyRow> = event
         .layers
         .iter()
         .zip(&dense.layers)
         .zip(&counts)
+        .zip(&names)
         .enumerate()
-        .map(|(i, ((e, d), c))| LayerEnergyRow {
-            name: e.name.clone(),
+        .map(|(i, (((e, d), c), name))| LayerEnergyRow {
+            name: name.clone(),
             event_pj: e.event_pj,
             dense_pj: d.dense_pj,
             ann_pj: ann_layers.get(i).copied().unwrap_or(0) as f64 * n as f64 * preset.mac_pj,

@@ -121,7 +121,8 @@ fn mark_pareto(points: &mut [SweepPoint]) {
     }
 }
 
-/// Accuracy against events per window, and against energy under the first preset.
+/// Accuracy against events per window, and against energy under the first preset; each point
+/// of the balanced accuracy is labelled with its threshold δ.
 pub fn figures(points: &[SweepPoint], title: &str) -> anyhow::Result<Vec<(String, String)>> {
     let curve = |x: &dyn Fn(&SweepPoint) -> f64, only_front: bool, natural: bool| {
         let mut pts: Vec<(f64, f64)> = points
@@ -157,6 +158,10 @@ pub fn figures(points: &[SweepPoint], title: &str) -> anyhow::Result<Vec<(String
                 points: curve(x, false, true),
             },
         ],
+        labels: points
+            .iter()
+            .map(|p| (x(p), p.balanced_accuracy, format!("δ = {}", p.threshold)))
+            .collect(),
         ..LineChart::default()
     };
     let mut out = vec![(

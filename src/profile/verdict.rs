@@ -2,6 +2,7 @@
 //! energy goes and whether event-driven execution saves energy for this model.
 
 use super::report::ProfileReport;
+use crate::format::grouped;
 
 fn pct(part: f64, whole: f64) -> f64 {
     if whole > 0.0 {
@@ -48,21 +49,30 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
         let w = &p.per_window_pj;
         let baselines = match (w.esn, w.lstm) {
             (Some(esn), Some(lstm)) => format!(
-                "; the ESN needs {esn:.1} pJ ({:.1}×) and the LSTM {lstm:.1} pJ ({:.1}×)",
+                "; the ESN needs {} pJ ({:.1}×) and the LSTM {} pJ ({:.1}×)",
+                grouped(esn, 1),
                 esn / w.event,
+                grouped(lstm, 1),
                 lstm / w.event
             ),
             _ => String::new(),
         };
         out.push(format!(
-            "{}: the event-driven run costs {:.1} pJ per window, {:.2}× the dense clock-driven run of the same SNN ({:.1} pJ; {:.1} pJ with zero-skipping) and {:.2}× its ANN-equivalent ({:.1} pJ){}.",
-            p.preset, w.event, p.event_over_dense, w.dense, w.dense_zero_skip, p.event_over_ann, w.ann, baselines
+            "{}: the event-driven run costs {} pJ per window, {:.2}× the dense clock-driven run of the same SNN ({} pJ; {} pJ with zero-skipping) and {:.2}× its ANN-equivalent ({} pJ){}.",
+            p.preset,
+            grouped(w.event, 1),
+            p.event_over_dense,
+            grouped(w.dense, 1),
+            grouped(w.dense_zero_skip, 1),
+            p.event_over_ann,
+            grouped(w.ann, 1),
+            baselines
         ));
         let total: f64 = p.layers.iter().map(|l| l.event_pj).sum();
         if let (Some(l0), Some(lr)) = (p.layers.first(), p.layers.last()) {
             let b = &l0.event_breakdown;
             out.push(format!(
-                "{}, where the event-driven energy goes: first layer '{}' synapses {:.1} % (MACs on real-valued inputs {:.1} %, ACs on spikes {:.1} %), its membrane updates and crossing predictions {:.1} %, idle neuron-steps {:.1} %, queue operations {:.1} %; readout '{}' {:.1} %.",
+                "{}, where the event-driven energy goes: first layer '{}': synapses {:.1} % (MACs on real-valued inputs {:.1} %, ACs on spikes {:.1} %), its membrane updates and crossing predictions {:.1} %, idle neuron-steps {:.1} %, queue operations {:.1} %; readout '{}' {:.1} %.",
                 p.preset,
                 l0.name,
                 pct(b.mac_pj + b.ac_pj, total),

@@ -56,7 +56,14 @@ fn tiny_run_writes_a_consistent_report() {
         let name = f.as_str().unwrap();
         let svg = std::fs::read_to_string(out.join(name)).unwrap();
         assert!(svg.starts_with("<svg"), "{name} is not an SVG");
-        assert!(report.contains(&format!("]({name})")), "{name} not linked");
+        assert_eq!(
+            report.matches(&format!("]({name})")).count(),
+            1,
+            "{name} not linked exactly once"
+        );
+        if name.starts_with("roc_") {
+            assert!(svg.len() <= 100_000, "{name}: {} bytes", svg.len());
+        }
     }
 
     let models = summary["models"].as_array().unwrap();
@@ -92,7 +99,19 @@ fn tiny_run_writes_a_consistent_report() {
     let stream = &summary["stream"];
     let updates = stream["summary"]["counts"]["updates"].as_u64().unwrap();
     assert!(updates > 0);
-    assert!(report.contains(&format!("{updates} updates of")));
+    // Written for people: 12345 is "12,345".
+    let digits = updates.to_string();
+    let mut grouped = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            grouped.push(',');
+        }
+        grouped.push(c);
+    }
+    assert!(
+        report.contains(&format!("{grouped} updates of")),
+        "{report}"
+    );
     let figure = stream["figure"].as_str().unwrap();
     assert!(out.join(figure).exists() && out.join("stream.jsonl").exists());
 
