@@ -5,7 +5,7 @@
 //! and its provenance ([`crate::pipeline::train`]) and the summary are shared by every kind
 //! and with `spikelane run`. The model file records the step of the windows from their
 //! sidecar `<windows>.meta.ron`, whose text it also keeps; `--step` is for a CSV without one.
-//! Progress goes to stderr (a bar on a terminal, a log line every 10 epochs otherwise); the
+//! Progress goes to stderr (a bar on a terminal, a log line every 10 s); the
 //! summary goes to stdout, as text or, with `--json`, as one JSON object with the keys:
 //! `model_file`, `kind`, `windows_file`, `train_windows`, `val_windows`, `stop`, `best_val_loss`,
 //! `summary` ([`spikelane_models::ModelSummary`]) and `val` ([`spikelane_models::Metrics`] of

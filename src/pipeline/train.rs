@@ -143,7 +143,8 @@ pub struct Trained {
 }
 
 /// Trains the model of `job` on `splits.train`, early-stopping on `splits.val` (a progress bar
-/// on a terminal; a log line every 10 epochs).
+/// on a terminal, whose length is the last epoch early stopping allows so far; a log line
+/// every 10 s).
 pub fn train(job: &TrainJob, splits: &Splits) -> anyhow::Result<Trained> {
     let kind = job.model.kind();
     let mut model = TrainedModel::build(&job.model, job.train.seed, splits)?;
@@ -156,21 +157,31 @@ pub fn train(job: &TrainJob, splits: &Splits) -> anyhow::Result<Trained> {
         config.epochs
     );
     reset_peak_rss();
-    let bar = crate::progress::bar(config.epochs as u64, kind);
+    let bar = crate::progress::epochs(config.epochs as u64, kind);
+    let mut bound = crate::progress::EpochBound::new(config.epochs, config.patience);
+    let mut logged = std::time::Instant::now();
     let report = spikelane_models::train(
         model.storable_mut(),
         &splits.train,
         &splits.val,
         config,
         |e| {
-            bar.inc(1);
+            bar.set_length(bound.after(e.epoch, e.val_loss) as u64);
+            bar.set_position(e.epoch as u64);
             bar.set_message(format!("{kind} val {:.4}", e.val_loss));
             let line = format!(
-                "{kind} epoch {}: train loss {:.5}, val loss {:.5}, val accuracy {:.4}, {:.3} s",
-                e.epoch, e.train_loss, e.val_loss, e.val_accuracy, e.seconds
+                "{kind} epoch {} (of at most {}): train loss {:.5}, val loss {:.5}, val \
+                 accuracy {:.4}, {:.3} s",
+                e.epoch,
+                bound.last(),
+                e.train_loss,
+                e.val_loss,
+                e.val_accuracy,
+                e.seconds
             );
-            if e.epoch % 10 == 0 {
-                tracing::info!("{line}");
+            if logged.elapsed() >= crate::progress::LOG_EVERY {
+                logged = std::time::Instant::now();
+                bar.suspend(|| tracing::info!("{line}"));
             } else {
                 tracing::debug!("{line}");
             }
