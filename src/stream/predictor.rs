@@ -150,30 +150,64 @@ mod tests {
     #[test]
     fn continuous_mode_keeps_membrane_history_and_matches_a_hand_run() {
         let snn = Snn::new(SnnConfig::default(), 3);
-        let fwd = snn.forward();
-        let p = Predictor::new(fwd.clone(), Mode::Continuous);
+        let p = Predictor::new(snn.forward(), Mode::Continuous);
         let xs: Vec<[f32; N_FEATURES]> = (0..30)
             .map(|i| std::array::from_fn(|f| (i as f32 * 0.37 + f as f32).sin() * 2.5))
             .collect();
-        // Reference: one long run of the LIF neurons, rate over the last 12 spike rows.
+        // Reference from the model's equations, written out here (not the model's kernel):
+        // I = W1 x + b1, u = β u + I − s θ (subtractive reset), s = [u > θ], never reset to
+        // rest; p = softmax(W2 r + b2), r the spike rate over the last 12 steps.
+        let (w1, b1, w2, b2) = (snn.w1(), snn.b1(), snn.w2(), snn.b2());
+        let (beta, theta) = (snn.beta(), snn.config().threshold);
         let (mut u, mut s) = ([0f32; HIDDEN], [0f32; HIDDEN]);
         let mut spikes = Vec::new();
         let mut net = NetState::default();
         for (i, x) in xs.iter().enumerate() {
-            fwd.step(&fwd.current(x), &mut u, &mut s);
+            for h in 0..HIDDEN {
+                let current: f32 = b1[h]
+                    + (0..N_FEATURES)
+                        .map(|f| w1[h * N_FEATURES + f] * x[f])
+                        .sum::<f32>();
+                u[h] = beta * u[h] + current - s[h] * theta;
+                s[h] = f32::from(u8::from(u[h] > theta));
+            }
             spikes.push(s);
             let got = p.step(&mut net, x);
             if i + 1 < WINDOW_STEPS {
+                assert!(got.is_none());
                 continue;
             }
-            let mut rate = [0f32; HIDDEN];
-            for row in &spikes[i + 1 - WINDOW_STEPS..=i] {
-                for h in 0..HIDDEN {
-                    rate[h] += row[h];
-                }
+            let rate: Vec<f32> = (0..HIDDEN)
+                .map(|h| {
+                    spikes[i + 1 - WINDOW_STEPS..=i]
+                        .iter()
+                        .map(|r| r[h])
+                        .sum::<f32>()
+                        / 12.0
+                })
+                .collect();
+            let z: Vec<f64> = (0..N_CLASSES)
+                .map(|c| {
+                    f64::from(b2[c])
+                        + (0..HIDDEN)
+                            .map(|h| f64::from(w2[c * HIDDEN + h] * rate[h]))
+                            .sum::<f64>()
+                })
+                .collect();
+            let top = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let total: f64 = z.iter().map(|v| (v - top).exp()).sum();
+            let got = got.unwrap();
+            for c in 0..N_CLASSES {
+                let want = (z[c] - top).exp() / total;
+                assert!(
+                    (f64::from(got[c]) - want).abs() < 1e-5,
+                    "step {i}: {got:?} vs {z:?}"
+                );
             }
-            let want = fwd.proba_from_rate(&rate.map(|c| c / WINDOW_STEPS as f32));
-            assert_eq!(got.unwrap(), want, "step {i}");
         }
+        assert!(
+            spikes.iter().flatten().any(|&v| v > 0.0) && spikes.iter().flatten().any(|&v| v == 0.0),
+            "the inputs make some neurons spike and others not"
+        );
     }
 }

@@ -322,6 +322,27 @@ mod tests {
         }
     }
 
+    #[test]
+    fn latency_quantiles_of_known_durations() {
+        // 1, 2, ..., 100 µs: the median is 50 µs, the 99th value 99 µs, the mean 50.5 µs; the
+        // histogram keeps 3 significant digits (0.1 %).
+        let mut l = Latency::new();
+        for us in (1..=100).rev() {
+            l.record(Duration::from_micros(us));
+        }
+        let s = l.summary();
+        let near = |got: f64, want: f64| (got - want).abs() <= want * 1e-3;
+        assert!(near(s.p50_ns as f64, 50_000.0), "{s:?}");
+        assert!(near(s.p99_ns as f64, 99_000.0), "{s:?}");
+        assert!(near(s.max_ns as f64, 100_000.0), "{s:?}");
+        assert!(near(s.mean_ns, 50_500.0), "{s:?}");
+        let mut merged = Latency::new();
+        merged.record(Duration::from_millis(3));
+        merged.add(&l);
+        assert!(near(merged.summary().max_ns as f64, 3e6));
+        assert_eq!(Latency::new().summary(), LatencySummary::default());
+    }
+
     fn params() -> ScoreParams {
         ScoreParams {
             stable_updates: 3,

@@ -51,8 +51,10 @@ fn windowed_stream_equals_eval_on_every_us101_window() {
         positive += usize::from(w.label as u8 != 0);
     }
     assert!(positive > 0, "the fixture has lane-change windows");
+    // Latency runs from a state's arrival to its update (12 LIF steps and a readout, well
+    // under a millisecond), not from the stream's start; an update without one records 0.
     let lat = s.latency().summary();
-    assert!(lat.p50_ns > 0 && lat.p99_ns >= lat.p50_ns && lat.max_ns >= lat.p99_ns);
+    assert!(lat.p50_ns > 0 && lat.p50_ns < 1_000_000, "{lat:?}");
 }
 
 #[test]

@@ -90,7 +90,9 @@ fn replayed_recording_gives_updates_summary_and_plot() {
         gt["lane_changes"].as_u64().unwrap() as usize,
         x.lane_changes.len()
     );
-    assert!(s["latency"]["p99_ns"].as_u64().unwrap() >= s["latency"]["p50_ns"].as_u64().unwrap());
+    // Per update (arrival to probabilities), not since the stream started.
+    let p50 = s["latency"]["p50_ns"].as_u64().unwrap();
+    assert!(p50 > 0 && p50 < 1_000_000, "{p50} ns");
     let u = &updates[0];
     let p: Vec<f64> = serde_json::from_value(u["p"].clone()).unwrap();
     assert_eq!(p.len(), 3);
