@@ -286,7 +286,7 @@ pub struct Bar {
 }
 
 /// A bar chart with one bar per category (and whiskers where given), each bar's value written
-/// above it.
+/// just above it (or its whisker).
 #[derive(Debug, Clone, Default)]
 pub struct BarChart {
     pub title: String,
@@ -325,10 +325,10 @@ pub fn render_bar_chart(chart: &BarChart) -> anyhow::Result<String> {
             let y_min = if y_min.is_finite() { y_min / 2.0 } else { 1e-3 };
             // Room above the tallest bar for its value, on the log scale.
             let mut c = builder.build_cartesian_2d(x_range, (y_min..top * 3.0).log_scale())?;
-            draw_bars(&mut c, chart, y_min)?;
+            draw_bars(&mut c, chart, y_min, &|v| v * 1.1)?;
         } else {
             let mut c = builder.build_cartesian_2d(x_range, 0.0..top * 1.12)?;
-            draw_bars(&mut c, chart, 0.0)?;
+            draw_bars(&mut c, chart, 0.0, &|v| v + top * 0.01)?;
         }
         root.present()?;
     }
@@ -341,6 +341,7 @@ fn draw_bars<'a, Y>(
     c: &mut ChartContext<'a, SVGBackend<'a>, Cartesian2d<F64Coord, Y>>,
     chart: &BarChart,
     base: f64,
+    above: &dyn Fn(f64) -> f64,
 ) -> anyhow::Result<()>
 where
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
@@ -387,7 +388,11 @@ where
         let top = b.range.map_or(b.value, |r| r.1.max(b.value)).max(base);
         let style = TextStyle::from(("sans-serif", 14).into_font())
             .pos(Pos::new(HPos::Center, VPos::Bottom));
-        c.draw_series(std::iter::once(Text::new(human(b.value), (x, top), style)))?;
+        c.draw_series(std::iter::once(Text::new(
+            human(b.value),
+            (x, above(top)),
+            style,
+        )))?;
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
 
 use super::Recordings;
 use super::study::{DataSource, ModelResult, StudyResult};
-use crate::format::{count, duration_ns};
+use crate::format::{count, duration_ns, human};
 use spikelane_datasets::{Label, Split};
 use std::fmt::Write;
 
@@ -146,7 +146,7 @@ fn stream_section(md: &mut String, r: &StudyResult) {
             opt(g.false_alarms_per_vehicle_hour, 1),
             g.false_alarms_per_vehicle_hour.filter(|r| *r > 0.0).map_or(
                 String::new(),
-                |r| format!(", one every {:.0} s of a vehicle's driving", 3600.0 / r)
+                |r| format!(", one every {} s of a vehicle's driving", human(3600.0 / r))
             )
         );
     }
