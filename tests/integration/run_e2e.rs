@@ -246,20 +246,30 @@ fn run_scores_the_stream_with_the_extraction_horizon() {
     );
 }
 
-/// `run --format ngsim` on the US-101 fixture into `out` (1 epoch each): its exit status and
-/// stderr.
-fn fixture_run(out: &Path, extra: &[&str]) -> (bool, String) {
+/// `run --format ngsim` on the US-101 fixture into `out` with `--epochs EPOCHS` (the LSTM 1).
+fn fixture_command(out: &Path, epochs: &str) -> Command {
     let fixture =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
-    let o = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args(["run", "--format", "ngsim", "--input"])
+    let mut c = Command::new(env!("CARGO_BIN_EXE_spikelane"));
+    c.args(["run", "--format", "ngsim", "--input"])
         .arg(&fixture)
-        .args(["--epochs", "1", "--lstm-epochs", "1", "--out"])
+        .args([
+            "--epochs",
+            epochs,
+            "--patience",
+            epochs,
+            "--lstm-epochs",
+            "1",
+            "--out",
+        ])
         .arg(out)
-        .args(extra)
-        .env("RUST_LOG", "warn")
-        .output()
-        .unwrap();
+        .env("RUST_LOG", "warn");
+    c
+}
+
+/// [`fixture_command`] with one epoch and the flags `extra`: its exit status and stderr.
+fn fixture_run(out: &Path, extra: &[&str]) -> (bool, String) {
+    let o = fixture_command(out, "1").args(extra).output().unwrap();
     (
         o.status.success(),
         String::from_utf8_lossy(&o.stderr).into(),
@@ -310,16 +320,7 @@ fn run_replaces_its_own_output_whole_and_nothing_else() {
 
     // Killed while running: the output is untouched, the partial directory removed next time.
     let report = std::fs::read(out.join("REPORT.md")).unwrap();
-    let fixture =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args(["run", "--format", "ngsim", "--input"])
-        .arg(&fixture)
-        .args(["--epochs", "100000", "--patience", "100000", "--out"])
-        .arg(&out)
-        .env("RUST_LOG", "warn")
-        .spawn()
-        .unwrap();
+    let mut child = fixture_command(&out, "100000").spawn().unwrap();
     let partial = dir.path().join(format!("out.partial-{}", child.id()));
     let started = std::time::Instant::now();
     while !partial.join("windows.csv").exists() && started.elapsed().as_secs() < 60 {
