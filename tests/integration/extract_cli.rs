@@ -88,9 +88,10 @@ fn extract_refuses_to_overwrite_its_input() {
     assert_eq!(std::fs::read(&input).unwrap(), before);
 
     let highd = dir.path().join("01_tracks.csv");
-    std::fs::write(&highd, "id\n").unwrap();
+    for file in ["01_tracks.csv", "01_tracksMeta.csv", "01_recordingMeta.csv"] {
+        std::fs::write(dir.path().join(file), "id\n").unwrap();
+    }
     let meta = dir.path().join("01_recordingMeta.csv");
-    std::fs::write(&meta, "id\n").unwrap();
     let o = spikelane(&[
         "extract",
         "--format",
