@@ -58,7 +58,7 @@ fn replayed_recording_gives_updates_summary_and_plot() {
     // A vehicle of the fixture with a lane change (hand-checked list in datasets/tests/ngsim.rs).
     let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
     let vehicle = x.lane_changes[0].vehicle.clone();
-    let status = spikelane()
+    let run = spikelane()
         .args(["stream", "--model"])
         .arg(&model)
         .args(["--format", "ngsim", "--input"])
@@ -67,15 +67,18 @@ fn replayed_recording_gives_updates_summary_and_plot() {
         .arg(&out)
         .args(["--json", "--plot", &vehicle, "--plot-out"])
         .arg(&svg)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success());
-    let text = std::fs::read_to_string(&out).unwrap();
-    let lines: Vec<serde_json::Value> = text
+    assert!(run.status.success());
+    // `--out` holds the updates; the summary is stdout's last (and only) line.
+    let updates: Vec<serde_json::Value> = std::fs::read_to_string(&out)
+        .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    let (summary, updates) = lines.split_last().unwrap();
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim_end()).unwrap();
     let s = &summary["summary"];
     assert_eq!(
         s["counts"]["updates"].as_u64().unwrap() as usize,
@@ -184,8 +187,8 @@ fn scoring_can_be_restricted_to_listed_vehicles() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = std::fs::read_to_string(dir.path().join("u.jsonl")).unwrap();
-    let summary: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     let s = &summary["summary"];
     assert_eq!(
         s["counts"]["updates"].as_u64().unwrap(),

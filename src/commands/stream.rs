@@ -2,12 +2,16 @@
 //! recording (at maximum speed, or paced with `--realtime`) or on JSON lines from stdin (schema
 //! in [`crate::stream::source`]).
 //!
-//! Output: one JSON line per update on stdout (or `--out FILE`, written atomically):
-//! `{"t": s, "frame": f, "vehicle": "id", "p": [keep, left, right], "label": "left"}`, then the
-//! summary ([`crate::stream::StreamSummary`]) on stderr, or as the last stdout line with `--json`
-//! (`{"summary": {...}}`). A malformed JSON line is reported with its number and skipped
-//! (counted), or stops the stream with `--strict`. `--plot VEHICLE --plot-out FILE.svg` draws the
-//! vehicle's three probabilities over time with its lane changes marked.
+//! Output: one JSON line per update ([`crate::stream::record`]), written as it is computed, on
+//! stdout or appended to `--out PATH` (a FIFO or device is written through,
+//! [`crate::stream::sink`]). A short human summary goes to stderr; `--json` prints the full
+//! summary ([`crate::stream::StreamSummary`]) as the last stdout line (`{"summary": {...}}`),
+//! `--summary FILE` writes it (pretty, atomically). SIGINT / SIGTERM stop the stream with
+//! everything computed written and the summary printed; the exit status is then 130 / 143.
+//! A malformed JSON line is reported with its number and skipped (counted), or stops the stream
+//! with `--strict`. `--threads N` shards stdin's vehicles over `N` workers
+//! ([`crate::stream::lines`]). `--plot VEHICLE --plot-out FILE.svg` draws the vehicle's three
+//! probabilities over time with its lane changes marked.
 //!
 //! Recordings are read, and their lane changes found and scored (horizon `H` included), with
 //! the extraction parameters the model's provenance records (those of its windows), or with the
@@ -19,6 +23,9 @@ use crate::pipeline::Recordings;
 use crate::pipeline::extract::ExtractRecord;
 use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource, load_snn};
 use crate::stream::Mode;
+use crate::stream::lines::Input;
+use crate::stream::signal::Stop;
+use crate::stream::sink::{self, LiveOut};
 use anyhow::Context;
 use spikelane_datasets::ExtractConfig;
 use std::collections::HashSet;
@@ -65,12 +72,19 @@ pub struct Args {
     /// Stop at the first malformed input line.
     #[arg(long)]
     pub strict: bool,
-    /// Write the updates to this file instead of stdout.
+    /// Append the updates to this file instead of stdout (a FIFO or device is written through).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Print the summary as the last stdout line (JSON) instead of on stderr.
+    /// Print the full summary as the last stdout line (JSON), whatever `--out` is.
     #[arg(long)]
     pub json: bool,
+    /// Write the full summary (pretty JSON) to this file.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Worker threads for `--stdin` (vehicles sharded by a hash of their id); default: the
+    /// available cores.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<u16>,
     /// Plot this vehicle's probabilities over time.
     #[arg(long, requires = "plot_out")]
     pub plot: Option<String>,
@@ -130,6 +144,10 @@ impl Args {
             grace_s: self.grace,
             realtime: self.realtime,
             plot: self.plot.clone(),
+            threads: self.threads.map_or_else(
+                || std::thread::available_parallelism().map_or(1, usize::from),
+                usize::from,
+            ),
         }
     }
 }
@@ -176,14 +194,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         norm: &file.normalisation,
         step_s,
     };
+    let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;
+    let dest = match &args.out {
+        Some(path) => sink::open_out(path)?,
+        None => sink::stdout()?,
+    };
+    let mut out = LiveOut::new(dest);
     let streamed = if args.stdin {
-        let mut input = std::io::stdin().lock();
+        let (mut stdin, fd) = raw_stdin()?;
         let source = StreamSource::Lines {
-            input: &mut input,
+            input: Input {
+                reader: &mut stdin,
+                #[cfg(unix)]
+                fd: Some(fd),
+            },
             frame_rate: args.frame_rate,
             strict: args.strict,
         };
-        stream::stream(&job, model, source)?
+        stream::stream(&job, model, source, &mut out, &stop)?
     } else {
         let format = args
             .format
@@ -202,27 +230,47 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             extract: &extract,
             scored: scored.as_ref(),
         };
-        stream::stream(&job, model, source)?
+        stream::stream(&job, model, source, &mut out, &stop)?
     };
-    let mut out = streamed.updates;
+    let summary = &streamed.summary;
+    eprintln!("{}", summary.human());
+    if let Some(path) = &args.summary {
+        crate::output::write_text(path, &serde_json::to_string_pretty(summary)?)?;
+    }
     if args.json {
-        let line = serde_json::json!({ "summary": streamed.summary });
-        out.extend_from_slice(line.to_string().as_bytes());
-        out.push(b'\n');
-    }
-    match &args.out {
-        Some(path) => crate::output::write_bytes(path, &out)?,
-        None => {
+        let mut line = serde_json::to_vec(&serde_json::json!({ "summary": summary }))?;
+        line.push(b'\n');
+        if args.out.is_some() {
             let mut stdout = std::io::stdout().lock();
-            stdout.write_all(&out).context("writing stdout")?;
+            stdout.write_all(&line).context("writing stdout")?;
             stdout.flush().context("writing stdout")?;
+        } else {
+            out.write_now(&line)?;
         }
-    }
-    if !args.json {
-        eprintln!("{}", serde_json::to_string_pretty(&streamed.summary)?);
     }
     if let (Some(plot), Some(path)) = (&streamed.plot, &args.plot_out) {
         plot.write(path)?;
     }
+    if let Some(signal) = stop.signal() {
+        std::process::exit(Stop::exit_code(signal));
+    }
     Ok(())
+}
+
+/// Standard input as a file read directly (no buffer in between, so that polling it is exact),
+/// and its descriptor.
+#[cfg(unix)]
+fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
+    use std::os::fd::{AsFd, AsRawFd};
+    let fd = std::io::stdin()
+        .as_fd()
+        .try_clone_to_owned()
+        .context("duplicating stdin")?;
+    let raw = fd.as_raw_fd();
+    Ok((std::fs::File::from(fd), raw))
+}
+
+#[cfg(not(unix))]
+fn raw_stdin() -> anyhow::Result<(std::io::Stdin, ())> {
+    Ok((std::io::stdin(), ()))
 }

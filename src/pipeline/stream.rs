@@ -1,27 +1,31 @@
 //! The stream stage: a trained SNN run on vehicle states as they arrive ([`crate::stream`]),
 //! from replayed recordings (scored against their lane changes) or JSON lines
-//! ([`crate::stream::source`]). It returns the update lines
-//! (`{"t": s, "frame": f, "vehicle": "id", "p": [keep, left, right], "label": "left"}`), the
-//! summary and, when asked, one vehicle's probabilities over time ([`VehiclePlot`]).
+//! ([`crate::stream::source`], through [`crate::stream::lines`]). Update records
+//! ([`crate::stream::record`]) are written to a [`LiveOut`] as they are computed; the stage
+//! returns the summary and, when asked, one vehicle's probabilities over time ([`VehiclePlot`]).
+//! A [`Stop`] (SIGINT, SIGTERM) ends it early with everything computed written.
 //!
 //! Recordings are read, and their lane changes found and scored, with the parameters of the
 //! extraction the model was trained on: the same lanes, differentiator, lane-change rule and
-//! horizon `H` as its windows.
+//! horizon `H` as its windows. A replay runs on one thread.
 
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
-use crate::stream::source::{StateInput, parse_line};
+use crate::stream::lines::{self, Input, LinesConfig};
+use crate::stream::record::RecordWriter;
+use crate::stream::signal::Stop;
+use crate::stream::sink::LiveOut;
 use crate::stream::summary::{GroundTruthSummary, ScoreParams, Scores};
 use crate::stream::{
-    Latency, Mode, Scorer, StreamConfig, StreamCounts, StreamSummary, Streamer, Update,
+    Latency, Mode, Scorer, StreamConfig, StreamCounts, StreamSummary, Streamer, UpdateStats,
 };
-use anyhow::{Context, bail};
+use anyhow::bail;
 use spikelane_datasets::lanechange::{self, LaneChange};
 use spikelane_datasets::replay::{self, FrameOrder};
 use spikelane_datasets::track::Trajectory;
 use spikelane_datasets::{ExtractConfig, Label};
+use spikelane_engine::EnergyPreset;
 use spikelane_models::{ModelFile, Normalisation, Snn};
 use std::collections::{HashMap, HashSet};
-use std::io::BufRead;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -41,10 +45,13 @@ pub struct StreamJob {
     pub realtime: bool,
     /// Collect this vehicle's probabilities for [`VehiclePlot`].
     pub plot: Option<String>,
+    /// Worker threads for JSON lines (vehicles sharded by id); replays use one.
+    pub threads: usize,
 }
 
 impl Default for StreamJob {
-    /// Windowed, eviction after 2 s, stable after 3 updates, 1 s grace, at full speed, no plot.
+    /// Windowed, eviction after 2 s, stable after 3 updates, 1 s grace, at full speed, no plot,
+    /// one thread.
     fn default() -> Self {
         StreamJob {
             mode: Mode::Windowed,
@@ -53,6 +60,7 @@ impl Default for StreamJob {
             grace_s: 1.0,
             realtime: false,
             plot: None,
+            threads: 1,
         }
     }
 }
@@ -78,7 +86,7 @@ pub enum StreamSource<'a> {
     /// JSON lines at `frame_rate` frames per second; a malformed line is skipped and counted,
     /// or with `strict` stops the stream.
     Lines {
-        input: &'a mut dyn BufRead,
+        input: Input<'a>,
         frame_rate: f64,
         strict: bool,
     },
@@ -94,37 +102,12 @@ pub struct VehiclePlot {
     pub markers: Vec<(f64, String)>,
 }
 
-/// What a stream gave.
+/// What a stream gave (its update lines went to the [`LiveOut`]).
 #[derive(Debug, Clone)]
 pub struct Streamed {
     pub summary: StreamSummary,
-    /// One JSON line per update.
-    pub updates: Vec<u8>,
     /// With [`StreamJob::plot`].
     pub plot: Option<VehiclePlot>,
-}
-
-/// Collects the output lines and the plotted vehicle's points.
-struct Sink {
-    out: Vec<u8>,
-    plot: Option<VehiclePlot>,
-}
-
-impl Sink {
-    fn write(&mut self, name: &str, u: &Update<'_, impl Sized>) {
-        let line = serde_json::json!({
-            "t": (u.time_s * 1e6).round() / 1e6,
-            "frame": u.frame,
-            "vehicle": name,
-            "p": u.probs,
-            "label": u.label.name(),
-        });
-        serde_json::to_writer(&mut self.out, &line).expect("JSON to memory");
-        self.out.push(b'\n');
-        if let Some(plot) = self.plot.as_mut().filter(|p| p.vehicle == name) {
-            plot.points.push((u.time_s, u.probs));
-        }
-    }
 }
 
 /// The SNN and normalisation of a model file.
@@ -134,22 +117,32 @@ pub fn load_snn(path: &Path) -> anyhow::Result<(Snn, ModelFile)> {
     Ok((snn, file))
 }
 
-/// Streams `source` through `model` as `job` says.
+/// What a stream counted.
+struct Tally {
+    counts: StreamCounts,
+    latency: Latency,
+    stats: UpdateStats,
+    malformed: u64,
+}
+
+/// Streams `source` through `model` as `job` says, writing the updates to `out` as they come;
+/// a request of `stop` ends it early (the summary says so).
 pub fn stream(
     job: &StreamJob,
     model: StreamModel<'_>,
     source: StreamSource<'_>,
+    out: &mut LiveOut,
+    stop: &Stop,
 ) -> anyhow::Result<Streamed> {
-    let mut sink = Sink {
-        out: Vec::new(),
-        plot: job.plot.clone().map(|vehicle| VehiclePlot {
-            vehicle,
-            points: Vec::new(),
-            markers: Vec::new(),
-        }),
-    };
+    let rec = RecordWriter::new(EnergyPreset::builtins());
+    let mut plot = job.plot.clone().map(|vehicle| VehiclePlot {
+        vehicle,
+        points: Vec::new(),
+        markers: Vec::new(),
+    });
     let started = Instant::now();
-    let (counts, latency, malformed, ground_truth) = match source {
+    let threads = job.threads.max(1);
+    let (tally, ground_truth, threads) = match source {
         StreamSource::Lines {
             input,
             frame_rate,
@@ -159,128 +152,161 @@ pub fn stream(
                 bail!("--frame-rate must be positive, got {frame_rate}");
             }
             let cfg = config(job, frame_rate, model.step_s);
-            let mut s: Streamer<String> = Streamer::new(model.snn, model.norm.clone(), &cfg);
-            let mut malformed = 0u64;
-            for (i, line) in input.lines().enumerate() {
-                let line = line.context("reading stdin")?;
-                let n = i as u64 + 1;
-                let state = match parse_line(&line, n, frame_rate) {
-                    Ok(Some(s)) => s,
-                    Ok(None) => continue,
-                    Err(e) if strict => bail!("stdin {e}"),
-                    Err(e) => {
-                        tracing::warn!("stdin {e} (skipped)");
-                        malformed += 1;
-                        continue;
-                    }
-                };
-                let emit = |u: Update<'_, String>| sink.write(u.vehicle, &u);
-                match &state.input {
-                    StateInput::Features(f) => s.push_state(&state.vehicle, f, emit),
-                    StateInput::Raw(o) => s.push_observation(&state.vehicle, o, emit),
-                }
-            }
-            (s.counts(), s.latency().clone(), malformed, None)
+            let make = || Streamer::new(model.snn, model.norm.clone(), &cfg);
+            let lines_cfg = LinesConfig {
+                threads,
+                frame_rate,
+                strict,
+            };
+            let o = lines::run_lines(&lines_cfg, input, stop, &make, &rec, out)?;
+            let tally = Tally {
+                counts: o.counts,
+                latency: o.latency,
+                stats: o.stats,
+                malformed: o.malformed,
+            };
+            (tally, None, threads)
         }
         StreamSource::Recordings {
             recordings,
             extract,
             scored,
         } => {
-            let (counts, latency, gt) =
-                replay_recordings(job, model, recordings, extract, scored, &mut sink)?;
-            (counts, latency, 0, Some(gt))
+            let replay = Replay {
+                job,
+                model,
+                rec: &rec,
+                stop,
+            };
+            let (tally, gt) = replay.run(recordings, extract, scored, out, &mut plot)?;
+            (tally, Some(gt), 1)
         }
     };
+    out.flush()?;
     let seconds = started.elapsed().as_secs_f64();
+    let counts = tally.counts;
     Ok(Streamed {
         summary: StreamSummary {
             mode: format!("{:?}", job.mode).to_lowercase(),
             counts,
-            malformed_lines: malformed,
+            malformed_lines: tally.malformed,
             seconds,
             updates_per_second: counts.updates as f64 / seconds.max(1e-9),
-            latency: latency.summary(),
+            latency: tally.latency.summary(),
+            ops_per_update: tally.stats.ops(),
+            energy_pj_per_update: tally.stats.energy_pj(),
+            threads,
+            peak_rss_bytes: spikelane_models::trainer::peak_rss_bytes(),
+            interrupted_by: stop.signal().map(Stop::name),
             ground_truth,
         },
-        updates: sink.out,
-        plot: sink.plot,
+        plot,
     })
 }
 
-/// Replays every recording (one stream each, on its own frame clock) and scores it.
-fn replay_recordings(
-    job: &StreamJob,
-    model: StreamModel<'_>,
-    recordings: &Recordings,
-    extract: &ExtractConfig,
-    scored: Option<&HashSet<(String, String)>>,
-    sink: &mut Sink,
-) -> anyhow::Result<(StreamCounts, Latency, GroundTruthSummary)> {
-    let all: Vec<Vec<Trajectory>> = match recordings.format {
-        Format::Ngsim => recordings
-            .inputs
-            .iter()
-            .map(|path| replay::ngsim_trajectories(path, extract))
-            .collect::<Result<_, _>>()?,
-        Format::Highd => replay::highd_trajectories(&recordings.inputs)?,
-    };
-    let params = ScoreParams {
-        stable_updates: job.stable_updates.max(1),
-        horizon_s: extract.window.horizon_s,
-        grace_s: job.grace_s,
-    };
-    let mut counts = StreamCounts::default();
-    let mut latency = Latency::new();
-    let mut scores = Scores::default();
-    for trajectories in &all {
-        let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
-            continue;
+/// A replay of recordings (one stream each, on its own frame clock), scored.
+struct Replay<'a> {
+    job: &'a StreamJob,
+    model: StreamModel<'a>,
+    rec: &'a RecordWriter,
+    stop: &'a Stop,
+}
+
+impl Replay<'_> {
+    fn run(
+        &self,
+        recordings: &Recordings,
+        extract: &ExtractConfig,
+        scored: Option<&HashSet<(String, String)>>,
+        out: &mut LiveOut,
+        plot: &mut Option<VehiclePlot>,
+    ) -> anyhow::Result<(Tally, GroundTruthSummary)> {
+        let (job, model, rec) = (self.job, self.model, self.rec);
+        let all: Vec<Vec<Trajectory>> = match recordings.format {
+            Format::Ngsim => recordings
+                .inputs
+                .iter()
+                .map(|path| replay::ngsim_trajectories(path, extract))
+                .collect::<Result<_, _>>()?,
+            Format::Highd => replay::highd_trajectories(&recordings.inputs)?,
         };
-        let cfg = config(job, rate, model.step_s);
-        let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg);
-        let mut scorer = Scorer::new(params, rate);
-        let index: HashMap<*const Trajectory, usize> = trajectories
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (std::ptr::from_ref(t), i))
-            .collect();
-        for (i, t) in trajectories.iter().enumerate() {
-            let events = lanechange::detect(t, &extract.lane_change);
-            if let Some(plot) = sink.plot.as_mut().filter(|p| p.vehicle == t.vehicle) {
-                plot.markers
-                    .extend(lane_change_markers(&events.changes, rate));
-            }
-            let name = (t.source.clone(), t.vehicle.clone());
-            if scored.is_none_or(|set| set.contains(&name)) {
-                scorer.add_vehicle(i, &events.changes);
-            }
-        }
-        let first = trajectories
-            .iter()
-            .map(Trajectory::first_frame)
-            .min()
-            .unwrap_or(0);
-        let wall = Instant::now();
-        for f in FrameOrder::new(trajectories) {
-            if job.realtime {
-                let due = Duration::from_secs_f64((f.frame - first) as f64 / rate);
-                if let Some(wait) = due.checked_sub(wall.elapsed()) {
-                    std::thread::sleep(wait);
+        let params = ScoreParams {
+            stable_updates: job.stable_updates.max(1),
+            horizon_s: extract.window.horizon_s,
+            grace_s: job.grace_s,
+        };
+        let mut tally = Tally {
+            counts: StreamCounts::default(),
+            latency: Latency::new(),
+            stats: UpdateStats::new(rec.preset_names()),
+            malformed: 0,
+        };
+        let mut scores = Scores::default();
+        let mut energy = Vec::new();
+        for trajectories in &all {
+            let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
+                continue;
+            };
+            let cfg = config(job, rate, model.step_s);
+            let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg);
+            let mut scorer = Scorer::new(params, rate);
+            let index: HashMap<*const Trajectory, usize> = trajectories
+                .iter()
+                .enumerate()
+                .map(|(i, t)| (std::ptr::from_ref(t), i))
+                .collect();
+            for (i, t) in trajectories.iter().enumerate() {
+                let events = lanechange::detect(t, &extract.lane_change);
+                if let Some(plot) = plot.as_mut().filter(|p| p.vehicle == t.vehicle) {
+                    plot.markers
+                        .extend(lane_change_markers(&events.changes, rate));
+                }
+                let name = (t.source.clone(), t.vehicle.clone());
+                if scored.is_none_or(|set| set.contains(&name)) {
+                    scorer.add_vehicle(i, &events.changes);
                 }
             }
-            let key = index[&std::ptr::from_ref(f.trajectory)];
-            s.push_state(&key, &f.state, |u| {
-                scorer.observe(u.vehicle, u.frame, u.label);
-                sink.write(&f.trajectory.vehicle, &u);
-            });
+            let first = trajectories
+                .iter()
+                .map(Trajectory::first_frame)
+                .min()
+                .unwrap_or(0);
+            let wall = Instant::now();
+            for f in FrameOrder::new(trajectories) {
+                if self.stop.signal().is_some() {
+                    break;
+                }
+                if job.realtime {
+                    let due = Duration::from_secs_f64((f.frame - first) as f64 / rate);
+                    if due > wall.elapsed() {
+                        out.flush()?;
+                    }
+                    while let Some(wait) = due.checked_sub(wall.elapsed()) {
+                        if self.stop.signal().is_some() {
+                            break;
+                        }
+                        self.stop.sleep(wait);
+                    }
+                }
+                let key = index[&std::ptr::from_ref(f.trajectory)];
+                let name = &f.trajectory.vehicle;
+                s.push_state(&key, &f.state, |u| {
+                    scorer.observe(u.vehicle, u.frame, u.label);
+                    rec.write(&mut out.buf, name, &u, &mut energy);
+                    tally.stats.record(&u.counts, &energy);
+                    if let Some(p) = plot.as_mut().filter(|p| &p.vehicle == name) {
+                        p.points.push((u.time_s, u.probs));
+                    }
+                });
+                out.maybe_flush()?;
+            }
+            tally.counts.add_after(&s.counts());
+            tally.latency.add(s.latency());
+            scores.absorb(scorer.finish());
         }
-        add_counts(&mut counts, &s.counts());
-        latency.add(s.latency());
-        scores.absorb(scorer.finish());
+        let gt = GroundTruthSummary::new(params, scores, model.step_s);
+        Ok((tally, gt))
     }
-    let gt = GroundTruthSummary::new(params, scores, model.step_s);
-    Ok((counts, latency, gt))
 }
 
 fn config(job: &StreamJob, frame_rate: f64, step_s: f64) -> StreamConfig {
@@ -301,17 +327,6 @@ fn lane_change_markers(changes: &[LaneChange], rate: f64) -> Vec<(f64, String)> 
             )
         })
         .collect()
-}
-
-fn add_counts(a: &mut StreamCounts, b: &StreamCounts) {
-    a.states += b.states;
-    a.updates += b.updates;
-    a.vehicles += b.vehicles;
-    a.duplicates += b.duplicates;
-    a.out_of_order += b.out_of_order;
-    a.gaps += b.gaps;
-    a.evicted += b.evicted;
-    a.peak_vehicles = a.peak_vehicles.max(b.peak_vehicles);
 }
 
 impl VehiclePlot {

@@ -16,6 +16,8 @@ use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
 use super::{Format, Recordings, synth};
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
 use crate::profile::report::ReportMeta;
+use crate::stream::signal::Stop;
+use crate::stream::sink::LiveOut;
 use crate::stream::summary::StreamSummary;
 use anyhow::Context;
 use serde::Serialize;
@@ -343,6 +345,12 @@ fn stream_snn(
     )?;
     let scored: HashSet<(String, String)> = pairs.into_iter().collect();
     tracing::info!("streaming the recordings through the SNN (sample vehicle {vehicle})");
+    // Written as it goes under a temporary name, renamed when complete.
+    let path = cfg.out.join("stream.jsonl");
+    let partial = cfg.out.join(".tmp-stream.jsonl");
+    let file = std::fs::File::create(&partial)
+        .with_context(|| format!("creating {}", partial.display()))?;
+    let mut out = LiveOut::new(Box::new(file));
     let streamed = stream::stream(
         &StreamJob {
             plot: Some(vehicle.clone()),
@@ -354,8 +362,11 @@ fn stream_snn(
             extract: &cfg.extract,
             scored: Some(&scored),
         },
+        &mut out,
+        &Stop::new(),
     )?;
-    crate::output::write_bytes(&cfg.out.join("stream.jsonl"), &streamed.updates)?;
+    drop(out);
+    std::fs::rename(&partial, &path).with_context(|| format!("writing {}", path.display()))?;
     let figure = format!("sample_{vehicle}.svg");
     if let Some(plot) = &streamed.plot {
         plot.write(&cfg.out.join(&figure))?;

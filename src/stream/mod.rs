@@ -20,14 +20,18 @@
 //! vehicle starts afresh (offline, the reader splits the trajectory there too). Vehicles unseen
 //! for `evict_after_s` are evicted ([`state`]).
 
+pub mod lines;
 pub mod predictor;
+pub mod record;
+pub mod signal;
+pub mod sink;
 pub mod source;
 pub mod state;
 pub mod summary;
 
-pub use predictor::{Mode, NetState, Predictor};
+pub use predictor::{Mode, NetState, Predictor, UpdateCounts};
 pub use state::{VehicleState, VehicleTable};
-pub use summary::{Latency, Scorer, StreamSummary};
+pub use summary::{Latency, Scorer, StreamSummary, UpdateStats};
 
 use serde::Serialize;
 use spikelane_datasets::features::{FeatureTracker, FrameState, Observation, slope_samples};
@@ -35,6 +39,7 @@ use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{Label, N_CLASSES};
 use spikelane_models::metrics::argmax;
 use spikelane_models::{Normalisation, Snn};
+use std::borrow::Borrow;
 use std::hash::Hash;
 use std::time::Instant;
 
@@ -70,7 +75,7 @@ impl StreamConfig {
 
 /// One intention update.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Update<'a, K> {
+pub struct Update<'a, K: ?Sized> {
     pub vehicle: &'a K,
     /// The frame whose arrival produced it (the window's `end_frame`).
     pub frame: i64,
@@ -80,6 +85,8 @@ pub struct Update<'a, K> {
     /// Probabilities of keep, left, right.
     pub probs: [f32; N_CLASSES],
     pub label: Label,
+    /// The operations of this update.
+    pub counts: UpdateCounts,
 }
 
 /// What the stream received and did.
@@ -97,6 +104,28 @@ pub struct StreamCounts {
     pub evicted: u64,
     /// Most vehicles held at once.
     pub peak_vehicles: u64,
+}
+
+impl StreamCounts {
+    /// Adds the counts of a stream that ran at the same time (another shard): peaks add up.
+    pub fn add_shard(&mut self, b: &StreamCounts) {
+        let peak = self.peak_vehicles + b.peak_vehicles;
+        self.add_after(b);
+        self.peak_vehicles = peak;
+    }
+
+    /// Adds the counts of a stream that ran after this one (another recording): the peak is
+    /// the larger.
+    pub fn add_after(&mut self, b: &StreamCounts) {
+        self.states += b.states;
+        self.updates += b.updates;
+        self.vehicles += b.vehicles;
+        self.duplicates += b.duplicates;
+        self.out_of_order += b.out_of_order;
+        self.gaps += b.gaps;
+        self.evicted += b.evicted;
+        self.peak_vehicles = self.peak_vehicles.max(b.peak_vehicles);
+    }
 }
 
 /// The resampling and prediction shared by every vehicle.
@@ -137,9 +166,14 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
         }
     }
 
-    /// A vehicle's computed state; updates go to `emit`.
+    /// A vehicle's computed state; updates go to `emit`. The key is borrowed (a `&str` for
+    /// `String` keys) and copied only when the vehicle is new.
     #[inline]
-    pub fn push_state(&mut self, key: &K, state: &FrameState, emit: impl FnMut(Update<'_, K>)) {
+    pub fn push_state<Q>(&mut self, key: &Q, state: &FrameState, emit: impl FnMut(Update<'_, Q>))
+    where
+        K: Borrow<Q>,
+        Q: Hash + Eq + ToOwned<Owned = K> + ?Sized,
+    {
         let start = Instant::now();
         let Some((v, _)) = locate(&mut self.table, &mut self.counts, key, state.frame) else {
             return;
@@ -151,12 +185,15 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
     }
 
     /// A vehicle's raw observation (its features are computed here); updates go to `emit`.
-    pub fn push_observation(
+    pub fn push_observation<Q>(
         &mut self,
-        key: &K,
+        key: &Q,
         obs: &Observation,
-        emit: impl FnMut(Update<'_, K>),
-    ) {
+        emit: impl FnMut(Update<'_, Q>),
+    ) where
+        K: Borrow<Q>,
+        Q: Hash + Eq + ToOwned<Owned = K> + ?Sized,
+    {
         let start = Instant::now();
         let (window, dt) = (self.slope_window, 1.0 / self.frame_rate);
         let Some((v, fresh)) = locate(&mut self.table, &mut self.counts, key, obs.frame) else {
@@ -204,17 +241,21 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
 /// The vehicle's state ready for `frame`, and whether it starts afresh; `None` (counted) for
 /// a duplicate or out-of-order frame.
 #[inline]
-fn locate<'t, K: Hash + Eq + Clone>(
+fn locate<'t, K, Q>(
     table: &'t mut VehicleTable<K>,
     counts: &mut StreamCounts,
-    key: &K,
+    key: &Q,
     frame: i64,
-) -> Option<(&'t mut VehicleState, bool)> {
+) -> Option<(&'t mut VehicleState, bool)>
+where
+    K: Hash + Eq + Borrow<Q>,
+    Q: Hash + Eq + ToOwned<Owned = K> + ?Sized,
+{
     counts.states += 1;
     table.advance(frame);
     if table.get_mut(key).is_none() {
         counts.vehicles += 1;
-        table.insert(key.clone(), fresh_vehicle(frame));
+        table.insert(key.to_owned(), fresh_vehicle(frame));
         table.note_size();
         return table.get_mut(key).map(|v| (v, true));
     }
@@ -260,7 +301,7 @@ impl Stepper {
     /// Samples every grid step that frame `state.frame` completes and runs the network on
     /// each; returns the number of updates emitted.
     #[inline]
-    fn advance<K>(
+    fn advance<K: ?Sized>(
         &self,
         v: &mut VehicleState,
         state: &FrameState,
@@ -282,8 +323,8 @@ impl Stepper {
                 } else {
                     windowing::interpolate(&v.prev, Some(state), frac)
                 };
-                let probs = self.predictor.step(&mut v.net, &self.norm.apply_step(&x));
-                if let Some(probs) = probs {
+                let out = self.predictor.step(&mut v.net, &self.norm.apply_step(&x));
+                if let Some(probs) = out.probs {
                     latency.record(start.elapsed());
                     n += 1;
                     emit(Update {
@@ -293,6 +334,7 @@ impl Stepper {
                         time_s: k as f64 * self.step_s,
                         probs,
                         label: Label::ALL[argmax(&probs)],
+                        counts: out.counts,
                     });
                 }
                 k += 1;

@@ -11,7 +11,9 @@
 //!   steps. It costs one LIF step per update, but its answers differ from the offline windows
 //!   (the membrane carries history from before the window) and the model was not trained so.
 
+use serde::Serialize;
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
+use spikelane_engine::EnergyPreset;
 use spikelane_models::snn::{HiddenRow, SnnForward};
 
 const HIDDEN: usize = spikelane_models::snn::HIDDEN;
@@ -66,6 +68,30 @@ impl NetState {
     }
 }
 
+/// The operations of one update (the keys of its `ops` record). The trainer's kernel counts
+/// none (all zero); the engine's per-vehicle state counts them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct UpdateCounts {
+    pub macs: u64,
+    pub acs: u64,
+    pub membrane_updates: u64,
+    pub events: u64,
+}
+
+/// Event-driven energy of one update's counts under `preset` (pJ).
+pub fn update_energy_pj(preset: &EnergyPreset, c: &UpdateCounts) -> f64 {
+    c.macs as f64 * preset.mac_pj
+        + c.acs as f64 * preset.ac_pj
+        + c.membrane_updates as f64 * preset.neuron_update_pj
+}
+
+/// One model step of a vehicle: its probabilities once 12 steps are held, and what it cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    pub probs: Option<[f32; N_CLASSES]>,
+    pub counts: UpdateCounts,
+}
+
 /// A trained SNN, prepared for per-vehicle updates.
 #[derive(Debug, Clone)]
 pub struct Predictor {
@@ -82,10 +108,18 @@ impl Predictor {
         self.mode
     }
 
-    /// Consumes the vehicle's next normalised step; returns the class probabilities once 12
-    /// steps are held (every step after that), `None` before.
+    /// Consumes the vehicle's next normalised step: the class probabilities once 12 steps are
+    /// held (every step after that), and the step's counts.
     #[inline]
-    pub fn step(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> Option<[f32; N_CLASSES]> {
+    pub fn step(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
+        StepOutcome {
+            probs: self.probs(net, x),
+            counts: UpdateCounts::default(),
+        }
+    }
+
+    #[inline]
+    fn probs(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> Option<[f32; N_CLASSES]> {
         let current = self.forward.current(x);
         let slot = net.head;
         net.head = (net.head + 1) % WINDOW_STEPS;
@@ -135,7 +169,7 @@ mod tests {
             .collect();
         let mut net = NetState::default();
         for (i, x) in xs.iter().enumerate() {
-            let got = p.step(&mut net, x);
+            let got = p.step(&mut net, x).probs;
             if i + 1 < WINDOW_STEPS {
                 assert!(got.is_none());
                 continue;
@@ -162,7 +196,7 @@ mod tests {
         for (i, x) in xs.iter().enumerate() {
             fwd.step(&fwd.current(x), &mut u, &mut s);
             spikes.push(s);
-            let got = p.step(&mut net, x);
+            let got = p.step(&mut net, x).probs;
             if i + 1 < WINDOW_STEPS {
                 continue;
             }

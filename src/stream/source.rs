@@ -19,15 +19,103 @@
 //! Unknown keys are errors (they are usually misspellings). Every error names its line.
 
 use serde::Deserialize;
+use serde::de::{self, SeqAccess, Visitor};
 use spikelane_datasets::N_FEATURES;
 use spikelane_datasets::features::{FrameState, Observation};
+use std::borrow::Cow;
+use std::fmt;
 
-/// One parsed line.
+/// One parsed line; the vehicle id borrows from the line where it can.
 #[derive(Debug, Clone, PartialEq)]
-pub struct JsonState {
-    pub vehicle: String,
+pub struct JsonState<'a> {
+    pub vehicle: VehicleId<'a>,
     pub frame: i64,
     pub input: StateInput,
+}
+
+/// A vehicle id as given: a string, or a non-negative integer kept as its decimal digits (the
+/// same vehicle as the string of those digits).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum VehicleId<'a> {
+    Text(Cow<'a, str>),
+    Number { digits: [u8; 20], len: u8 },
+}
+
+impl VehicleId<'_> {
+    /// The id as text.
+    pub fn as_str(&self) -> &str {
+        match self {
+            VehicleId::Text(s) => s,
+            VehicleId::Number { digits, len } => {
+                std::str::from_utf8(&digits[..usize::from(*len)]).expect("decimal digits")
+            }
+        }
+    }
+
+    fn number(n: u64) -> Self {
+        let mut buf = itoa::Buffer::new();
+        let text = buf.format(n).as_bytes();
+        let mut digits = [0; 20];
+        digits[..text.len()].copy_from_slice(text);
+        VehicleId::Number {
+            digits,
+            len: text.len() as u8,
+        }
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for VehicleId<'a> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<'a>(std::marker::PhantomData<&'a ()>);
+        impl<'de: 'a, 'a> Visitor<'de> for V<'a> {
+            type Value = VehicleId<'a>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a string or a non-negative integer")
+            }
+            fn visit_borrowed_str<E>(self, s: &'de str) -> Result<Self::Value, E> {
+                Ok(VehicleId::Text(Cow::Borrowed(s)))
+            }
+            fn visit_str<E>(self, s: &str) -> Result<Self::Value, E> {
+                Ok(VehicleId::Text(Cow::Owned(s.to_string())))
+            }
+            fn visit_u64<E>(self, n: u64) -> Result<Self::Value, E> {
+                Ok(VehicleId::number(n))
+            }
+        }
+        d.deserialize_any(V(std::marker::PhantomData))
+    }
+}
+
+/// The `features` array: its first five values and how many it had (no allocation).
+struct Features {
+    values: [f64; N_FEATURES],
+    len: usize,
+}
+
+impl<'de> Deserialize<'de> for Features {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Features;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an array of numbers")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Features, A::Error> {
+                let mut f = Features {
+                    values: [0.0; N_FEATURES],
+                    len: 0,
+                };
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if let Some(slot) = f.values.get_mut(f.len) {
+                        *slot = v;
+                    }
+                    f.len += 1;
+                }
+                Ok(f)
+            }
+        }
+        d.deserialize_seq(V)
+    }
 }
 
 /// What a line carries.
@@ -48,19 +136,13 @@ pub struct LineError {
 }
 
 #[derive(Deserialize)]
-#[serde(untagged)]
-enum VehicleId {
-    Number(u64),
-    Text(String),
-}
-
-#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Line {
+struct Line<'a> {
     frame: Option<i64>,
     t: Option<f64>,
-    vehicle: VehicleId,
-    features: Option<Vec<f64>>,
+    #[serde(borrow)]
+    vehicle: VehicleId<'a>,
+    features: Option<Features>,
     lat: Option<f64>,
     lane: Option<u16>,
     lane_centre: Option<f64>,
@@ -73,7 +155,11 @@ struct Line {
 
 /// Parses line number `line` (1-based) of a stream at `frame_rate` Hz; `Ok(None)` for a blank
 /// line.
-pub fn parse_line(text: &str, line: u64, frame_rate: f64) -> Result<Option<JsonState>, LineError> {
+pub fn parse_line(
+    text: &str,
+    line: u64,
+    frame_rate: f64,
+) -> Result<Option<JsonState<'_>>, LineError> {
     if text.trim().is_empty() {
         return Ok(None);
     }
@@ -86,10 +172,7 @@ pub fn parse_line(text: &str, line: u64, frame_rate: f64) -> Result<Option<JsonS
         (Some(_), Some(_)) => return Err(err("give `frame` or `t`, not both".into())),
         (None, None) => return Err(err("missing field `frame` (or `t`)".into())),
     };
-    let vehicle = match l.vehicle {
-        VehicleId::Number(n) => n.to_string(),
-        VehicleId::Text(s) => s,
-    };
+    let vehicle = l.vehicle;
     let finite = |name: &str, v: Option<f64>| match v {
         Some(x) if !x.is_finite() => Err(err(format!("field `{name}` is {x}, not finite"))),
         _ => Ok(v),
@@ -110,12 +193,13 @@ pub fn parse_line(text: &str, line: u64, frame_rate: f64) -> Result<Option<JsonS
         if let Some((name, _)) = raw.iter().find(|(_, v)| v.is_some()) {
             return Err(err(format!("`features` and `{name}` cannot be mixed")));
         }
-        if f.len() != N_FEATURES {
+        if f.len != N_FEATURES {
             return Err(err(format!(
                 "`features` has {} values, expected {N_FEATURES} (dy, vx, ax, vy, ay)",
-                f.len()
+                f.len
             )));
         }
+        let f = f.values;
         if let Some(i) = f.iter().position(|v| !v.is_finite()) {
             return Err(err(format!("features[{i}] is not finite")));
         }

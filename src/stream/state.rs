@@ -6,12 +6,47 @@
 //! `max(1, evict_after / 2)` frames since the last sweep, every vehicle is checked once, so the
 //! sweep costs `O(1)` amortised per update while vehicles are updated every frame, and a vehicle
 //! is dropped at most `1.5 × evict_after` frames after it was last seen. The table holds at most
-//! the vehicles seen within the last `1.5 × evict_after` frames.
+//! the vehicles seen within the last `1.5 × evict_after` frames. Keys are hashed with FNV-1a
+//! (fast on short ids; the ids are the operator's own vehicles, not an adversary's).
 
 use super::predictor::NetState;
 use spikelane_datasets::features::{FeatureTracker, FrameState};
+use std::borrow::Borrow;
 use std::collections::HashMap;
-use std::hash::Hash;
+use std::hash::{BuildHasherDefault, Hash, Hasher};
+
+/// 64-bit FNV-1a of `bytes`.
+#[inline]
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h = Fnv::default();
+    h.write(bytes);
+    h.0
+}
+
+/// The FNV-1a hasher.
+#[derive(Debug, Clone, Copy)]
+pub struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Hasher for Fnv {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
 
 /// Everything the stream keeps about one vehicle.
 #[derive(Debug, Clone)]
@@ -30,7 +65,7 @@ pub struct VehicleState {
 /// The table of live vehicles (see the module docs).
 #[derive(Debug)]
 pub struct VehicleTable<K> {
-    vehicles: HashMap<K, VehicleState>,
+    vehicles: HashMap<K, VehicleState, BuildHasherDefault<Fnv>>,
     evict_after: i64,
     clock: i64,
     next_sweep: i64,
@@ -42,7 +77,7 @@ impl<K: Hash + Eq> VehicleTable<K> {
     /// A table evicting vehicles unseen for more than `evict_after ≥ 1` frames.
     pub fn new(evict_after: i64) -> Self {
         VehicleTable {
-            vehicles: HashMap::new(),
+            vehicles: HashMap::default(),
             evict_after: evict_after.max(1),
             clock: i64::MIN,
             next_sweep: i64::MIN,
@@ -68,7 +103,10 @@ impl<K: Hash + Eq> VehicleTable<K> {
     }
 
     #[inline]
-    pub fn get_mut(&mut self, key: &K) -> Option<&mut VehicleState> {
+    pub fn get_mut<Q: Hash + Eq + ?Sized>(&mut self, key: &Q) -> Option<&mut VehicleState>
+    where
+        K: Borrow<Q>,
+    {
         self.vehicles.get_mut(key)
     }
 

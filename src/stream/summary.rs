@@ -19,7 +19,7 @@
 //! while the vehicle settles in its new lane). Rate per vehicle-hour: false alarms divided by the
 //! time covered by updates (`updates × step`), in hours.
 
-use super::StreamCounts;
+use super::{StreamCounts, UpdateCounts};
 use hdrhistogram::Histogram;
 use serde::Serialize;
 use spikelane_datasets::Label;
@@ -81,6 +81,152 @@ impl Latency {
     }
 }
 
+/// Mean and 99th percentile of a per-update figure.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct MeanP99 {
+    pub mean: f64,
+    pub p99: f64,
+}
+
+/// A per-update figure: exact sum, and the distribution of `round(value × scale)`: exact below
+/// [`SMALL`], in an HDR histogram (3 significant digits) above.
+#[derive(Debug, Clone)]
+struct Figure {
+    small: Box<[u64; SMALL]>,
+    hist: Histogram<u64>,
+    sum: f64,
+    scale: f64,
+}
+
+/// Values counted one by one.
+const SMALL: usize = 1024;
+
+impl Figure {
+    fn new(scale: f64) -> Figure {
+        Figure {
+            small: Box::new([0; SMALL]),
+            hist: Histogram::new_with_bounds(1, 1 << 50, 3).expect("valid histogram bounds"),
+            sum: 0.0,
+            scale,
+        }
+    }
+
+    #[inline]
+    fn record(&mut self, v: f64) {
+        self.sum += v;
+        let x = (v * self.scale).round() as u64;
+        match self.small.get_mut(x as usize) {
+            Some(c) => *c += 1,
+            None => self.hist.saturating_record(x),
+        }
+    }
+
+    fn add(&mut self, other: &Figure) {
+        for (a, b) in self.small.iter_mut().zip(other.small.iter()) {
+            *a += b;
+        }
+        self.hist
+            .add(&other.hist)
+            .expect("histograms of the same bounds merge");
+        self.sum += other.sum;
+    }
+
+    fn summary(&self) -> MeanP99 {
+        let n = self.small.iter().sum::<u64>() + self.hist.len();
+        if n == 0 {
+            return MeanP99::default();
+        }
+        // The rank of the 99th percentile, counted from the smallest values up.
+        let rank = ((0.99 * n as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        let mut p99 = None;
+        for (x, c) in self.small.iter().enumerate() {
+            seen += c;
+            if seen >= rank {
+                p99 = Some(x as u64);
+                break;
+            }
+        }
+        let p99 = p99.unwrap_or_else(|| {
+            let above = (rank - seen) as f64 / self.hist.len() as f64;
+            self.hist.value_at_quantile(above.min(1.0))
+        });
+        MeanP99 {
+            mean: self.sum / n as f64,
+            p99: p99 as f64 / self.scale,
+        }
+    }
+}
+
+/// The operations and energy of every update, as histograms (constant memory).
+#[derive(Debug, Clone)]
+pub struct UpdateStats {
+    ops: [Figure; 4],
+    /// Per preset, in femtojoules.
+    energy: Vec<(String, Figure)>,
+}
+
+/// Operations per update, mean and p99 of each count.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct OpsSummary {
+    pub macs: MeanP99,
+    pub acs: MeanP99,
+    pub membrane_updates: MeanP99,
+    pub events: MeanP99,
+}
+
+impl UpdateStats {
+    /// Statistics for the presets named `presets` (the order of the energies recorded).
+    pub fn new<'a>(presets: impl IntoIterator<Item = &'a str>) -> UpdateStats {
+        UpdateStats {
+            ops: std::array::from_fn(|_| Figure::new(1.0)),
+            energy: presets
+                .into_iter()
+                .map(|n| (n.to_string(), Figure::new(1e3)))
+                .collect(),
+        }
+    }
+
+    /// Records one update's counts and its energy per preset (pJ, in the presets' order).
+    #[inline]
+    pub fn record(&mut self, c: &UpdateCounts, energy_pj: &[f64]) {
+        let ops = [c.macs, c.acs, c.membrane_updates, c.events];
+        for (f, v) in self.ops.iter_mut().zip(ops) {
+            f.record(v as f64);
+        }
+        for ((_, f), e) in self.energy.iter_mut().zip(energy_pj) {
+            f.record(*e);
+        }
+    }
+
+    /// Merges another worker's statistics (of the same presets).
+    pub fn add(&mut self, other: &UpdateStats) {
+        let pairs = self.ops.iter_mut().zip(&other.ops);
+        let energy = self.energy.iter_mut().map(|(_, f)| f);
+        for (a, b) in pairs.chain(energy.zip(other.energy.iter().map(|(_, f)| f))) {
+            a.add(b);
+        }
+    }
+
+    pub fn ops(&self) -> OpsSummary {
+        let [macs, acs, membrane_updates, events] = self.ops.each_ref().map(Figure::summary);
+        OpsSummary {
+            macs,
+            acs,
+            membrane_updates,
+            events,
+        }
+    }
+
+    /// Energy per update (pJ) per preset, by preset name.
+    pub fn energy_pj(&self) -> std::collections::BTreeMap<String, MeanP99> {
+        self.energy
+            .iter()
+            .map(|(n, f)| (n.clone(), f.summary()))
+            .collect()
+    }
+}
+
 /// Parameters of scoring against ground truth.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ScoreParams {
@@ -112,15 +258,107 @@ struct VehicleScore {
     updates: u64,
 }
 
-/// What a [`Scorer`] found over its vehicles.
+/// What a [`Scorer`] found over its vehicles: counters and a histogram of the anticipation
+/// times, and the list of lane changes (one record per change, none per update).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Scores {
     /// Every lane change with its anticipation, by crossing frame.
     pub changes: Vec<Anticipation>,
+    /// Anticipation times of the anticipated changes.
+    pub anticipation: Seconds,
     pub false_alarms: u64,
     /// The scored vehicles and their updates (the time base of the false-alarm rate).
     pub vehicles: usize,
     pub updates: u64,
+}
+
+/// A histogram of durations that are whole numbers of frames at one frame rate per recording:
+/// exact mean and median in seconds, constant memory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Seconds {
+    /// `(frame rate, histogram of frames)` per frame rate seen.
+    hists: Vec<(f64, Histogram<u64>)>,
+    sum_s: f64,
+    n: u64,
+}
+
+impl Seconds {
+    /// Records `frames` frames at `rate` frames per second.
+    pub fn record(&mut self, frames: i64, rate: f64) {
+        let i = match self.hists.iter().position(|(r, _)| *r == rate) {
+            Some(i) => i,
+            None => {
+                let h = Histogram::new_with_bounds(1, 1 << 40, 3).expect("valid bounds");
+                self.hists.push((rate, h));
+                self.hists.len() - 1
+            }
+        };
+        // Exact: frames below 2048 (82 s at 25 Hz) are their own bucket.
+        self.hists[i].1.saturating_record(frames.max(0) as u64 + 1);
+        self.sum_s += frames as f64 / rate;
+        self.n += 1;
+    }
+
+    /// Adds the durations of `other`.
+    pub fn absorb(&mut self, other: &Seconds) {
+        for (rate, h) in &other.hists {
+            match self.hists.iter_mut().find(|(r, _)| r == rate) {
+                Some((_, mine)) => mine.add(h).expect("histograms of the same bounds merge"),
+                None => self.hists.push((*rate, h.clone())),
+            }
+        }
+        self.sum_s += other.sum_s;
+        self.n += other.n;
+    }
+
+    pub fn len(&self) -> u64 {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    pub fn mean(&self) -> Option<f64> {
+        (self.n > 0).then(|| self.sum_s / self.n as f64)
+    }
+
+    /// The median (the mean of the two middle values for an even count).
+    pub fn median(&self) -> Option<f64> {
+        let n = self.n;
+        (n > 0).then(|| {
+            if n % 2 == 1 {
+                self.nth(n / 2)
+            } else {
+                (self.nth(n / 2 - 1) + self.nth(n / 2)) / 2.0
+            }
+        })
+    }
+
+    /// The `k`-th smallest duration (0-based), in seconds.
+    fn nth(&self, k: u64) -> f64 {
+        let mut all: Vec<(f64, u64)> = self
+            .hists
+            .iter()
+            .flat_map(|(rate, h)| {
+                h.iter_recorded().map(move |v| {
+                    (
+                        (v.value_iterated_to() - 1) as f64 / rate,
+                        v.count_at_value(),
+                    )
+                })
+            })
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut seen = 0;
+        for (s, count) in all {
+            seen += count;
+            if seen > k {
+                return s;
+            }
+        }
+        f64::NAN
+    }
 }
 
 /// Scores a stream's updates against lane changes (see the module docs).
@@ -211,6 +449,13 @@ impl<K: Hash + Eq> Scorer<K> {
             ..Scores::default()
         };
         for v in self.vehicles.into_values() {
+            for c in &v.changes {
+                if let Some(a) = c.anticipation_s {
+                    scores
+                        .anticipation
+                        .record((a * self.frame_rate).round() as i64, self.frame_rate);
+                }
+            }
             scores.changes.extend(v.changes);
             scores.false_alarms += v.false_alarms;
             scores.updates += v.updates;
@@ -244,6 +489,7 @@ impl Scores {
     /// Adds the scores of other vehicles (another recording's).
     pub fn absorb(&mut self, other: Scores) {
         self.changes.extend(other.changes);
+        self.anticipation.absorb(&other.anticipation);
         self.false_alarms += other.false_alarms;
         self.vehicles += other.vehicles;
         self.updates += other.updates;
@@ -255,29 +501,19 @@ impl GroundTruthSummary {
     pub fn new(params: ScoreParams, scores: Scores, step_s: f64) -> GroundTruthSummary {
         let Scores {
             changes,
+            anticipation,
             false_alarms,
             vehicles,
             updates,
         } = scores;
-        let mut times: Vec<f64> = changes.iter().filter_map(|c| c.anticipation_s).collect();
-        times.sort_by(f64::total_cmp);
-        let mean = (!times.is_empty()).then(|| times.iter().sum::<f64>() / times.len() as f64);
-        let median = (!times.is_empty()).then(|| {
-            let n = times.len();
-            if n % 2 == 1 {
-                times[n / 2]
-            } else {
-                (times[n / 2 - 1] + times[n / 2]) / 2.0
-            }
-        });
         let vehicle_hours = updates as f64 * step_s / 3600.0;
         GroundTruthSummary {
             params,
             vehicles,
             lane_changes: changes.len(),
-            anticipated: times.len(),
-            mean_anticipation_s: mean,
-            median_anticipation_s: median,
+            anticipated: anticipation.len() as usize,
+            mean_anticipation_s: anticipation.mean(),
+            median_anticipation_s: anticipation.median(),
             false_alarms,
             vehicle_hours,
             false_alarms_per_vehicle_hour: (vehicle_hours > 0.0)
@@ -300,8 +536,84 @@ pub struct StreamSummary {
     pub seconds: f64,
     pub updates_per_second: f64,
     pub latency: LatencySummary,
+    /// Operations per update (mean, p99).
+    pub ops_per_update: OpsSummary,
+    /// Event-driven energy per update (pJ; mean, p99) per energy preset.
+    pub energy_pj_per_update: std::collections::BTreeMap<String, MeanP99>,
+    /// Worker threads the vehicles were sharded over.
+    pub threads: usize,
+    /// Peak resident memory of the process (`VmHWM`, Linux), bytes.
+    pub peak_rss_bytes: Option<u64>,
+    /// The signal that stopped the stream (`SIGINT`, `SIGTERM`), if one did.
+    pub interrupted_by: Option<String>,
     /// Present for recordings (which carry lane changes).
     pub ground_truth: Option<GroundTruthSummary>,
+}
+
+impl StreamSummary {
+    /// A few lines for a person (stderr): counts, speed, latency, operations, anticipation.
+    pub fn human(&self) -> String {
+        use std::fmt::Write;
+        let c = &self.counts;
+        let l = &self.latency;
+        let mut s = String::new();
+        let _ = write!(
+            s,
+            "stream ({} mode, {} thread{}): {} updates of {} vehicles from {} states in {:.2} s \
+             ({:.0} updates/s)",
+            self.mode,
+            self.threads,
+            if self.threads == 1 { "" } else { "s" },
+            c.updates,
+            c.vehicles,
+            c.states,
+            self.seconds,
+            self.updates_per_second
+        );
+        if let Some(sig) = &self.interrupted_by {
+            let _ = write!(s, ", stopped by {sig}");
+        }
+        let skipped = c.duplicates + c.out_of_order + self.malformed_lines;
+        let _ = write!(
+            s,
+            "\n  latency p50 {} ns, p99 {} ns, max {} ns; skipped {} (malformed {}, duplicate {}, \
+             out of order {}), gaps {}, evicted {}",
+            l.p50_ns,
+            l.p99_ns,
+            l.max_ns,
+            skipped,
+            self.malformed_lines,
+            c.duplicates,
+            c.out_of_order,
+            c.gaps,
+            c.evicted
+        );
+        let o = &self.ops_per_update;
+        let _ = write!(
+            s,
+            "\n  per update: {:.1} MACs, {:.1} ACs, {:.1} membrane updates, {:.1} events (mean)",
+            o.macs.mean, o.acs.mean, o.membrane_updates.mean, o.events.mean
+        );
+        for (name, e) in &self.energy_pj_per_update {
+            let _ = write!(s, "; {name} {:.1} pJ", e.mean);
+        }
+        if let Some(g) = &self.ground_truth {
+            let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2} s"));
+            let _ = write!(
+                s,
+                "\n  lane changes: {} of {} anticipated (mean {}, median {}); false alarms {} \
+                 ({} per vehicle-hour)",
+                g.anticipated,
+                g.lane_changes,
+                opt(g.mean_anticipation_s),
+                opt(g.median_anticipation_s),
+                g.false_alarms,
+                g.false_alarms_per_vehicle_hour
+                    .map_or("-".to_string(), |v| format!("{v:.1}"))
+            );
+        }
+        s
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,595 @@
+//! JSON lines ([`super::source`]) through one or more worker threads, live.
+//!
+//! **Reading.** The input is read as it comes (`poll` then `read` of what is there, at most
+//! [`CHUNK`] bytes), never waiting for a full buffer: a line in, its update out, even while the
+//! producer pauses with its end of the pipe open. A signal (SIGINT, SIGTERM, see
+//! [`super::signal`]) stops the reading; what was read is still computed and written.
+//!
+//! **One thread** (`threads = 1`): the calling thread parses, updates and formats each chunk
+//! and writes its update lines before it reads again.
+//!
+//! **`N` threads**: the calling thread reads and splits each chunk into `N` batches by the
+//! vehicle's shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
+//! decimal digits of an integer id, found by a scan of the raw line for its `"vehicle"` key);
+//! each worker owns the vehicles of its shard and parses, updates and formats its batch; a
+//! writer thread merges the workers' lines by input line number and writes each chunk's lines in
+//! one `write`. So the output order is the input order, exactly that of one thread, whatever
+//! `N` (a vehicle's updates in its order, the vehicles interleaved as their lines were).
+//!
+//! A malformed line is counted and skipped (the first 20 are logged), or with `strict` ends the
+//! stream: lines before it are written, none after. A line longer than [`MAX_LINE_BYTES`] is
+//! skipped whole, as one malformed line.
+
+use super::record::RecordWriter;
+use super::signal::Stop;
+use super::sink::LiveOut;
+use super::source::{LineError, StateInput, parse_line};
+use super::state::fnv1a;
+use super::summary::{Latency, UpdateStats};
+use super::{StreamCounts, Streamer};
+use anyhow::{Context, bail};
+use std::io::Read;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+
+/// Bytes read at most per chunk.
+pub const CHUNK: usize = 64 * 1024;
+/// The longest line accepted (bytes).
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+/// Malformed lines logged one by one (the rest are counted).
+const WARN_LINES: u64 = 20;
+
+/// The input: a reader, and its file descriptor when it can be polled.
+pub struct Input<'a> {
+    pub reader: &'a mut (dyn Read + Send),
+    #[cfg(unix)]
+    pub fd: Option<std::os::fd::RawFd>,
+}
+
+impl<'a> Input<'a> {
+    /// An input that is read without polling (a slice, a file).
+    pub fn plain(reader: &'a mut (dyn Read + Send)) -> Input<'a> {
+        Input {
+            reader,
+            #[cfg(unix)]
+            fd: None,
+        }
+    }
+}
+
+/// How to run the lines.
+#[derive(Debug, Clone, Copy)]
+pub struct LinesConfig {
+    /// Worker threads (at least 1).
+    pub threads: usize,
+    pub frame_rate: f64,
+    pub strict: bool,
+}
+
+/// What the workers counted.
+#[derive(Debug, Clone)]
+pub struct LinesOutcome {
+    pub counts: StreamCounts,
+    pub latency: Latency,
+    pub stats: UpdateStats,
+    pub malformed: u64,
+}
+
+/// A shard's vehicles and the formatting of their updates.
+struct Worker {
+    s: Streamer<String>,
+    rec: RecordWriter,
+    stats: UpdateStats,
+    energy: Vec<f64>,
+    malformed: u64,
+    frame_rate: f64,
+    strict: bool,
+}
+
+/// Line numbers of a batch: consecutive from a first one, or listed.
+enum Numbers<'a> {
+    From(u64),
+    List(&'a [u64]),
+}
+
+/// Update lines and, for merging, `(input line, end offset)` of each.
+#[derive(Default)]
+struct Out {
+    bytes: Vec<u8>,
+    marks: Vec<(u64, usize)>,
+    error: Option<LineError>,
+}
+
+impl Worker {
+    /// Runs the `\n`-terminated lines of `bytes`; their update lines go to `out` (marked with
+    /// their input line when `mark`). With `strict`, the first malformed line is returned.
+    fn run(
+        &mut self,
+        bytes: &[u8],
+        numbers: Numbers<'_>,
+        out: &mut Out,
+        mark: bool,
+        warned: &AtomicU64,
+    ) -> Result<(), LineError> {
+        let Worker {
+            s,
+            rec,
+            stats,
+            energy,
+            malformed,
+            frame_rate,
+            strict,
+        } = self;
+        let mut start = 0;
+        for (i, end) in memchr::memchr_iter(b'\n', bytes).enumerate() {
+            let line = &bytes[start..end];
+            start = end + 1;
+            let n = match numbers {
+                Numbers::From(first) => first + i as u64,
+                Numbers::List(list) => list[i],
+            };
+            let parsed = std::str::from_utf8(line)
+                .map_err(|e| LineError {
+                    line: n,
+                    message: format!("not UTF-8 (byte {} is invalid)", e.valid_up_to() + 1),
+                })
+                .and_then(|text| parse_line(text, n, *frame_rate));
+            let state = match parsed {
+                Ok(Some(state)) => state,
+                Ok(None) => continue,
+                Err(e) if *strict => return Err(e),
+                Err(e) => {
+                    *malformed += 1;
+                    warn_malformed(&e, warned);
+                    continue;
+                }
+            };
+            let name = state.vehicle.as_str();
+            let emit = |u: super::Update<'_, str>| {
+                rec.write(&mut out.bytes, name, &u, energy);
+                stats.record(&u.counts, energy);
+                if mark {
+                    out.marks.push((n, out.bytes.len()));
+                }
+            };
+            match &state.input {
+                StateInput::Features(f) => s.push_state(name, f, emit),
+                StateInput::Raw(o) => s.push_observation(name, o, emit),
+            }
+        }
+        Ok(())
+    }
+}
+
+fn warn_malformed(e: &LineError, warned: &AtomicU64) {
+    let k = warned.fetch_add(1, Ordering::Relaxed) + 1;
+    if k <= WARN_LINES {
+        tracing::warn!("stdin {e} (skipped)");
+    } else if k == WARN_LINES + 1 {
+        tracing::warn!("more malformed stdin lines: counted, not shown");
+    }
+}
+
+/// Reads complete lines as they arrive (see the module docs).
+struct Reader<'i, 'a> {
+    input: Input<'i>,
+    stop: &'a Stop,
+    /// Set when the stream ends for another reason than the input (a strict error, a write
+    /// error).
+    abort: &'a AtomicBool,
+    buf: Vec<u8>,
+    /// Bytes of `buf` holding an incomplete line.
+    carry: usize,
+    /// Number of the next line.
+    line: u64,
+    /// Skipping the rest of a line longer than [`MAX_LINE_BYTES`].
+    skipping: bool,
+    eof: bool,
+}
+
+/// A too-long line found while reading.
+struct TooLong(LineError);
+
+impl<'i, 'a> Reader<'i, 'a> {
+    fn new(input: Input<'i>, stop: &'a Stop, abort: &'a AtomicBool) -> Reader<'i, 'a> {
+        #[cfg(target_os = "linux")]
+        if let Some(fd) = input.fd {
+            // A larger pipe lets a fast producer run ahead (best effort; fails on non-pipes).
+            // SAFETY: fcntl on a descriptor we were given; errors are ignored.
+            unsafe { libc::fcntl(fd, libc::F_SETPIPE_SZ, 1 << 20) };
+        }
+        Reader {
+            input,
+            stop,
+            abort,
+            buf: vec![0; MAX_LINE_BYTES + CHUNK],
+            carry: 0,
+            line: 1,
+            skipping: false,
+            eof: false,
+        }
+    }
+
+    /// Reads what is there and hands the complete lines (`\n`-terminated, numbered from the
+    /// returned first number) to `f`; `false` at the end of the input or on a stop.
+    fn next(
+        &mut self,
+        too_long: &mut dyn FnMut(TooLong),
+        f: &mut dyn FnMut(&[u8], u64) -> anyhow::Result<()>,
+    ) -> anyhow::Result<bool> {
+        let stopped = |r: &Self| r.stop.signal().is_some() || r.abort.load(Ordering::Relaxed);
+        if self.eof || stopped(self) {
+            return Ok(false);
+        }
+        #[cfg(unix)]
+        if let Some(fd) = self.input.fd {
+            self.stop.wait_readable(fd);
+            if stopped(self) {
+                return Ok(false);
+            }
+        }
+        let room = (self.buf.len() - self.carry).min(CHUNK);
+        let n = loop {
+            match self
+                .input
+                .reader
+                .read(&mut self.buf[self.carry..self.carry + room])
+            {
+                Ok(n) => break n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {
+                    if self.stop.signal().is_some() {
+                        return Ok(false);
+                    }
+                }
+                Err(e) => return Err(e).context("reading stdin"),
+            }
+        };
+        let mut data_start = self.carry;
+        let mut end = self.carry + n;
+        if n == 0 {
+            self.eof = true;
+            if self.carry == 0 || self.skipping {
+                self.finish_skip(too_long);
+                return Ok(false);
+            }
+            // The last line has no newline.
+            self.buf[end] = b'\n';
+            end += 1;
+        }
+        if self.skipping {
+            match memchr::memchr(b'\n', &self.buf[data_start..end]) {
+                Some(i) => {
+                    self.finish_skip(too_long);
+                    self.buf.copy_within(data_start + i + 1..end, 0);
+                    end -= data_start + i + 1;
+                    data_start = 0;
+                }
+                None => return Ok(true),
+            }
+        }
+        let Some(last) = memchr::memrchr(b'\n', &self.buf[data_start..end]) else {
+            self.carry = end;
+            if self.carry > MAX_LINE_BYTES {
+                self.skipping = true;
+                self.carry = 0;
+            }
+            return Ok(true);
+        };
+        let complete = data_start + last + 1;
+        let lines = memchr::memchr_iter(b'\n', &self.buf[..complete]).count() as u64;
+        f(&self.buf[..complete], self.line)?;
+        self.line += lines;
+        self.buf.copy_within(complete..end, 0);
+        self.carry = end - complete;
+        if self.carry > MAX_LINE_BYTES {
+            self.skipping = true;
+            self.carry = 0;
+        }
+        Ok(true)
+    }
+
+    /// Ends a skipped line: reports it and counts its number.
+    fn finish_skip(&mut self, too_long: &mut dyn FnMut(TooLong)) {
+        if self.skipping {
+            too_long(TooLong(LineError {
+                line: self.line,
+                message: format!("longer than {MAX_LINE_BYTES} bytes"),
+            }));
+            self.line += 1;
+            self.skipping = false;
+        }
+    }
+}
+
+/// Streams the lines of `input` (see the module docs); `make` gives each worker its streamer.
+pub fn run_lines(
+    cfg: &LinesConfig,
+    input: Input<'_>,
+    stop: &Stop,
+    make: &(dyn Fn() -> Streamer<String> + Sync),
+    rec: &RecordWriter,
+    out: &mut LiveOut,
+) -> anyhow::Result<LinesOutcome> {
+    let worker = || Worker {
+        s: make(),
+        rec: rec.clone(),
+        stats: UpdateStats::new(rec.preset_names()),
+        energy: Vec::new(),
+        malformed: 0,
+        frame_rate: cfg.frame_rate,
+        strict: cfg.strict,
+    };
+    let abort = AtomicBool::new(false);
+    let mut reader = Reader::new(input, stop, &abort);
+    let warned = AtomicU64::new(0);
+    let mut long_lines = 0u64;
+    let mut strict_error = None;
+    let mut too_long = |t: TooLong| {
+        if cfg.strict && strict_error.is_none() {
+            strict_error = Some(t.0);
+        } else {
+            long_lines += 1;
+            warn_malformed(&t.0, &warned);
+        }
+    };
+    let workers: Vec<Worker> = if cfg.threads <= 1 {
+        let mut w = worker();
+        let mut o = Out::default();
+        let mut failed = None;
+        while failed.is_none() {
+            let more = reader.next(&mut too_long, &mut |bytes, first| {
+                o.bytes = std::mem::take(&mut out.buf);
+                let r = w.run(bytes, Numbers::From(first), &mut o, false, &warned);
+                out.buf = std::mem::take(&mut o.bytes);
+                out.flush()?;
+                if let Err(e) = r {
+                    failed = Some(e);
+                }
+                Ok(())
+            })?;
+            if !more {
+                break;
+            }
+        }
+        if let Some(e) = failed {
+            bail!("stdin {e}");
+        }
+        vec![w]
+    } else {
+        let ends = (&abort, stop);
+        run_sharded(
+            cfg.threads,
+            &mut reader,
+            ends,
+            &worker,
+            &warned,
+            &mut too_long,
+            out,
+        )?
+    };
+    if let Some(e) = strict_error {
+        bail!("stdin {e}");
+    }
+    let mut outcome = LinesOutcome {
+        counts: StreamCounts::default(),
+        latency: Latency::new(),
+        stats: UpdateStats::new(rec.preset_names()),
+        malformed: long_lines,
+    };
+    for w in &workers {
+        outcome.counts.add_shard(&w.s.counts());
+        outcome.latency.add(w.s.latency());
+        outcome.stats.add(&w.stats);
+        outcome.malformed += w.malformed;
+    }
+    Ok(outcome)
+}
+
+/// A worker's batch: `\n`-terminated lines and their numbers.
+#[derive(Default)]
+struct Batch {
+    bytes: Vec<u8>,
+    numbers: Vec<u64>,
+}
+
+/// The vehicle shard of a raw line (see the module docs): `FNV-1a-64(id) mod n`.
+struct Router {
+    key: memchr::memmem::Finder<'static>,
+    n: u64,
+}
+
+impl Router {
+    fn new(n: usize) -> Router {
+        Router {
+            key: memchr::memmem::Finder::new(b"\"vehicle\""),
+            n: n as u64,
+        }
+    }
+
+    #[inline]
+    fn shard(&self, line: &[u8]) -> usize {
+        let h = match self.id(line) {
+            Some(Ok(id)) => fnv1a(id),
+            Some(Err(())) | None => self.slow_id(line),
+        };
+        (h % self.n) as usize
+    }
+
+    /// The id's text as written (`Err` for a string with escapes), found by a scan.
+    #[inline]
+    fn id<'l>(&self, line: &'l [u8]) -> Option<Result<&'l [u8], ()>> {
+        let i = self.key.find(line)? + b"\"vehicle\"".len();
+        let rest = line[i..].trim_ascii_start().strip_prefix(b":")?;
+        let rest = rest.trim_ascii_start();
+        if let Some(s) = rest.strip_prefix(b"\"") {
+            let j = memchr::memchr2(b'"', b'\\', s)?;
+            return Some(if s[j] == b'"' { Ok(&s[..j]) } else { Err(()) });
+        }
+        let digits = rest.iter().take_while(|b| b.is_ascii_digit()).count();
+        (digits > 0).then(|| Ok(&rest[..digits]))
+    }
+
+    /// The hash of the id as the parser reads it (escapes, odd spacing); 0 for a line that
+    /// does not parse (its error is reported by whichever worker gets it).
+    #[cold]
+    fn slow_id(&self, line: &[u8]) -> u64 {
+        let parsed = std::str::from_utf8(line)
+            .ok()
+            .and_then(|t| parse_line(t, 0, 1.0).ok().flatten());
+        parsed.map_or(0, |s| fnv1a(s.vehicle.as_str().as_bytes()))
+    }
+}
+
+/// The reader on this thread, `n` workers and a writer (see the module docs).
+fn run_sharded(
+    n: usize,
+    reader: &mut Reader<'_, '_>,
+    (abort, stop): (&AtomicBool, &Stop),
+    worker: &(dyn Fn() -> Worker + Sync),
+    warned: &AtomicU64,
+    too_long: &mut dyn FnMut(TooLong),
+    out: &mut LiveOut,
+) -> anyhow::Result<Vec<Worker>> {
+    let router = Router::new(n);
+    std::thread::scope(|scope| {
+        let mut to_workers: Vec<SyncSender<Batch>> = Vec::with_capacity(n);
+        let mut from_workers: Vec<Receiver<Out>> = Vec::with_capacity(n);
+        let mut handles = Vec::with_capacity(n);
+        for _ in 0..n {
+            let (tx, rx) = sync_channel::<Batch>(4);
+            let (done_tx, done_rx) = sync_channel::<Out>(4);
+            to_workers.push(tx);
+            from_workers.push(done_rx);
+            handles.push(scope.spawn(move || {
+                let mut w = worker();
+                let mut failed = false;
+                for batch in rx {
+                    let mut o = Out {
+                        bytes: Vec::with_capacity(batch.bytes.len() * 4),
+                        ..Out::default()
+                    };
+                    if !failed {
+                        let numbers = Numbers::List(&batch.numbers);
+                        if let Err(e) = w.run(&batch.bytes, numbers, &mut o, true, warned) {
+                            o.error = Some(e);
+                            failed = true;
+                        }
+                    }
+                    if done_tx.send(o).is_err() {
+                        break;
+                    }
+                }
+                w
+            }));
+        }
+        let writer = scope.spawn(move || merge(from_workers, out, abort, stop));
+        let mut read = || -> anyhow::Result<()> {
+            let mut batches: Vec<Batch> = (0..n).map(|_| Batch::default()).collect();
+            while !abort.load(Ordering::Relaxed) {
+                let more = reader.next(too_long, &mut |bytes, first| {
+                    for (i, line) in split_lines(bytes).enumerate() {
+                        let b = &mut batches[router.shard(line)];
+                        b.bytes.extend_from_slice(line);
+                        b.bytes.push(b'\n');
+                        b.numbers.push(first + i as u64);
+                    }
+                    for (b, tx) in batches.iter_mut().zip(&to_workers) {
+                        let cap = b.bytes.len().max(1024);
+                        let full = std::mem::replace(
+                            b,
+                            Batch {
+                                bytes: Vec::with_capacity(cap),
+                                numbers: Vec::with_capacity(cap / 32),
+                            },
+                        );
+                        if tx.send(full).is_err() {
+                            abort.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    Ok(())
+                })?;
+                if !more {
+                    break;
+                }
+            }
+            Ok(())
+        };
+        let read_result = read();
+        drop(to_workers);
+        let workers: Vec<Worker> = handles
+            .into_iter()
+            .map(|h| h.join().expect("a stream worker panicked"))
+            .collect();
+        let written = writer.join().expect("the stream writer panicked");
+        read_result?;
+        written?;
+        Ok(workers)
+    })
+}
+
+/// The lines of `bytes` without their `\n`.
+fn split_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    let mut start = 0;
+    memchr::memchr_iter(b'\n', bytes).map(move |end| {
+        let line = &bytes[start..end];
+        start = end + 1;
+        line
+    })
+}
+
+/// The writer: each chunk's outputs of every worker, merged by input line, in one write.
+fn merge(
+    from: Vec<Receiver<Out>>,
+    out: &mut LiveOut,
+    abort: &AtomicBool,
+    stop: &Stop,
+) -> anyhow::Result<()> {
+    let n = from.len();
+    let mut parts: Vec<Out> = Vec::with_capacity(n);
+    loop {
+        parts.clear();
+        for rx in &from {
+            match rx.recv() {
+                Ok(o) => parts.push(o),
+                Err(_) => return out.flush(),
+            }
+        }
+        let error = parts
+            .iter()
+            .filter_map(|p| p.error.as_ref())
+            .min_by_key(|e| e.line)
+            .cloned();
+        let limit = error.as_ref().map_or(u64::MAX, |e| e.line);
+        let mut next = vec![0usize; n];
+        let mut from_byte = vec![0usize; n];
+        loop {
+            let mut best: Option<(usize, u64)> = None;
+            for (s, p) in parts.iter().enumerate() {
+                if let Some(&(line, _)) = p.marks.get(next[s])
+                    && line < limit
+                    && best.is_none_or(|(_, l)| line < l)
+                {
+                    best = Some((s, line));
+                }
+            }
+            let Some((s, _)) = best else { break };
+            let end = parts[s].marks[next[s]].1;
+            out.buf
+                .extend_from_slice(&parts[s].bytes[from_byte[s]..end]);
+            from_byte[s] = end;
+            next[s] += 1;
+        }
+        // On an error, returning drops the channels: the workers and the reader stop.
+        let stopping = |e: anyhow::Error| {
+            abort.store(true, Ordering::Relaxed);
+            stop.wake();
+            Err(e)
+        };
+        if let Err(e) = out.flush() {
+            return stopping(e);
+        }
+        if let Some(e) = error {
+            return stopping(anyhow::anyhow!("stdin {e}"));
+        }
+    }
+}
