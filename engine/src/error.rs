@@ -57,6 +57,9 @@ pub enum BuildError {
     /// The network has no readout.
     #[error("the network has no readout: call `readout(...)` before `build()`")]
     NoReadout,
+    /// A network or window that the streaming executor ([`StreamNet`](crate::StreamNet)) cannot run.
+    #[error("streaming: {0}")]
+    Stream(String),
     /// Fixed-point configuration that cannot represent the network.
     #[error("fixed point: {0}")]
     FixedPoint(String),

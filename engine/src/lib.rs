@@ -115,6 +115,17 @@
 //! [`EnergyReport`]: per layer, the event-driven run, the dense run of the same SNN and the
 //! ANN-equivalent of the same topology. Formulas in [`energy`].
 //!
+//! # Streaming
+//!
+//! [`StreamNet`] runs a network per vehicle, one model step at a time: prepared once and shared
+//! by every vehicle and thread, with one [`VehicleNet`] state per vehicle; each
+//! [`StreamNet::step`] takes the step's input events ([`StepEvent`], from a per-step encoder)
+//! and returns the update's logits and its own [`UpdateCounts`] (energy:
+//! [`EnergyPreset::update_energy_pj`]). [`StreamMode::Windowed`] equals the dense executor on
+//! the window ending at the step (and the trainer) bit for bit; [`StreamMode::Continuous`]
+//! carries the membranes over and equals an offline run of the same steps. Details, and how
+//! the per-update counts add up to offline counts, in [`stream`].
+//!
 //! # Example: the paper's 5-24-3 network
 //!
 //! ```
@@ -155,6 +166,7 @@ pub mod precision;
 pub mod record;
 pub mod scheduler;
 pub mod stimulus;
+pub mod stream;
 
 pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
 pub use dense::DenseExecutor;
@@ -171,3 +183,7 @@ pub use precision::{Fixed, Float, LANES, LaneBits, Lanes, Precision, step_each};
 pub use record::{RunRecord, Spike, argmax, softmax};
 pub use scheduler::SchedulerKind;
 pub use stimulus::{EventKind, FrameEvents, InputEvent, Stimulus};
+pub use stream::{
+    StepError, StepEvent, StepOutcome, StreamMode, StreamNet, StreamPrecision, UpdateCounts,
+    VehicleNet,
+};

@@ -99,7 +99,7 @@ pub fn step_each<P: Precision>(
 /// [`Float`]'s arithmetic on eight lanes ([`wide::f32x8`], lane masks as spikes), lane for
 /// lane bit-identical to it: the kernel of the event executor's SIMD path.
 #[derive(Clone, Copy, Debug, Default)]
-struct FloatX8;
+pub(crate) struct FloatX8;
 
 impl LifMath for FloatX8 {
     type Value = f32x8;
