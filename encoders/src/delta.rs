@@ -50,6 +50,19 @@ impl SendOnDelta {
             Thresholds::PerFeature(d) => d.get(f).copied(),
         }
     }
+
+    /// The thresholds `δ_f` of `features` features (a per-feature encoder must have that many).
+    pub fn thresholds(&self, features: usize) -> Result<Vec<f32>, EncodeError> {
+        match &self.thresholds {
+            Thresholds::Uniform(d) => Ok(vec![*d; features]),
+            Thresholds::PerFeature(d) if d.len() == features => Ok(d.clone()),
+            Thresholds::PerFeature(d) => Err(EncodeError::FeatureCount {
+                encoder: "delta",
+                given: d.len(),
+                features,
+            }),
+        }
+    }
 }
 
 impl Encoder for SendOnDelta {
@@ -79,21 +92,12 @@ impl Encoder for SendOnDelta {
         out: &mut Stimulus,
     ) -> Result<(), EncodeError> {
         let features = samples.features();
-        if let Thresholds::PerFeature(d) = &self.thresholds
-            && d.len() != features
-        {
-            return Err(EncodeError::FeatureCount {
-                encoder: "delta",
-                given: d.len(),
-                features,
-            });
-        }
+        let deltas = self.thresholds(features)?;
         out.clear(samples.steps() as u32);
         let mut sent = vec![0.0f32; features];
         for t in 0..samples.steps() {
-            for (f, held) in sent.iter_mut().enumerate() {
+            for (f, (held, &delta)) in sent.iter_mut().zip(&deltas).enumerate() {
                 let x = samples.at(t, f);
-                let delta = self.threshold(f).unwrap_or(0.0);
                 if (x - *held).abs() > delta {
                     out.set(t as u32, group, f, x)?;
                     *held = x;

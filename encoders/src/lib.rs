@@ -22,6 +22,11 @@
 //! direct, send-on-delta, rate and population, false for latency (a time-to-first-spike code
 //! runs `L` sub-steps per sample, which the trained LIF dynamics never saw).
 //!
+//! # Streaming
+//! [`StepEncoder`] encodes one vehicle's sample per step (direct or send-on-delta, with a
+//! per-vehicle [`EncoderState`]) into the step's events for the engine's `StreamNet`; over a
+//! window from a fresh state it emits exactly the window encoder's events.
+//!
 //! Random encoders (rate, population) draw from `ChaCha8Rng::seed_from_u64(seed)` on stream
 //! `window_index`, so a window's spikes depend only on the seed and its index.
 #![forbid(unsafe_code)]
@@ -34,6 +39,7 @@ mod latency;
 mod population;
 mod rate;
 mod samples;
+mod step;
 
 pub use adapt::adapt_network;
 pub use delta::SendOnDelta;
@@ -43,6 +49,7 @@ pub use latency::Latency;
 pub use population::Population;
 pub use rate::Rate;
 pub use samples::Samples;
+pub use step::{EncoderState, StepEncoder};
 
 use serde::Serialize;
 use spikelane_engine::{InputId, InputKind, Stimulus};
