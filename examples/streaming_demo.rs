@@ -35,7 +35,7 @@ fn main() -> anyhow::Result<()> {
         let e = lanechange::detect(t, &LaneChangeParams::default());
         e.changes.first().map(|c| (t.vehicle.clone(), c.clone()))
     });
-    let mut stream: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, step_s));
+    let mut stream: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, step_s))?;
     for f in FrameOrder::new(&trajectories) {
         stream.push_state(&f.trajectory.vehicle, &f.state, |u| {
             if let Some((v, c)) = &shown

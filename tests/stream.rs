@@ -26,7 +26,7 @@ fn windowed_stream_equals_eval_on_every_us101_window() {
     snn.predict_proba(&ds.x, &mut offline);
 
     let trajectories = ngsim_trajectories(&fixture(), &cfg).unwrap();
-    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, 0.1));
+    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, 0.1)).unwrap();
     let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
     for f in FrameOrder::new(&trajectories) {
         s.push_state(&f.trajectory.vehicle, &f.state, |u| {
@@ -64,8 +64,8 @@ fn raw_observations_give_the_features_the_reader_computes() {
     let t = trajectories.iter().max_by_key(|t| t.frames.len()).unwrap();
     let snn = Snn::new(SnnConfig::default(), 5);
     let sc = StreamConfig::new(10.0, 0.1);
-    let mut a: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc);
-    let mut b: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc);
+    let mut a: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc).unwrap();
+    let mut b: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc).unwrap();
     let (mut ua, mut ub) = (Vec::new(), Vec::new());
     for st in &t.frames {
         a.push_state(&0, st, |u| ua.push((u.frame, u.probs)));
@@ -108,7 +108,7 @@ fn hundred_thousand_vehicles_stay_in_bounded_memory() {
         evict_after_s: 1.0,
         ..StreamConfig::new(10.0, 0.1)
     };
-    let mut s: Streamer<u32> = Streamer::new(&snn, Normalisation::identity(), &cfg);
+    let mut s: Streamer<u32> = Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
     let n = 100_000u32;
     let life = 20i64;
     let per_frame = 10u32;
@@ -139,7 +139,7 @@ fn duplicates_out_of_order_and_gaps_are_counted_and_skipped() {
             mode,
             ..StreamConfig::new(10.0, 0.1)
         };
-        let mut s: Streamer<&str> = Streamer::new(&snn, Normalisation::identity(), &cfg);
+        let mut s: Streamer<&str> = Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
         let mut updates = Vec::new();
         for f in [0, 1, 2, 2, 1, 3, 4, 5, 6, 7, 8, 9, 10, 11, 11, 12, 20, 21] {
             s.push_state(&"a", &state(f, 1.0), |u| updates.push(u.frame));
@@ -177,7 +177,7 @@ fn windowed_stream_equals_eval_on_synthetic_highd_at_25_hz() {
     let trajectories = highd_trajectories(&inputs).unwrap().remove(0);
     let rate = trajectories[0].frame_rate;
     assert_eq!(rate, 25.0);
-    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(rate, 0.1));
+    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(rate, 0.1)).unwrap();
     let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
     for f in FrameOrder::new(&trajectories) {
         s.push_state(&f.trajectory.vehicle, &f.state, |u| {

@@ -130,6 +130,13 @@ pub enum EncoderArg {
     Population,
 }
 
+/// `--encoder` of `stream`: how each model step enters the engine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StreamEncoderArg {
+    Direct,
+    Delta,
+}
+
 /// `--to` of `export`, `--from` of `import`: a model interchange format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum InterchangeArg {

@@ -18,14 +18,14 @@
 //! defaults for a model that records none. The work is the stream stage
 //! ([`crate::pipeline::stream`]).
 
-use crate::cli::values::FormatArg;
+use crate::cli::values::{FormatArg, StreamEncoderArg};
 use crate::pipeline::Recordings;
 use crate::pipeline::extract::ExtractRecord;
 use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource, load_snn};
-use crate::stream::Mode;
 use crate::stream::lines::Input;
 use crate::stream::signal::Stop;
 use crate::stream::sink::{self, LiveOut};
+use crate::stream::{Encoding, Mode};
 use anyhow::Context;
 use spikelane_datasets::ExtractConfig;
 use std::collections::HashSet;
@@ -53,6 +53,13 @@ pub struct Args {
     /// Run the network without resets (different from the offline windows).
     #[arg(long)]
     pub continuous: bool,
+    /// How each model step enters the engine: every feature every step (direct, the paper's),
+    /// or send-on-delta (a feature only when it moved by more than `--delta`).
+    #[arg(long, value_enum, default_value_t = StreamEncoderArg::Direct)]
+    pub encoder: StreamEncoderArg,
+    /// Send-on-delta threshold for every feature (normalised units).
+    #[arg(long, default_value_t = 0.1)]
+    pub delta: f32,
     /// Frames per second of stdin states (recordings know their own).
     #[arg(long, default_value_t = 10.0)]
     pub frame_rate: f64,
@@ -138,6 +145,10 @@ impl Args {
                 Mode::Continuous
             } else {
                 Mode::Windowed
+            },
+            encoding: match self.encoder {
+                StreamEncoderArg::Direct => Encoding::Direct,
+                StreamEncoderArg::Delta => Encoding::Delta(self.delta),
             },
             evict_after_s: self.evict_after,
             stable_updates: self.stable,

@@ -16,7 +16,8 @@ use crate::stream::signal::Stop;
 use crate::stream::sink::LiveOut;
 use crate::stream::summary::{GroundTruthSummary, ScoreParams, Scores};
 use crate::stream::{
-    Latency, Mode, Scorer, StreamConfig, StreamCounts, StreamSummary, Streamer, UpdateStats,
+    Encoding, Latency, Mode, Scorer, StreamConfig, StreamCounts, StreamSummary, Streamer,
+    UpdateStats,
 };
 use anyhow::bail;
 use spikelane_datasets::lanechange::{self, LaneChange};
@@ -35,6 +36,8 @@ use super::{Format, Recordings};
 #[derive(Debug, Clone, PartialEq)]
 pub struct StreamJob {
     pub mode: Mode,
+    /// How each step enters the engine.
+    pub encoding: Encoding,
     /// Vehicles unseen for this many seconds are evicted.
     pub evict_after_s: f64,
     /// Consecutive agreeing updates that make a prediction stable (at least 1).
@@ -50,11 +53,12 @@ pub struct StreamJob {
 }
 
 impl Default for StreamJob {
-    /// Windowed, eviction after 2 s, stable after 3 updates, 1 s grace, at full speed, no plot,
+    /// Windowed, direct encoding, eviction after 2 s, stable after 3 updates, 1 s grace, at full speed, no plot,
     /// one thread.
     fn default() -> Self {
         StreamJob {
             mode: Mode::Windowed,
+            encoding: Encoding::Direct,
             evict_after_s: crate::stream::DEFAULT_EVICT_AFTER_S,
             stable_updates: 3,
             grace_s: 1.0,
@@ -152,7 +156,10 @@ pub fn stream(
                 bail!("--frame-rate must be positive, got {frame_rate}");
             }
             let cfg = config(job, frame_rate, model.step_s);
-            let make = || Streamer::new(model.snn, model.norm.clone(), &cfg);
+            // Checked once here, so that the workers' streamers build.
+            Streamer::<String>::new(model.snn, model.norm.clone(), &cfg)?;
+            let make =
+                || Streamer::new(model.snn, model.norm.clone(), &cfg).expect("built once already");
             let lines_cfg = LinesConfig {
                 threads,
                 frame_rate,
@@ -248,7 +255,7 @@ impl Replay<'_> {
                 continue;
             };
             let cfg = config(job, rate, model.step_s);
-            let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg);
+            let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg)?;
             let mut scorer = Scorer::new(params, rate);
             let index: HashMap<*const Trajectory, usize> = trajectories
                 .iter()
@@ -312,6 +319,7 @@ impl Replay<'_> {
 fn config(job: &StreamJob, frame_rate: f64, step_s: f64) -> StreamConfig {
     StreamConfig {
         mode: job.mode,
+        encoding: job.encoding,
         evict_after_s: job.evict_after_s,
         ..StreamConfig::new(frame_rate, step_s)
     }

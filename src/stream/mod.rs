@@ -29,7 +29,7 @@ pub mod source;
 pub mod state;
 pub mod summary;
 
-pub use predictor::{Mode, NetState, Predictor, UpdateCounts};
+pub use predictor::{Encoding, Mode, NetState, Predictor, UpdateCounts};
 pub use state::{VehicleState, VehicleTable};
 pub use summary::{Latency, Scorer, StreamSummary, UpdateStats};
 
@@ -50,6 +50,8 @@ pub const DEFAULT_EVICT_AFTER_S: f64 = 2.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamConfig {
     pub mode: Mode,
+    /// How each step enters the engine (direct by default).
+    pub encoding: Encoding,
     /// Frames per second of the incoming states.
     pub frame_rate: f64,
     /// The model's step (s), from its file.
@@ -61,10 +63,11 @@ pub struct StreamConfig {
 }
 
 impl StreamConfig {
-    /// Windowed mode, 2 s eviction, the extraction's 0.6 s differentiator.
+    /// Windowed mode, direct encoding, 2 s eviction, the extraction's 0.6 s differentiator.
     pub fn new(frame_rate: f64, step_s: f64) -> StreamConfig {
         StreamConfig {
             mode: Mode::Windowed,
+            encoding: Encoding::Direct,
             frame_rate,
             step_s,
             evict_after_s: DEFAULT_EVICT_AFTER_S,
@@ -129,7 +132,7 @@ impl StreamCounts {
 }
 
 /// The resampling and prediction shared by every vehicle.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 struct Stepper {
     predictor: Predictor,
     norm: Normalisation,
@@ -149,11 +152,12 @@ pub struct Streamer<K> {
 }
 
 impl<K: Hash + Eq + Clone> Streamer<K> {
-    /// A stream running `snn` with the normalisation of its model file.
-    pub fn new(snn: &Snn, norm: Normalisation, cfg: &StreamConfig) -> Streamer<K> {
-        Streamer {
+    /// A stream running `snn` on the engine with the normalisation of its model file; an error
+    /// when the SNN cannot run on the engine.
+    pub fn new(snn: &Snn, norm: Normalisation, cfg: &StreamConfig) -> anyhow::Result<Streamer<K>> {
+        Ok(Streamer {
             stepper: Stepper {
-                predictor: Predictor::new(snn.forward(), cfg.mode),
+                predictor: Predictor::new(snn, cfg.mode, cfg.encoding)?,
                 norm,
                 grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
                 step_s: cfg.step_s,
@@ -163,7 +167,7 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
             frame_rate: cfg.frame_rate,
             counts: StreamCounts::default(),
             latency: Latency::new(),
-        }
+        })
     }
 
     /// A vehicle's computed state; updates go to `emit`. The key is borrowed (a `&str` for
@@ -175,7 +179,14 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
         Q: Hash + Eq + ToOwned<Owned = K> + ?Sized,
     {
         let start = Instant::now();
-        let Some((v, _)) = locate(&mut self.table, &mut self.counts, key, state.frame) else {
+        let predictor = &self.stepper.predictor;
+        let Some((v, _)) = locate(
+            &mut self.table,
+            &mut self.counts,
+            key,
+            state.frame,
+            predictor,
+        ) else {
             return;
         };
         let n = self
@@ -196,7 +207,9 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
     {
         let start = Instant::now();
         let (window, dt) = (self.slope_window, 1.0 / self.frame_rate);
-        let Some((v, fresh)) = locate(&mut self.table, &mut self.counts, key, obs.frame) else {
+        let predictor = &self.stepper.predictor;
+        let Some((v, fresh)) = locate(&mut self.table, &mut self.counts, key, obs.frame, predictor)
+        else {
             return;
         };
         if fresh || v.tracker.is_none() {
@@ -246,6 +259,7 @@ fn locate<'t, K, Q>(
     counts: &mut StreamCounts,
     key: &Q,
     frame: i64,
+    predictor: &Predictor,
 ) -> Option<(&'t mut VehicleState, bool)>
 where
     K: Hash + Eq + Borrow<Q>,
@@ -255,7 +269,7 @@ where
     table.advance(frame);
     if table.get_mut(key).is_none() {
         counts.vehicles += 1;
-        table.insert(key.to_owned(), fresh_vehicle(frame));
+        table.insert(key.to_owned(), fresh_vehicle(frame, predictor.state()));
         table.note_size();
         return table.get_mut(key).map(|v| (v, true));
     }
@@ -277,7 +291,7 @@ where
     Some((v, gap))
 }
 
-fn fresh_vehicle(frame: i64) -> VehicleState {
+fn fresh_vehicle(frame: i64, net: NetState) -> VehicleState {
     VehicleState {
         last_frame: frame,
         prev: FrameState {
@@ -293,7 +307,7 @@ fn fresh_vehicle(frame: i64) -> VehicleState {
         },
         tracker: None,
         next_step: None,
-        net: NetState::default(),
+        net,
     }
 }
 
@@ -302,7 +316,7 @@ impl Stepper {
     /// each; returns the number of updates emitted.
     #[inline]
     fn advance<K: ?Sized>(
-        &self,
+        &mut self,
         v: &mut VehicleState,
         state: &FrameState,
         key: &K,

@@ -1,22 +1,27 @@
-//! The per-vehicle SNN state and its two modes.
+//! The per-vehicle SNN state on the engine ([`spikelane_engine::stream`]), and its two modes.
 //!
-//! - [`Mode::Windowed`] (default): a ring of the input currents `I_t = W1 x_t + b1` of the
-//!   vehicle's last 12 steps; each update runs the 12-step forward from rest over them. This is
-//!   the offline window ending at that step, computed by the model's own kernel
-//!   ([`SnnForward`]), so the probabilities equal `spikelane eval`'s bit for bit. Each current is
-//!   computed once, when its step arrives (it depends only on `x_t`), so an update costs 12 LIF
-//!   steps and the readout.
-//! - [`Mode::Continuous`]: the LIF neurons run on from the vehicle's first step and are never
-//!   reset to rest; the output is `softmax(W2 r + b2)` with `r` the spike rate over the last 12
-//!   steps. It costs one LIF step per update, but its answers differ from the offline windows
-//!   (the membrane carries history from before the window) and the model was not trained so.
+//! Each model step is encoded into input events by a per-step encoder of
+//! `spikelane-encoders` ([`Encoding`]: direct, every feature every step, the paper's; or
+//! send-on-delta, a feature only when it moved by more than `δ` since its last event), and
+//! enters the vehicle's [`VehicleNet`] through [`StreamNet::step`], which returns the logits
+//! once 12 steps are held and what the step did ([`UpdateCounts`]).
+//!
+//! - [`Mode::Windowed`] (default): the vehicle keeps the input parts `b1 + W1 x_t` of its last
+//!   12 steps; each update runs the neurons from rest over them. Under direct encoding this is
+//!   the offline window ending at that step, so the probabilities (`softmax` of the logits)
+//!   equal `spikelane eval`'s bit for bit.
+//! - [`Mode::Continuous`]: the neurons run on from the vehicle's first step, never reset;
+//!   the output reads the spike rate over the last 12 steps. One neuron step per update, but
+//!   the answers differ from the offline windows (the membrane carries history from before the
+//!   window) and the model was not trained so.
 
-use serde::Serialize;
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
-use spikelane_engine::EnergyPreset;
-use spikelane_models::snn::{HiddenRow, SnnForward};
+use spikelane_encoders::{EncoderState, SendOnDelta, StepEncoder};
+use spikelane_engine::{Float, InputId, StepEvent, StreamMode, StreamNet, VehicleNet};
+use spikelane_models::Snn;
+use spikelane_models::numeric::softmax;
 
-const HIDDEN: usize = spikelane_models::snn::HIDDEN;
+pub use spikelane_engine::UpdateCounts;
 
 /// How the network runs over a vehicle's steps (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -26,131 +31,108 @@ pub enum Mode {
     Continuous,
 }
 
-/// The network state of one vehicle: pre-allocated, nothing is allocated per update.
-#[derive(Debug, Clone)]
-pub struct NetState {
-    /// Input currents of the last 12 steps; `currents[head]` is the oldest once full.
-    currents: [HiddenRow; WINDOW_STEPS],
-    head: usize,
-    filled: usize,
-    /// Continuous mode: membrane and spikes of the last step.
-    u: HiddenRow,
-    s: HiddenRow,
-    /// Continuous mode: spikes of the last 12 steps, one bit per neuron, ring like `currents`.
-    spike_bits: [u32; WINDOW_STEPS],
-    /// Continuous mode: spikes per neuron within the last 12 steps.
-    spike_counts: [u8; HIDDEN],
+/// How a step becomes input events.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Encoding {
+    /// Every feature every step (the paper's).
+    #[default]
+    Direct,
+    /// Send-on-delta with this threshold for every feature (normalised units).
+    Delta(f32),
 }
 
-impl Default for NetState {
-    fn default() -> Self {
-        NetState {
-            currents: [[0.0; HIDDEN]; WINDOW_STEPS],
-            head: 0,
-            filled: 0,
-            u: [0.0; HIDDEN],
-            s: [0.0; HIDDEN],
-            spike_bits: [0; WINDOW_STEPS],
-            spike_counts: [0; HIDDEN],
-        }
-    }
+/// The network state of one vehicle: allocated once, on first sight.
+#[derive(Debug, Clone)]
+pub struct NetState {
+    net: VehicleNet<Float>,
+    encoder: EncoderState,
 }
 
 impl NetState {
     /// Back to rest with no step held (a new trajectory).
     pub fn reset(&mut self) {
-        *self = NetState::default();
-    }
-
-    /// Steps held (at most 12).
-    pub fn filled(&self) -> usize {
-        self.filled
+        self.net.reset();
+        self.encoder.reset();
     }
 }
 
-/// The operations of one update (the keys of its `ops` record). The trainer's kernel counts
-/// none (all zero); the engine's per-vehicle state counts them.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub struct UpdateCounts {
-    pub macs: u64,
-    pub acs: u64,
-    pub membrane_updates: u64,
-    pub events: u64,
-}
-
-/// Event-driven energy of one update's counts under `preset` (pJ).
-pub fn update_energy_pj(preset: &EnergyPreset, c: &UpdateCounts) -> f64 {
-    c.macs as f64 * preset.mac_pj
-        + c.acs as f64 * preset.ac_pj
-        + c.membrane_updates as f64 * preset.neuron_update_pj
-}
-
-/// One model step of a vehicle: its probabilities once 12 steps are held, and what it cost.
+/// One model step of a vehicle: its probabilities once 12 steps are held, and what it did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutcome {
     pub probs: Option<[f32; N_CLASSES]>,
     pub counts: UpdateCounts,
 }
 
-/// A trained SNN, prepared for per-vehicle updates.
-#[derive(Debug, Clone)]
+/// A trained SNN on the engine, prepared for per-vehicle updates.
 pub struct Predictor {
-    forward: SnnForward,
+    net: StreamNet<Float>,
+    encoder: StepEncoder,
     mode: Mode,
+    /// The events of the step being run.
+    events: Vec<StepEvent>,
+}
+
+impl std::fmt::Debug for Predictor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Predictor")
+            .field("mode", &self.mode)
+            .field("encoder", &self.encoder.name())
+            .finish_non_exhaustive()
+    }
 }
 
 impl Predictor {
-    pub fn new(forward: SnnForward, mode: Mode) -> Predictor {
-        Predictor { forward, mode }
+    /// `snn` on the engine in `mode`, its steps encoded by `encoding`.
+    pub fn new(snn: &Snn, mode: Mode, encoding: Encoding) -> anyhow::Result<Predictor> {
+        let network = snn.to_network()?;
+        let stream_mode = match mode {
+            Mode::Windowed => StreamMode::Windowed,
+            Mode::Continuous => StreamMode::Continuous,
+        };
+        let net = StreamNet::new(&network, Float, stream_mode, WINDOW_STEPS)?;
+        let encoder = match encoding {
+            Encoding::Direct => StepEncoder::direct(InputId(0), N_FEATURES),
+            Encoding::Delta(d) => {
+                StepEncoder::send_on_delta(&SendOnDelta::uniform(d)?, InputId(0), N_FEATURES)?
+            }
+        };
+        Ok(Predictor {
+            net,
+            encoder,
+            mode,
+            events: Vec::with_capacity(N_FEATURES),
+        })
     }
 
     pub fn mode(&self) -> Mode {
         self.mode
     }
 
-    /// Consumes the vehicle's next normalised step: the class probabilities once 12 steps are
-    /// held (every step after that), and the step's counts.
-    #[inline]
-    pub fn step(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
-        StepOutcome {
-            probs: self.probs(net, x),
-            counts: UpdateCounts::default(),
+    /// A new vehicle's state, at rest.
+    pub fn state(&self) -> NetState {
+        NetState {
+            net: self.net.state(),
+            encoder: self.encoder.state(),
         }
     }
 
+    /// Consumes the vehicle's next normalised step (finite: the streamer's features are).
     #[inline]
-    fn probs(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> Option<[f32; N_CLASSES]> {
-        let current = self.forward.current(x);
-        let slot = net.head;
-        net.head = (net.head + 1) % WINDOW_STEPS;
-        net.filled = (net.filled + 1).min(WINDOW_STEPS);
-        match self.mode {
-            Mode::Windowed => {
-                net.currents[slot] = current;
-                if net.filled < WINDOW_STEPS {
-                    return None;
-                }
-                let (newer, older) = net.currents.split_at(net.head);
-                Some(self.forward.proba_from_currents(older.iter().chain(newer)))
-            }
-            Mode::Continuous => {
-                self.forward.step(&current, &mut net.u, &mut net.s);
-                let leaving = net.spike_bits[slot];
-                let mut bits = 0u32;
-                for h in 0..HIDDEN {
-                    let spiked = net.s[h] > 0.0;
-                    bits |= u32::from(spiked) << h;
-                    net.spike_counts[h] =
-                        net.spike_counts[h] + u8::from(spiked) - ((leaving >> h) & 1) as u8;
-                }
-                net.spike_bits[slot] = bits;
-                if net.filled < WINDOW_STEPS {
-                    return None;
-                }
-                let steps = WINDOW_STEPS as f32;
-                let rate = net.spike_counts.map(|c| f32::from(c) / steps);
-                Some(self.forward.proba_from_rate(&rate))
-            }
+    pub fn step(&mut self, state: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
+        self.encoder
+            .encode(&mut state.encoder, x, &mut self.events)
+            .expect("a step of N_FEATURES finite values encodes");
+        let out = self
+            .net
+            .step(&mut state.net, &self.events)
+            .expect("the encoder's events fit the network");
+        let probs = out.logits.map(|z| {
+            let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
+            softmax(z)
+        });
+        StepOutcome {
+            probs,
+            counts: out.counts,
         }
     }
 }
@@ -158,26 +140,33 @@ impl Predictor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spikelane_models::{Classifier, Snn, SnnConfig};
+    use spikelane_models::{Classifier, SnnConfig};
+
+    fn steps(n: usize) -> Vec<[f32; N_FEATURES]> {
+        (0..n)
+            .map(|i| std::array::from_fn(|f| ((i * 7 + f * 3) % 11) as f32 * 0.4 - 2.0))
+            .collect()
+    }
 
     #[test]
     fn windowed_updates_equal_predict_proba_of_the_last_twelve_steps() {
         let mut snn = Snn::new(SnnConfig::default(), 7);
-        let p = Predictor::new(snn.forward(), Mode::Windowed);
-        let xs: Vec<[f32; N_FEATURES]> = (0..40)
-            .map(|i| std::array::from_fn(|f| ((i * 7 + f * 3) % 11) as f32 * 0.4 - 2.0))
-            .collect();
-        let mut net = NetState::default();
+        let mut p = Predictor::new(&snn, Mode::Windowed, Encoding::Direct).unwrap();
+        let xs = steps(40);
+        let mut net = p.state();
         for (i, x) in xs.iter().enumerate() {
-            let got = p.step(&mut net, x).probs;
+            let got = p.step(&mut net, x);
             if i + 1 < WINDOW_STEPS {
-                assert!(got.is_none());
+                assert!(got.probs.is_none());
                 continue;
             }
             let window: Vec<f32> = xs[i + 1 - WINDOW_STEPS..=i].concat();
             let mut want = [0f32; N_CLASSES];
             snn.predict_proba(&window, &mut want);
-            assert_eq!(got.unwrap(), want, "step {i}");
+            assert_eq!(got.probs.unwrap(), want, "step {i}");
+            // One new input part (5 inputs × 24 neurons), 12 × 24 neuron steps, 5 events.
+            assert_eq!(got.counts.membrane_updates, 12 * 24);
+            assert!(got.counts.events >= 5);
         }
     }
 
@@ -185,29 +174,45 @@ mod tests {
     fn continuous_mode_keeps_membrane_history_and_matches_a_hand_run() {
         let snn = Snn::new(SnnConfig::default(), 3);
         let fwd = snn.forward();
-        let p = Predictor::new(fwd.clone(), Mode::Continuous);
+        let mut p = Predictor::new(&snn, Mode::Continuous, Encoding::Direct).unwrap();
         let xs: Vec<[f32; N_FEATURES]> = (0..30)
             .map(|i| std::array::from_fn(|f| (i as f32 * 0.37 + f as f32).sin() * 2.5))
             .collect();
         // Reference: one long run of the LIF neurons, rate over the last 12 spike rows.
-        let (mut u, mut s) = ([0f32; HIDDEN], [0f32; HIDDEN]);
+        const H: usize = spikelane_models::snn::HIDDEN;
+        let (mut u, mut s) = ([0f32; H], [0f32; H]);
         let mut spikes = Vec::new();
-        let mut net = NetState::default();
+        let mut net = p.state();
         for (i, x) in xs.iter().enumerate() {
             fwd.step(&fwd.current(x), &mut u, &mut s);
             spikes.push(s);
-            let got = p.step(&mut net, x).probs;
+            let got = p.step(&mut net, x);
+            assert_eq!(got.counts.membrane_updates, H as u64);
             if i + 1 < WINDOW_STEPS {
                 continue;
             }
-            let mut rate = [0f32; HIDDEN];
+            let mut rate = [0f32; H];
             for row in &spikes[i + 1 - WINDOW_STEPS..=i] {
-                for h in 0..HIDDEN {
+                for h in 0..H {
                     rate[h] += row[h];
                 }
             }
             let want = fwd.proba_from_rate(&rate.map(|c| c / WINDOW_STEPS as f32));
-            assert_eq!(got.unwrap(), want, "step {i}");
+            assert_eq!(got.probs.unwrap(), want, "step {i}");
         }
+    }
+
+    #[test]
+    fn send_on_delta_sends_fewer_events_than_direct() {
+        let snn = Snn::new(SnnConfig::default(), 5);
+        let run = |encoding| {
+            let mut p = Predictor::new(&snn, Mode::Windowed, encoding).unwrap();
+            let mut net = p.state();
+            let x = [0.5f32; N_FEATURES];
+            (0..30)
+                .map(|_| p.step(&mut net, &x).counts.events)
+                .sum::<u64>()
+        };
+        assert!(run(Encoding::Delta(0.1)) < run(Encoding::Direct));
     }
 }

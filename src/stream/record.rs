@@ -13,7 +13,6 @@
 //! rounded to 0.001 pJ.
 
 use super::Update;
-use super::predictor::update_energy_pj;
 use spikelane_engine::EnergyPreset;
 
 /// Formats updates (see the module docs).
@@ -87,7 +86,7 @@ impl RecordWriter {
                 out.push(b',');
             }
             out.extend_from_slice(key);
-            let e = update_energy_pj(p, c);
+            let e = p.update_energy_pj(c);
             write_fixed(out, &mut int, e, 3);
             energy.push(e);
         }
@@ -209,7 +208,7 @@ mod tests {
         for (p, e) in EnergyPreset::builtins().iter().zip(&energy) {
             let written = v["energy_pj"][&p.name].as_f64().unwrap();
             assert!((written - e).abs() <= 5e-4, "{written} vs {e}");
-            assert_eq!(*e, update_energy_pj(p, &u.counts));
+            assert_eq!(*e, p.update_energy_pj(&u.counts));
         }
     }
 }
