@@ -104,9 +104,11 @@ fn replayed_recording_gives_updates_summary_and_plot() {
 }
 
 /// `--realtime` paces a replay at the recording's frame rate and changes nothing else: a 3-second
-/// synthetic recording takes at least its 3 s and gives the same updates as at full speed.
+/// synthetic recording takes at least its 3 s and gives the same updates as at full speed, and
+/// prints them as it goes (the first long before the end).
 #[test]
 fn realtime_replay_is_paced_and_gives_the_same_updates() {
+    use std::io::BufRead;
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
     let data = dir.path().join("synth");
@@ -117,35 +119,42 @@ fn realtime_replay_is_paced_and_gives_the_same_updates() {
         .unwrap();
     assert!(status.success());
     let run = |realtime: bool| {
-        let out = dir.path().join(format!("u{realtime}.jsonl"));
         let mut cmd = spikelane();
         cmd.args(["stream", "--model"])
             .arg(&model)
             .args(["--format", "highd", "--input"])
             .arg(data.join("01_tracks.csv"))
-            .arg("--out")
-            .arg(&out);
+            .stdout(Stdio::piped());
         if realtime {
             cmd.arg("--realtime");
         }
         let started = std::time::Instant::now();
-        assert!(cmd.status().unwrap().success());
-        let seconds = started.elapsed().as_secs_f64();
-        let updates: Vec<serde_json::Value> = std::fs::read_to_string(&out)
-            .unwrap()
-            .lines()
-            .map(|l| serde_json::from_str(l).unwrap())
-            .collect();
-        (updates, seconds)
+        let mut child = cmd.spawn().unwrap();
+        let mut updates = Vec::new();
+        let mut first = None;
+        for line in std::io::BufReader::new(child.stdout.take().unwrap()).lines() {
+            first.get_or_insert_with(|| started.elapsed().as_secs_f64());
+            updates.push(serde_json::from_str::<serde_json::Value>(&line.unwrap()).unwrap());
+        }
+        assert!(child.wait().unwrap().success());
+        (
+            updates,
+            first.unwrap_or(f64::NAN),
+            started.elapsed().as_secs_f64(),
+        )
     };
-    let (fast, _) = run(false);
-    let (paced, seconds) = run(true);
+    let (fast, _, _) = run(false);
+    let (paced, first, seconds) = run(true);
     assert!(!fast.is_empty());
     assert_eq!(fast, paced);
     // 75 frames at 25 Hz: the last frame is due 74/25 = 2.96 s after the first.
     assert!(
         seconds >= 2.96,
         "a realtime replay of 3 s took {seconds:.2} s"
+    );
+    assert!(
+        first < seconds - 1.0,
+        "the first update came at {first:.2} s of {seconds:.2} s"
     );
 }
 
@@ -304,4 +313,239 @@ fn recordings_are_scored_with_the_models_extraction() {
         gt["lane_changes"].as_u64().unwrap() as usize,
         x.lane_changes.len()
     );
+}
+
+/// A state line of vehicle `v` at `frame` (warm features).
+fn state_line(v: &str, frame: i64) -> String {
+    let dy = 0.3 * (frame as f64 * 0.2).sin();
+    format!("{{\"frame\": {frame}, \"vehicle\": \"{v}\", \"features\": [{dy}, 30, 0, 0.1, 0]}}\n")
+}
+
+/// `spikelane stream --stdin` with its stdin and stdout piped (stdin held open by the test).
+fn spawn_stdin(model: &Path, extra: &[&str]) -> std::process::Child {
+    spikelane()
+        .args(["stream", "--model"])
+        .arg(model)
+        .arg("--stdin")
+        .args(extra)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Live: with the producer's end held open and pausing after every line, each state line's
+/// update comes out at once; p99 of line in → update out ≤ 1 ms, with one worker and two.
+#[test]
+fn a_state_line_in_gives_its_update_out_within_a_millisecond() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    for threads in ["1", "2"] {
+        let mut child = spawn_stdin(&model, &["--threads", threads]);
+        let mut stdin = child.stdin.take().unwrap();
+        let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+        let mut line = String::new();
+        for f in 0..11 {
+            stdin.write_all(state_line("a", f).as_bytes()).unwrap();
+        }
+        let mut micros = Vec::new();
+        for f in 11..411 {
+            if f == 200 {
+                // A long pause of the producer changes nothing.
+                std::thread::sleep(std::time::Duration::from_millis(300));
+            }
+            let sent = std::time::Instant::now();
+            stdin.write_all(state_line("a", f).as_bytes()).unwrap();
+            stdin.flush().unwrap();
+            line.clear();
+            stdout.read_line(&mut line).unwrap();
+            micros.push(sent.elapsed().as_micros());
+            let u: serde_json::Value = serde_json::from_str(&line).unwrap();
+            assert_eq!(u["frame"], f);
+        }
+        drop(stdin);
+        assert!(child.wait().unwrap().success());
+        micros.sort_unstable();
+        let p99 = micros[micros.len() * 99 / 100];
+        eprintln!(
+            "--threads {threads}: line in -> update out p50 {} us, p99 {p99} us",
+            micros[micros.len() / 2]
+        );
+        assert!(p99 <= 1_000, "--threads {threads}: p99 {p99} us");
+    }
+}
+
+/// SIGINT and SIGTERM: every update computed is written, the summary printed (the last stdout
+/// line with `--json`, a short one on stderr) and the exit status is 130 / 143.
+#[test]
+fn a_signal_stops_the_stream_with_everything_written() {
+    use std::io::{BufRead, Read};
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let mut child = spawn_stdin(&model, &["--json"]);
+        let mut stdin = child.stdin.take().unwrap();
+        let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+        for f in 0..40 {
+            stdin.write_all(state_line("a", f).as_bytes()).unwrap();
+            stdin.write_all(state_line("b", f).as_bytes()).unwrap();
+        }
+        stdin.flush().unwrap();
+        // 2 vehicles × 29 updates (frames 11..=39), read before the signal: computed.
+        let mut line = String::new();
+        for _ in 0..58 {
+            line.clear();
+            stdout.read_line(&mut line).unwrap();
+        }
+        let status = Command::new("kill")
+            .arg(format!("-{signal}"))
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let mut rest = String::new();
+        stdout.read_to_string(&mut rest).unwrap();
+        let mut stderr = String::new();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut stderr)
+            .unwrap();
+        let exit = child.wait().unwrap();
+        assert_eq!(exit.code(), Some(code), "SIG{signal}: {stderr}");
+        let summary: serde_json::Value = serde_json::from_str(rest.trim_end()).unwrap();
+        let s = &summary["summary"];
+        assert_eq!(s["interrupted_by"], format!("SIG{signal}"));
+        assert_eq!(s["counts"]["updates"], 58);
+        assert!(stderr.contains("58 updates of 2 vehicles"), "{stderr}");
+        assert!(stderr.lines().count() < 10, "{stderr}");
+        drop(stdin);
+    }
+}
+
+/// `--out` is a stream: a FIFO and `/dev/null` are written through and stay what they are, a
+/// regular file is appended to, a symlink is followed and kept.
+#[test]
+fn out_writes_through_fifos_devices_and_links() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let input: String = (0..20).map(|f| state_line("a", f)).collect();
+    let run = |out: &Path| {
+        let (ok, stdout, stderr) = run_stdin(&model, &["--out", out.to_str().unwrap()], &input);
+        assert!(ok, "{stderr}");
+        // The summary is stdout's only line.
+        assert_eq!(stdout.lines().count(), 1);
+    };
+    let fifo = dir.path().join("fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    run(&fifo);
+    assert_eq!(reader.join().unwrap().lines().count(), 9);
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+
+    run(Path::new("/dev/null"));
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+
+    let file = dir.path().join("updates.jsonl");
+    let link = dir.path().join("link.jsonl");
+    std::os::unix::fs::symlink(&file, &link).unwrap();
+    run(&file);
+    run(&link);
+    assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
+    assert_eq!(std::fs::read_to_string(&file).unwrap().lines().count(), 18);
+}
+
+/// `--threads N` gives the lines of one thread, in the same order, whatever N: vehicles are
+/// sharded by id, each vehicle's order is kept, and the writer merges by input line. Bad lines
+/// and a `--strict` stop are the same too.
+#[test]
+fn threads_give_the_output_of_one_thread() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let mut input = String::new();
+    for f in 0..30 {
+        for v in 0..7 {
+            input.push_str(&state_line(&format!("v{v}"), f));
+        }
+        // The same vehicle as an integer id, a duplicate, and a malformed line.
+        input.push_str(&format!(
+            "{{\"frame\": {f}, \"vehicle\": 42, \"features\": [0.1, 30, 0, 0, 0]}}\n"
+        ));
+        input.push_str(&format!(
+            "{{\"frame\": {f}, \"vehicle\": \"42\", \"features\": [0.1, 30, 0, 0, 0]}}\n"
+        ));
+        if f == 20 {
+            input.push_str("{\"frame\": 20, \"vehicle\": \"v1\", \"features\": [1]}\n");
+        }
+    }
+    let run = |extra: &[&str]| {
+        let (ok, stdout, stderr) = run_stdin(&model, extra, &input);
+        let mut lines: Vec<String> = stdout.lines().map(String::from).collect();
+        let summary: serde_json::Value = serde_json::from_str(&lines.pop().unwrap()).unwrap();
+        (ok, lines, summary["summary"].clone(), stderr)
+    };
+    let (ok, one, s1, err) = run(&["--threads", "1"]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        s1["counts"]["updates"].as_u64().unwrap() as usize,
+        one.len()
+    );
+    assert_eq!(
+        (
+            s1["malformed_lines"].as_u64(),
+            s1["counts"]["duplicates"].as_u64()
+        ),
+        (Some(1), Some(30))
+    );
+    for threads in ["2", "3"] {
+        let (ok, many, s, err) = run(&["--threads", threads]);
+        assert!(ok, "{err}");
+        assert_eq!(many, one, "--threads {threads}");
+        assert_eq!(s["counts"]["states"], s1["counts"]["states"]);
+        assert_eq!(s["malformed_lines"], 1);
+    }
+    // --strict: the updates of the lines before the bad one (all of frame 20), none after.
+    let bad_line = input.lines().position(|l| l.ends_with("[1]}")).unwrap() + 1;
+    let before = one
+        .iter()
+        .position(|l| l.contains("\"frame\":21,"))
+        .unwrap();
+    for threads in ["1", "2"] {
+        let mut child = spikelane()
+            .args(["stream", "--model"])
+            .arg(&model)
+            .args(["--stdin", "--strict", "--threads", threads])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        stdin.write_all(input.as_bytes()).unwrap();
+        drop(stdin);
+        let o = child.wait_with_output().unwrap();
+        assert!(!o.status.success());
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(stderr.contains(&format!("line {bad_line}")), "{stderr}");
+        let got: Vec<&str> = std::str::from_utf8(&o.stdout).unwrap().lines().collect();
+        assert_eq!(got, one[..before], "--threads {threads}");
+    }
 }
