@@ -3,8 +3,7 @@
 
 use spikelane_datasets::extract::ExtractMeta;
 use spikelane_datasets::{ExtractConfig, extract_ngsim};
-use spikelane_models::model_file::{Provenance, SplitCounts};
-use spikelane_models::trainer::{StopReason, TrainConfig};
+use spikelane_models::model_file::Provenance;
 use spikelane_models::{ModelFile, Normalisation, Snn, SnnConfig};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -24,19 +23,10 @@ fn write_model_recording(dir: &Path, extract_meta: Option<String>) -> PathBuf {
     let norm = Normalisation::fit(&x.windows).unwrap();
     let snn = Snn::new(SnnConfig::default(), 3);
     let provenance = Provenance {
-        created_by: "test".into(),
         windows_file: "us101-slice".into(),
         windows_rows: x.windows.len(),
-        windows_fnv1a64: "0".repeat(16),
-        split_counts: SplitCounts::default(),
-        init_seed: 3,
-        train: TrainConfig::default(),
-        epochs: Vec::new(),
-        best_epoch: 0,
-        stop: StopReason::MaxEpochs,
-        training_seconds: 0.0,
-        peak_rss_bytes: None,
         extract_meta,
+        ..Provenance::untrained("test", 3)
     };
     let path = dir.join("model.ron");
     ModelFile::new(&snn, norm, 0.1, provenance)

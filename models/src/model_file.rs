@@ -126,6 +126,28 @@ pub struct Provenance {
     pub peak_rss_bytes: Option<u64>,
 }
 
+impl Provenance {
+    /// The provenance of weights that were initialised with `init_seed` and never trained
+    /// (tests, demos, benchmarks): no windows file, no epoch.
+    pub fn untrained(created_by: &str, init_seed: u64) -> Provenance {
+        Provenance {
+            created_by: created_by.into(),
+            windows_file: String::new(),
+            windows_rows: 0,
+            windows_fnv1a64: "0".repeat(16),
+            extract_meta: None,
+            split_counts: SplitCounts::default(),
+            init_seed,
+            train: TrainConfig::default(),
+            epochs: Vec::new(),
+            best_epoch: 0,
+            stop: StopReason::MaxEpochs,
+            training_seconds: 0.0,
+            peak_rss_bytes: None,
+        }
+    }
+}
+
 /// A whole model file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelFile {

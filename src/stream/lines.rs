@@ -593,3 +593,93 @@ fn merge(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stream::StreamConfig;
+    use crate::stream::sink::LiveOut;
+    use spikelane_engine::EnergyPreset;
+    use spikelane_models::{Normalisation, Snn, SnnConfig};
+    use std::sync::{Arc, Mutex};
+
+    /// A `Write` into shared memory.
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+
+    impl std::io::Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn run(input: &[u8], threads: usize) -> (String, LinesOutcome) {
+        let snn = Snn::new(SnnConfig::default(), 1);
+        let cfg = StreamConfig::new(10.0, 0.1);
+        let make = || Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
+        let rec = RecordWriter::new(EnergyPreset::builtins());
+        let shared = Shared::default();
+        let mut out = LiveOut::new(Box::new(shared.clone()));
+        let mut bytes = input;
+        let lines = LinesConfig {
+            threads,
+            frame_rate: 10.0,
+            strict: false,
+        };
+        let o = run_lines(
+            &lines,
+            Input::plain(&mut bytes),
+            &Stop::new(),
+            &make,
+            &rec,
+            &mut out,
+        )
+        .unwrap();
+        let text = String::from_utf8(shared.0.lock().unwrap().clone()).unwrap();
+        (text, o)
+    }
+
+    #[test]
+    fn long_lines_bad_bytes_and_a_last_line_without_newline() {
+        let line = |v: u32, f: i64| {
+            format!("{{\"frame\":{f},\"vehicle\":{v},\"features\":[0.1,30,0,0.1,0]}}\n")
+        };
+        let mut input = Vec::new();
+        for f in 0..14 {
+            for v in 0..3 {
+                input.extend_from_slice(line(v, f).as_bytes());
+            }
+            if f == 5 {
+                input.extend(std::iter::repeat_n(b'x', 3 * MAX_LINE_BYTES));
+                input.extend_from_slice(b"\n{\"frame\":5,\"vehicle\":\"\xff\"}\n\n");
+            }
+        }
+        input.extend_from_slice(line(0, 14).trim_end().as_bytes());
+        let (one, o1) = run(&input, 1);
+        // Frames 11..=13 of three vehicles and frame 14 of vehicle 0.
+        assert_eq!(one.lines().count(), 10);
+        assert_eq!((o1.malformed, o1.counts.states), (2, 43));
+        let (two, o2) = run(&input, 2);
+        assert_eq!(two, one);
+        assert_eq!((o2.malformed, o2.counts.states), (2, 43));
+    }
+
+    #[test]
+    fn the_shard_is_the_hash_of_the_id_as_text() {
+        let r = Router::new(7);
+        let shard = |line: &[u8]| r.shard(line);
+        let want = (fnv1a(b"31") % 7) as usize;
+        assert_eq!(shard(br#"{"frame":1,"vehicle":31,"features":[]}"#), want);
+        assert_eq!(shard(br#"{"vehicle" : "31","frame":1}"#), want);
+        // Escapes and odd keys go through the parser.
+        assert_eq!(
+            shard(br#"{"vehicle":"3\u0031","frame":1,"features":[0,0,0,0,0]}"#),
+            want
+        );
+        assert_eq!(shard(b"not json"), 0);
+    }
+}
