@@ -112,9 +112,10 @@ fn stream_section(md: &mut String, r: &StudyResult) {
     let s = &st.summary;
     let _ = writeln!(
         md,
-        "The trained SNN streamed over the recordings ({} mode, one update per vehicle and \
-         step, `stream.jsonl`): {} updates of {} vehicles, {:.0} updates/s end to end \
-         (reading, updating, writing JSON), update latency p50 {} ns, p99 {} ns, max {} ns.",
+        "The trained SNN streamed over the recordings on the engine ({} mode, direct encoding, \
+         one update per vehicle and step, `stream.jsonl`): {} updates of {} vehicles, {:.0} \
+         updates/s end to end (reading, updating, writing JSON), update latency p50 {} ns, p99 \
+         {} ns, max {} ns.",
         s.mode,
         s.counts.updates,
         s.counts.vehicles,
@@ -123,6 +124,27 @@ fn stream_section(md: &mut String, r: &StudyResult) {
         s.latency.p99_ns,
         s.latency.max_ns
     );
+    let o = &s.ops_per_update;
+    let _ = writeln!(
+        md,
+        "\nPer update (mean / p99): {:.1} / {} MACs, {:.1} / {} ACs, {:.1} / {} membrane \
+         updates, {:.1} / {} events.\n",
+        o.macs.mean,
+        o.macs.p99,
+        o.acs.mean,
+        o.acs.p99,
+        o.membrane_updates.mean,
+        o.membrane_updates.p99,
+        o.events.mean,
+        o.events.p99
+    );
+    let _ = writeln!(
+        md,
+        "| energy preset | pJ per update, mean | p99 |\n|---|---:|---:|"
+    );
+    for (name, e) in &s.energy_pj_per_update {
+        let _ = writeln!(md, "| {name} | {:.1} | {:.1} |", e.mean, e.p99);
+    }
     if let Some(g) = &s.ground_truth {
         let _ = writeln!(
             md,
