@@ -43,7 +43,7 @@ fn main() -> anyhow::Result<()> {
     for f in FrameOrder::new(&trajectories) {
         stream.push_state(&f.trajectory.vehicle, &f.state, |u| {
             let pj = preset.update_energy_pj(&u.counts);
-            stats.record(&u.counts, &[pj]);
+            stats.record_n(&u.counts, &[pj], 1);
             if let Some((v, c)) = &shown
                 && v == u.vehicle
                 && u.frame % 5 == 0

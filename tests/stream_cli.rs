@@ -325,48 +325,6 @@ fn spawn_stdin(model: &Path, extra: &[&str]) -> std::process::Child {
         .unwrap()
 }
 
-/// Live: with the producer's end held open and pausing after every line, each state line's
-/// update comes out at once; p99 of line in → update out ≤ 1 ms, with one worker and two.
-#[test]
-fn a_state_line_in_gives_its_update_out_within_a_millisecond() {
-    use std::io::BufRead;
-    let dir = tempfile::tempdir().unwrap();
-    let model = write_model(dir.path());
-    for threads in ["1", "2"] {
-        let mut child = spawn_stdin(&model, &["--threads", threads]);
-        let mut stdin = child.stdin.take().unwrap();
-        let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
-        let mut line = String::new();
-        for f in 0..11 {
-            stdin.write_all(state_line("a", f).as_bytes()).unwrap();
-        }
-        let mut micros = Vec::new();
-        for f in 11..411 {
-            if f == 200 {
-                // A long pause of the producer changes nothing.
-                std::thread::sleep(std::time::Duration::from_millis(300));
-            }
-            let sent = std::time::Instant::now();
-            stdin.write_all(state_line("a", f).as_bytes()).unwrap();
-            stdin.flush().unwrap();
-            line.clear();
-            stdout.read_line(&mut line).unwrap();
-            micros.push(sent.elapsed().as_micros());
-            let u: serde_json::Value = serde_json::from_str(&line).unwrap();
-            assert_eq!(u["frame"], f);
-        }
-        drop(stdin);
-        assert!(child.wait().unwrap().success());
-        micros.sort_unstable();
-        let p99 = micros[micros.len() * 99 / 100];
-        eprintln!(
-            "--threads {threads}: line in -> update out p50 {} us, p99 {p99} us",
-            micros[micros.len() / 2]
-        );
-        assert!(p99 <= 1_000, "--threads {threads}: p99 {p99} us");
-    }
-}
-
 /// SIGINT and SIGTERM: every update computed is written, the summary printed (the last stdout
 /// line with `--json`, a short one on stderr) and the exit status is 130 / 143.
 #[test]

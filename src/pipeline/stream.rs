@@ -228,7 +228,8 @@ impl Replay<'_> {
         out: &mut LiveOut,
         plot: &mut Option<VehiclePlot>,
     ) -> anyhow::Result<(Tally, GroundTruthSummary)> {
-        let (job, model, rec) = (self.job, self.model, self.rec);
+        let (job, model) = (self.job, self.model);
+        let mut rec = self.rec.clone();
         let all: Vec<Vec<Trajectory>> = match recordings.format {
             Format::Ngsim => recordings
                 .inputs
@@ -249,7 +250,6 @@ impl Replay<'_> {
             malformed: 0,
         };
         let mut scores = Scores::default();
-        let mut energy = Vec::new();
         for trajectories in &all {
             let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
                 continue;
@@ -299,8 +299,7 @@ impl Replay<'_> {
                 let name = &f.trajectory.vehicle;
                 s.push_state(&key, &f.state, |u| {
                     scorer.observe(u.vehicle, u.frame, u.label);
-                    rec.write(&mut out.buf, name, &u, &mut energy);
-                    tally.stats.record(&u.counts, &energy);
+                    rec.write(&mut out.buf, name, &u);
                     if let Some(p) = plot.as_mut().filter(|p| &p.vehicle == name) {
                         p.points.push((u.time_s, u.probs));
                     }
@@ -311,6 +310,7 @@ impl Replay<'_> {
             tally.latency.add(s.latency());
             scores.absorb(scorer.finish());
         }
+        tally.stats = rec.stats();
         let gt = GroundTruthSummary::new(params, scores, model.step_s);
         Ok((tally, gt))
     }

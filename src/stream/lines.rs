@@ -79,8 +79,6 @@ pub struct LinesOutcome {
 struct Worker {
     s: Streamer<String>,
     rec: RecordWriter,
-    stats: UpdateStats,
-    energy: Vec<f64>,
     malformed: u64,
     frame_rate: f64,
     strict: bool,
@@ -114,8 +112,6 @@ impl Worker {
         let Worker {
             s,
             rec,
-            stats,
-            energy,
             malformed,
             frame_rate,
             strict,
@@ -146,8 +142,7 @@ impl Worker {
             };
             let name = state.vehicle.as_str();
             let emit = |u: super::Update<'_, str>| {
-                rec.write(&mut out.bytes, name, &u, energy);
-                stats.record(&u.counts, energy);
+                rec.write(&mut out.bytes, name, &u);
                 if mark {
                     out.marks.push((n, out.bytes.len()));
                 }
@@ -313,8 +308,6 @@ pub fn run_lines(
     let worker = || Worker {
         s: make(),
         rec: rec.clone(),
-        stats: UpdateStats::new(rec.preset_names()),
-        energy: Vec::new(),
         malformed: 0,
         frame_rate: cfg.frame_rate,
         strict: cfg.strict,
@@ -379,7 +372,7 @@ pub fn run_lines(
     for w in &workers {
         outcome.counts.add_shard(&w.s.counts());
         outcome.latency.add(w.s.latency());
-        outcome.stats.add(&w.stats);
+        outcome.stats.add(&w.rec.stats());
         outcome.malformed += w.malformed;
     }
     Ok(outcome)

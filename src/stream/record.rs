@@ -11,9 +11,17 @@
 //! (f32, shortest round-trip decimal: they read back bit for bit); `ops` the update's operation
 //! counts; `energy_pj` its event-driven energy under each energy preset, keyed by preset name,
 //! rounded to 0.001 pJ.
+//!
+//! The `ops` and `energy_pj` part depends on the counts only; it is formatted once per distinct
+//! counts and kept in a small direct-mapped cache ([`TAIL_SLOTS`] entries per writer), which
+//! also counts the updates of each entry for the statistics ([`RecordWriter::stats`]).
 
-use super::Update;
+use super::summary::UpdateStats;
+use super::{Update, UpdateCounts};
 use spikelane_engine::EnergyPreset;
+
+/// Entries of the cache of formatted counts.
+pub const TAIL_SLOTS: usize = 256;
 
 /// Formats updates (see the module docs).
 #[derive(Debug, Clone)]
@@ -21,6 +29,19 @@ pub struct RecordWriter {
     presets: Vec<EnergyPreset>,
     /// `"name":` of each preset, escaped once.
     keys: Vec<Vec<u8>>,
+    tails: Vec<Option<Tail>>,
+    /// Operations and energy of the updates whose tail has left the cache.
+    stats: UpdateStats,
+}
+
+/// The formatted `ops` and `energy_pj` of some counts, the energies, and the updates written
+/// with it since it entered the cache.
+#[derive(Debug, Clone)]
+struct Tail {
+    counts: UpdateCounts,
+    bytes: Vec<u8>,
+    energy: Vec<f64>,
+    updates: u64,
 }
 
 impl RecordWriter {
@@ -35,7 +56,22 @@ impl RecordWriter {
                 k
             })
             .collect();
-        RecordWriter { presets, keys }
+        let stats = UpdateStats::new(presets.iter().map(|p| p.name.as_str()));
+        RecordWriter {
+            presets,
+            keys,
+            tails: vec![None; TAIL_SLOTS],
+            stats,
+        }
+    }
+
+    /// The operations and energy of every update written so far.
+    pub fn stats(&self) -> UpdateStats {
+        let mut stats = self.stats.clone();
+        for t in self.tails.iter().flatten() {
+            stats.record_n(&t.counts, &t.energy, t.updates);
+        }
+        stats
     }
 
     /// The presets' names, in the order of the energies.
@@ -43,16 +79,9 @@ impl RecordWriter {
         self.presets.iter().map(|p| p.name.as_str())
     }
 
-    /// Appends the line of `u` for vehicle `name` to `out`; `energy` receives the update's
-    /// energy per preset (pJ), as written.
+    /// Appends the line of `u` for vehicle `name` to `out`.
     #[inline]
-    pub fn write<K: ?Sized>(
-        &self,
-        out: &mut Vec<u8>,
-        name: &str,
-        u: &Update<'_, K>,
-        energy: &mut Vec<f64>,
-    ) {
+    pub fn write<K: ?Sized>(&mut self, out: &mut Vec<u8>, name: &str, u: &Update<'_, K>) {
         let mut int = itoa::Buffer::new();
         let mut float = ryu::Buffer::new();
         out.extend_from_slice(b"{\"vehicle\":");
@@ -70,8 +99,32 @@ impl RecordWriter {
         }
         out.extend_from_slice(b"],\"label\":\"");
         out.extend_from_slice(u.label.name().as_bytes());
-        let c = &u.counts;
-        out.extend_from_slice(b"\",\"ops\":{\"macs\":");
+        out.push(b'"');
+        let tail = self.tail(&u.counts);
+        tail.updates += 1;
+        out.extend_from_slice(&tail.bytes);
+    }
+
+    /// The cached tail of `c`, formatted on a miss (the tail it replaces goes to the stats).
+    #[inline]
+    fn tail(&mut self, c: &UpdateCounts) -> &mut Tail {
+        let mix = c.macs ^ c.acs.rotate_left(16) ^ c.membrane_updates.rotate_left(32);
+        let h = (mix ^ c.events.rotate_left(48)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let slot = (h >> 56) as usize % TAIL_SLOTS;
+        if self.tails[slot].as_ref().is_none_or(|t| t.counts != *c) {
+            let new = self.format_tail(c);
+            if let Some(old) = self.tails[slot].replace(new) {
+                self.stats.record_n(&old.counts, &old.energy, old.updates);
+            }
+        }
+        self.tails[slot].as_mut().expect("filled above")
+    }
+
+    #[cold]
+    fn format_tail(&self, c: &UpdateCounts) -> Tail {
+        let mut int = itoa::Buffer::new();
+        let mut out = Vec::with_capacity(160);
+        out.extend_from_slice(b",\"ops\":{\"macs\":");
         out.extend_from_slice(int.format(c.macs).as_bytes());
         out.extend_from_slice(b",\"acs\":");
         out.extend_from_slice(int.format(c.acs).as_bytes());
@@ -80,17 +133,23 @@ impl RecordWriter {
         out.extend_from_slice(b",\"events\":");
         out.extend_from_slice(int.format(c.events).as_bytes());
         out.extend_from_slice(b"},\"energy_pj\":{");
-        energy.clear();
+        let mut energy = Vec::with_capacity(self.presets.len());
         for (i, (p, key)) in self.presets.iter().zip(&self.keys).enumerate() {
             if i > 0 {
                 out.push(b',');
             }
             out.extend_from_slice(key);
             let e = p.update_energy_pj(c);
-            write_fixed(out, &mut int, e, 3);
+            write_fixed(&mut out, &mut int, e, 3);
             energy.push(e);
         }
         out.extend_from_slice(b"}}\n");
+        Tail {
+            counts: *c,
+            bytes: out,
+            energy,
+            updates: 0,
+        }
     }
 }
 
@@ -121,7 +180,7 @@ fn write_fixed(out: &mut Vec<u8>, int: &mut itoa::Buffer, v: f64, digits: u32) {
         return;
     }
     let mut width = digits as usize;
-    while frac % 10 == 0 {
+    while frac.is_multiple_of(10) {
         frac /= 10;
         width -= 1;
     }
@@ -161,12 +220,11 @@ pub fn write_str(out: &mut Vec<u8>, s: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stream::UpdateCounts;
     use spikelane_datasets::Label;
 
     #[test]
     fn a_record_is_the_json_serde_reads_back() {
-        let w = RecordWriter::new(EnergyPreset::builtins());
+        let mut w = RecordWriter::new(EnergyPreset::builtins());
         let u = Update {
             vehicle: "x",
             frame: 349,
@@ -181,8 +239,18 @@ mod tests {
                 events: 5,
             },
         };
-        let (mut out, mut energy) = (Vec::new(), Vec::new());
-        w.write(&mut out, "a \"b\"\n\u{1}é", &u, &mut energy);
+        let mut out = Vec::new();
+        w.write(&mut out, "a \"b\"\n\u{1}é", &u);
+        // The second time from the cache, the same line; both in the statistics.
+        let mut again = Vec::new();
+        w.write(&mut again, "a \"b\"\n\u{1}é", &u);
+        assert_eq!(again, out);
+        let stats = w.stats();
+        assert_eq!(stats.ops().membrane_updates.mean, 288.0);
+        let energy: Vec<f64> = EnergyPreset::builtins()
+            .iter()
+            .map(|p| stats.energy_pj()[&p.name].mean)
+            .collect();
         assert_eq!(out.last(), Some(&b'\n'));
         let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
         assert_eq!(v["vehicle"], "a \"b\"\n\u{1}é");

@@ -111,13 +111,15 @@ impl Figure {
         }
     }
 
-    #[inline]
-    fn record(&mut self, v: f64) {
-        self.sum += v;
+    /// Records `n` updates of value `v`.
+    fn record_n(&mut self, v: f64, n: u64) {
+        self.sum += v * n as f64;
         let x = (v * self.scale).round() as u64;
         match self.small.get_mut(x as usize) {
-            Some(c) => *c += 1,
-            None => self.hist.saturating_record(x),
+            Some(c) => *c += n,
+            None => {
+                let _ = self.hist.record_n(x.clamp(1, self.hist.high()), n);
+            }
         }
     }
 
@@ -187,15 +189,15 @@ impl UpdateStats {
         }
     }
 
-    /// Records one update's counts and its energy per preset (pJ, in the presets' order).
-    #[inline]
-    pub fn record(&mut self, c: &UpdateCounts, energy_pj: &[f64]) {
+    /// Records `n` updates of counts `c` and energy per preset `energy_pj` (pJ, in the
+    /// presets' order).
+    pub fn record_n(&mut self, c: &UpdateCounts, energy_pj: &[f64], n: u64) {
         let ops = [c.macs, c.acs, c.membrane_updates, c.events];
         for (f, v) in self.ops.iter_mut().zip(ops) {
-            f.record(v as f64);
+            f.record_n(v as f64, n);
         }
         for ((_, f), e) in self.energy.iter_mut().zip(energy_pj) {
-            f.record(*e);
+            f.record_n(*e, n);
         }
     }
 
