@@ -117,9 +117,10 @@ fn stream_section(md: &mut String, r: &StudyResult) {
     let s = &st.summary;
     let _ = writeln!(
         md,
-        "The trained SNN streamed over the recordings ({} mode, one update per vehicle and \
-         step, `stream.jsonl`): {} updates of {} vehicles, {} updates/s end to end \
-         (reading, updating, writing JSON), update latency p50 {}, p99 {}, max {}.",
+        "The trained SNN streamed over the recordings on the engine ({} mode, direct encoding, \
+         one update per vehicle and step, `stream.jsonl`): {} updates of {} vehicles, {} \
+         updates/s end to end (reading, updating, writing JSON), update latency p50 {}, p99 {}, \
+         max {}.",
         s.mode,
         count(s.counts.updates),
         count(s.counts.vehicles),
@@ -128,6 +129,27 @@ fn stream_section(md: &mut String, r: &StudyResult) {
         duration_ns(s.latency.p99_ns),
         duration_ns(s.latency.max_ns)
     );
+    let o = &s.ops_per_update;
+    let _ = writeln!(
+        md,
+        "\nPer update (mean / p99): {:.1} / {} MACs, {:.1} / {} ACs, {:.1} / {} membrane \
+         updates, {:.1} / {} events.\n",
+        o.macs.mean,
+        o.macs.p99,
+        o.acs.mean,
+        o.acs.p99,
+        o.membrane_updates.mean,
+        o.membrane_updates.p99,
+        o.events.mean,
+        o.events.p99
+    );
+    let _ = writeln!(
+        md,
+        "| energy preset | pJ per update, mean | p99 |\n|---|---:|---:|"
+    );
+    for (name, e) in &s.energy_pj_per_update {
+        let _ = writeln!(md, "| {name} | {:.1} | {:.1} |", e.mean, e.p99);
+    }
     if let Some(g) = &s.ground_truth {
         let _ = writeln!(
             md,

@@ -17,6 +17,8 @@ use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
 use super::{Format, Recordings, synth};
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
 use crate::profile::report::ReportMeta;
+use crate::stream::signal::Stop;
+use crate::stream::sink::LiveOut;
 use crate::stream::summary::StreamSummary;
 use anyhow::Context;
 use serde::Serialize;
@@ -357,6 +359,11 @@ fn stream_snn(
     )?;
     let scored: HashSet<(String, String)> = pairs.into_iter().collect();
     tracing::info!("streaming the recordings through the SNN (sample vehicle {vehicle})");
+    // Written as it goes into the run's work directory (swapped in whole when the run ends).
+    let path = work.join("stream.jsonl");
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let mut out = LiveOut::new(Box::new(file));
     let streamed = stream::stream(
         &StreamJob {
             plot: Some(vehicle.clone()),
@@ -368,8 +375,10 @@ fn stream_snn(
             extract: &cfg.extract,
             scored: Some(&scored),
         },
+        &mut out,
+        &Stop::new(),
     )?;
-    crate::output::write_bytes(&work.join("stream.jsonl"), &streamed.updates)?;
+    drop(out);
     let figure = format!("sample_{vehicle}.svg");
     if let Some(plot) = &streamed.plot {
         plot.write(&work.join(&figure))?;
