@@ -114,9 +114,11 @@ impl LifMath for FloatX8 {
     fn charge(&self, v: f32x8, i: f32x8) -> f32x8 {
         v + i
     }
+    /// `v - (r & θ)`: `v - θ` or `v - (+0)`, which is `v` for every `v` (as [`Float`]'s
+    /// `v - θ · r`), in two operations where a blend of `v - θ` and `v` takes four.
     #[inline(always)]
     fn subtract(&self, v: f32x8, theta: f32x8, r: f32x8) -> f32x8 {
-        r.blend(v - theta, v)
+        v - (r & theta)
     }
     #[inline(always)]
     fn keep(&self, u: f32x8, r: f32x8) -> f32x8 {

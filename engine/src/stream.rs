@@ -78,16 +78,16 @@
 //!   the readouts' MACs of the updates (the dense run reads out once, at its end). Without an
 //!   event at some steps (send-on-delta) the streamer performs no input part there, so `Σ macs`
 //!   is the dense run's MACs minus `m_t` of those steps.
-//! - Windowed, one trajectory of `n ≥ W` steps, against the dense executor (`profile`) run on
-//!   each of its `n - W + 1` windows: `Σ membrane_updates`, the spikes, the ACs of projections
-//!   from populations and the readout MACs are equal; each step's part is computed once here
-//!   but in each of the `c_t = min(t + 1, W, n - t, n - W + 1)` windows that contain step `t`
-//!   there, so the profile's input-part operations are `Σ_t c_t m_t` (`= W Σ_{k ≥ W-1} m_k`
-//!   plus the first `W - 1` steps' `Σ_{t < W-1} (t + 1 - W) m_t` shortfall, i.e. `W · (n - W + 1) · m`
-//!   for a constant `m`) against the streamer's `Σ_t m_t`, and its input events `W` times ours.
-
+//! - Windowed, one trajectory of `n ≥ W` steps, against the dense executor (`profile`'s
+//!   counting) run on each of its `n - W + 1` windows: per update, `membrane_updates`, the
+//!   spikes (in `events`), the ACs of projections from populations and the readout MACs equal
+//!   that window's. A step's input part is computed once here, when the step arrives, but once
+//!   per window holding it there (`c_t = min(t + 1, W, n - t, n - W + 1)` windows hold step
+//!   `t`): the profile's input-part operations are `Σ_t c_t m_t` against the streamer's
+//!   `Σ_t m_t`; for a constant `m`, `W (n - W + 1) m` against `n m`, of which the first `W - 1`
+//!   steps (no logits yet) carry `(W - 1) m`. Input events likewise: `W` per step there.
+//!
 use crate::compiled::Compiled;
-use crate::counts::ProjectionCounts;
 use crate::energy::EnergyPreset;
 use crate::error::BuildError;
 use crate::lif::Lif;
@@ -97,7 +97,10 @@ use crate::stimulus::EventKind;
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, AddAssign};
 use thiserror::Error;
-use wide::f32x8;
+use wide::{f32x4, f32x8, i32x8};
+
+/// The longest window: spike counts within it are whole numbers in f32, exact up to `2^24`.
+pub const MAX_WINDOW: usize = 1 << 24;
 
 /// How a [`StreamNet`] runs over a vehicle's steps (module docs, *Modes*).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -238,8 +241,8 @@ pub struct StepOutcome<'a> {
 }
 
 /// The precisions a [`StreamNet`] runs in, [`Float`] and [`Fixed`] (sealed): each says how a
-/// window of a population fed only by inputs runs, [`Float`] eight neurons at a time in
-/// [`wide::f32x8`], [`Fixed`] neuron by neuron, both by [`Lif::step`].
+/// window of a population fed only by inputs runs, [`Float`] up to 24 neurons at a time on
+/// [`wide::f32x8`] lanes, [`Fixed`] neuron by neuron, both by [`Lif::step`].
 pub trait StreamPrecision: Precision + sealed::Window {}
 
 impl StreamPrecision for Float {}
@@ -249,8 +252,9 @@ mod sealed {
     use crate::lif::Lif;
     use crate::precision::Precision;
 
-    /// The cached input parts of one population over a window: step `t` (0 = oldest) of neuron
-    /// `i` is `parts[((head + t) mod steps) · row + offset + i]`.
+    /// The cached input parts of one population over a window: a ring of `steps` rows of `row`
+    /// values, oldest at slot `head`; the population's neurons are `offset..offset + size` of a
+    /// row.
     pub struct Parts<'a, A> {
         pub parts: &'a [A],
         pub row: usize,
@@ -260,23 +264,25 @@ mod sealed {
         pub steps: usize,
     }
 
-    impl<A> Parts<'_, A> {
-        /// The ring slot after `slot`.
+    impl<'a, A> Parts<'a, A> {
+        /// The rows of the window, oldest first, as two runs `(rows, count)`: slots `head..`,
+        /// then `..head`.
         #[inline(always)]
-        pub fn next(&self, slot: usize) -> usize {
-            if slot + 1 == self.steps { 0 } else { slot + 1 }
+        pub fn runs(&self) -> [(&'a [A], usize); 2] {
+            let (newer, older) = self.parts.split_at(self.head * self.row);
+            [(older, self.steps - self.head), (newer, self.head)]
         }
     }
 
     pub trait Window: Precision {
         /// Runs the population from rest over `parts` (its current is the part alone): stores
-        /// per neuron its spikes in `counts` and its last membrane in `last` (from the
-        /// population's offset), returns the spikes.
+        /// per neuron its spikes in `counts` (whole numbers) and its last membrane in `last`
+        /// (both from the population's offset, padded), returns the spikes.
         fn window(
             &self,
             lif: &Lif<Self::Value>,
             parts: Parts<'_, Self::Acc>,
-            counts: &mut [u32],
+            counts: &mut [f32],
             last: &mut [Self::Value],
         ) -> u64;
     }
@@ -289,46 +295,66 @@ impl sealed::Window for Float {
         &self,
         lif: &Lif<f32>,
         parts: Parts<'_, f32>,
-        counts: &mut [u32],
+        counts: &mut [f32],
         last: &mut [f32],
     ) -> u64 {
         lif.specialise(
             #[inline(always)]
-            |lif| float_window(&lif, &parts, counts, last),
+            |lif| {
+                let lif8 = lif.map(f32x8::splat);
+                let (chunks, mut spikes) = (parts.size.div_ceil(LANES), i32x8::ZERO);
+                let mut first = 0;
+                while first < chunks {
+                    spikes += match chunks - first {
+                        1 => float_group::<1>(&lif8, &parts, first, counts, last),
+                        2 => float_group::<2>(&lif8, &parts, first, counts, last),
+                        _ => float_group::<GROUP>(&lif8, &parts, first, counts, last),
+                    };
+                    first += (chunks - first).min(GROUP);
+                }
+                spikes.reduce_add() as u64
+            },
         )
     }
 }
 
-/// [`Float`]'s window: chunks of [`LANES`] neurons, each run over every step in registers by
-/// the kernel on [`FloatX8`] (lane for lane the scalar [`Lif::step`]).
+/// Chunks of [`LANES`] neurons that [`Float`]'s window steps together, in registers (3: the
+/// paper's 24 neurons; membranes and counts of three chunks fit the 16 SSE registers).
+const GROUP: usize = 3;
+
+/// [`Float`]'s window for `C ≤ GROUP` chunks of [`LANES`] neurons from chunk `first`: step by
+/// step, the chunks side by side in registers through the kernel on [`FloatX8`] (lane for lane
+/// the scalar [`Lif::step`]); spikes counted by subtracting the spike masks (−1 in a lane that
+/// spiked). Returns the chunks' spikes per lane.
 #[inline(always)]
-fn float_window(
-    lif: &Lif<f32>,
+fn float_group<const C: usize>(
+    lif8: &Lif<f32x8>,
     parts: &Parts<'_, f32>,
-    counts: &mut [u32],
+    first: usize,
+    counts: &mut [f32],
     last: &mut [f32],
-) -> u64 {
-    let lif8 = lif.map(f32x8::splat);
-    let mut spikes = 0;
-    for chunk in 0..parts.size.div_ceil(LANES) {
-        let first = chunk * LANES;
-        let (mut u, mut s, mut n) = (f32x8::ZERO, f32x8::ZERO, f32x8::ZERO);
-        let mut slot = parts.head;
-        for _ in 0..parts.steps {
-            let at = slot * parts.row + parts.offset + first;
-            let lanes: [f32; LANES] = parts.parts[at..at + LANES]
-                .try_into()
-                .expect("parts are padded to whole chunks");
-            (u, s) = lif8.step(&FloatX8, u, s, f32x8::from(lanes));
-            n += s & f32x8::ONE;
-            slot = parts.next(slot);
+) -> i32x8 {
+    let (mut u, mut s, mut n) = ([f32x8::ZERO; C], [f32x8::ZERO; C], [i32x8::ZERO; C]);
+    let at = parts.offset + first * LANES;
+    for (run, rows) in parts.runs() {
+        for t in 0..rows {
+            let start = t * parts.row + at;
+            let lanes = &run[start..start + C * LANES];
+            for c in 0..C {
+                let i: [f32; LANES] = lanes[c * LANES..(c + 1) * LANES]
+                    .try_into()
+                    .expect("a chunk of LANES lanes");
+                (u[c], s[c]) = lif8.step(&FloatX8, u[c], s[c], f32x8::from(i));
+                n[c] -= bytemuck::cast::<f32x8, i32x8>(s[c]);
+            }
         }
-        let live = (parts.size - first).min(LANES);
-        for (c, &k) in counts[first..first + live].iter_mut().zip(&n.to_array()) {
-            *c = k as u32;
-            spikes += u64::from(*c);
-        }
-        last[first..first + LANES].copy_from_slice(&u.to_array());
+    }
+    let mut spikes = i32x8::ZERO;
+    for c in 0..C {
+        let lanes = (first + c) * LANES..(first + c + 1) * LANES;
+        counts[lanes.clone()].copy_from_slice(&f32x8::from_i32x8(n[c]).to_array());
+        last[lanes].copy_from_slice(&u[c].to_array());
+        spikes += n[c];
     }
     spikes
 }
@@ -338,24 +364,58 @@ impl sealed::Window for Fixed {
         &self,
         lif: &Lif<i32>,
         parts: Parts<'_, i64>,
-        counts: &mut [u32],
+        counts: &mut [f32],
         last: &mut [i32],
     ) -> u64 {
         let mut spikes = 0;
         for i in 0..parts.size {
             let (mut u, mut s, mut n) = (0, false, 0u32);
-            let mut slot = parts.head;
-            for _ in 0..parts.steps {
-                let part = parts.parts[slot * parts.row + parts.offset + i];
-                (u, s) = lif.step(self, u, s, self.current(part));
-                n += u32::from(s);
-                slot = parts.next(slot);
+            for (run, rows) in parts.runs() {
+                for t in 0..rows {
+                    let part = run[t * parts.row + parts.offset + i];
+                    (u, s) = lif.step(self, u, s, self.current(part));
+                    n += u32::from(s);
+                }
             }
-            (counts[i], last[i]) = (n, u);
+            (counts[i], last[i]) = (n as f32, u);
             spikes += u64::from(n);
         }
         spikes
     }
+}
+
+/// `Σ_{j: x_j ≠ 0} nnz_j`: the effective operations of one projection call (`nnz_j` = the
+/// non-zero weights of column `j`).
+#[inline(always)]
+fn effective<V: Copy + Default + PartialEq>(x: &[V], nnz: &[u64]) -> u64 {
+    x.iter()
+        .zip(nnz)
+        .map(|(&xj, &n)| if xj == V::default() { 0 } else { n })
+        .sum()
+}
+
+/// Outputs per block of the readout ([`wide::f32x4`]).
+const READOUT_LANES: usize = 4;
+
+/// `w(i, j)` of an `n_out x n_in` matrix in blocks of `lanes` rows (`n_out` padded with `zero`):
+/// `w(c·lanes + l, j)` at `(c · n_in + j) · lanes + l`.
+fn blocked<T: Copy>(
+    n_out: usize,
+    n_in: usize,
+    lanes: usize,
+    w: impl Fn(usize, usize) -> T,
+    zero: T,
+) -> Vec<T> {
+    let blocks = n_out.div_ceil(lanes);
+    let mut out = vec![zero; blocks * n_in * lanes];
+    for c in 0..blocks {
+        for j in 0..n_in {
+            for l in (0..lanes).filter(|l| c * lanes + l < n_out) {
+                out[(c * n_in + j) * lanes + l] = w(c * lanes + l, j);
+            }
+        }
+    }
+    out
 }
 
 /// Where a population sits in a row of per-neuron values, and what feeds it.
@@ -383,10 +443,15 @@ pub struct StreamNet<P: StreamPrecision = Float> {
     layout: Vec<Layout>,
     /// Per-neuron values of all populations, each padded to whole chunks.
     row: usize,
-    /// Per projection, `W[:, j]` padded to the target's chunks: `[j · padded + i]`.
-    columns: Vec<Vec<P::Value>>,
+    /// Per projection, its weights in blocks of [`LANES`] targets, the target padded to whole
+    /// blocks: `W[c·LANES + l][j]` at `(c · n_in + j) · LANES + l`.
+    blocks: Vec<Vec<P::Value>>,
     /// `Σ_p b_p` of every population, one row.
     bias: Vec<P::Acc>,
+    /// The readout in blocks of [`READOUT_LANES`] outputs: `W_out[g·4 + l][j]` at
+    /// `(g · n_in + j) · 4 + l`, and `b_out` padded.
+    readout_blocks: Vec<f32>,
+    readout_bias: Vec<f32>,
     /// No projection from a population: each population's window runs alone in the lane kernel.
     input_driven: bool,
 }
@@ -413,8 +478,9 @@ pub struct VehicleNet<P: Precision = Float> {
     acc: Vec<P::Acc>,
     /// This step's spikes as values (0 or 1), of the populations that feed others.
     spike_values: Vec<P::Value>,
-    /// Spikes per neuron within the window (continuous: of the readout population only).
-    counts: Vec<u32>,
+    /// Spikes per neuron within the window, as whole numbers (continuous: of the readout
+    /// population only).
+    counts: Vec<f32>,
     /// Continuous spike-rate readout: the readout population's spikes of the last `W` steps,
     /// bit sets of `words` words per slot.
     history: Vec<u64>,
@@ -432,7 +498,7 @@ impl<P: Precision> VehicleNet<P> {
         self.spike_values.fill(zero);
         self.spiked.fill(false);
         self.parts.fill(P::Acc::default());
-        self.counts.fill(0);
+        self.counts.fill(0.0);
         self.history.fill(0);
         (self.steps, self.slot, self.reusable) = (0, 0, false);
     }
@@ -454,9 +520,9 @@ impl<P: StreamPrecision> StreamNet<P> {
         mode: StreamMode,
         window_steps: usize,
     ) -> Result<Self, BuildError> {
-        if window_steps == 0 || u32::try_from(window_steps).is_err() {
+        if !(1..=MAX_WINDOW).contains(&window_steps) {
             return Err(BuildError::Stream(format!(
-                "window_steps = {window_steps}: must be between 1 and 2^32 - 1"
+                "window_steps = {window_steps}: must be between 1 and {MAX_WINDOW}"
             )));
         }
         let compiled = Compiled::new(network, precision)?;
@@ -496,33 +562,33 @@ impl<P: StreamPrecision> StreamNet<P> {
                 Source::Input(_) => {}
             }
         }
-        let columns = compiled
+        let blocks = compiled
             .projections
             .iter()
             .map(|proj| {
-                let padded = layout[proj.target].padded;
-                let mut column = vec![P::Value::default(); proj.n_in * padded];
-                for (dst, src) in column
-                    .chunks_exact_mut(padded)
-                    .zip(proj.w_col.chunks_exact(proj.n_out))
-                {
-                    dst[..proj.n_out].copy_from_slice(src);
-                }
-                column
+                let w = |i: usize, j: usize| proj.w_col[j * proj.n_out + i];
+                blocked(proj.n_out, proj.n_in, LANES, w, P::Value::default())
             })
             .collect();
         let mut bias = vec![P::Acc::default(); row];
         for (l, pop) in layout.iter().zip(&compiled.populations) {
             bias[l.offset..l.offset + l.size].copy_from_slice(&pop.bias);
         }
+        let ro = &compiled.readout;
+        let w = |k: usize, j: usize| ro.w_row[k * ro.n_in + j];
+        let readout_blocks = blocked(ro.outputs, ro.n_in, READOUT_LANES, w, 0.0);
+        let mut readout_bias = ro.bias.clone();
+        readout_bias.resize(ro.outputs.next_multiple_of(READOUT_LANES), 0.0);
         Ok(Self {
+            readout_blocks,
+            readout_bias,
             input_driven: layout.iter().all(|l| l.from_populations.is_empty()),
             compiled,
             mode,
             window: window_steps,
             layout,
             row,
-            columns,
+            blocks,
             bias,
         })
     }
@@ -578,7 +644,7 @@ impl<P: StreamPrecision> StreamNet<P> {
             spiked: vec![false; self.row],
             acc: vec![P::Acc::default(); self.row],
             spike_values: zeros(self.row),
-            counts: vec![0; self.row],
+            counts: vec![0.0; self.row],
             history: vec![
                 0;
                 if continuous_rate {
@@ -719,7 +785,8 @@ impl<P: StreamPrecision> StreamNet<P> {
         Ok(())
     }
 
-    /// Every population's input part of a step into `part` (one row), with its operations.
+    /// Every population's input part of a step into `part` (one row), with its operations:
+    /// `Σ_p b_p`, then each projection from an input group in projection order.
     fn input_part(&self, inputs: &[P::Value], part: &mut [P::Acc], counts: &mut UpdateCounts) {
         part.copy_from_slice(&self.bias);
         for l in &self.layout {
@@ -727,7 +794,8 @@ impl<P: StreamPrecision> StreamNet<P> {
             for &(k, offset) in &l.from_inputs {
                 let proj = &self.compiled.projections[k];
                 let x = &inputs[offset..offset + proj.n_in];
-                let ops = self.accumulate(acc, k, x);
+                self.accumulate(k, acc, x);
+                let ops = effective(x, &proj.nnz_col);
                 if proj.real_valued {
                     counts.macs += ops;
                 } else {
@@ -737,26 +805,23 @@ impl<P: StreamPrecision> StreamNet<P> {
         }
     }
 
-    /// `acc_i += W[i][j] x_j` of projection `k`, `j` ascending (the dense executor's order);
-    /// returns the effective operations `Σ_{j: x_j ≠ 0}` (non-zero weights of column `j`).
+    /// `acc_i += W[i][j] x_j` of projection `k` over its target's padded neurons `acc`, `j`
+    /// ascending (the dense executor's order), a block of [`LANES`] accumulators at a time
+    /// kept in registers.
     #[inline(always)]
-    fn accumulate(&self, acc: &mut [P::Acc], k: usize, x: &[P::Value]) -> u64 {
+    fn accumulate(&self, k: usize, acc: &mut [P::Acc], x: &[P::Value]) {
         let p = &self.compiled.precision;
-        let proj = &self.compiled.projections[k];
-        let mut ops = 0;
-        for ((&xj, column), &nnz) in x
-            .iter()
-            .zip(self.columns[k].chunks_exact(acc.len()))
-            .zip(&proj.nnz_col)
-        {
-            for (a, &w) in acc.iter_mut().zip(column) {
-                *a = p.mac(*a, w, xj);
+        let stride = x.len() * LANES;
+        for (b, block) in acc.chunks_exact_mut(LANES).enumerate() {
+            let w = &self.blocks[k][b * stride..(b + 1) * stride];
+            let mut a: [P::Acc; LANES] = (*block).try_into().expect("a block of LANES");
+            for (&xj, wj) in x.iter().zip(w.chunks_exact(LANES)) {
+                for (a, &w) in a.iter_mut().zip(wj) {
+                    *a = p.mac(*a, w, xj);
+                }
             }
-            if !P::is_zero(xj) {
-                ops += nnz;
-            }
+            block.copy_from_slice(&a);
         }
-        ops
     }
 
     /// The window ending at the newest step, from rest (windowed mode): per-neuron spike
@@ -789,7 +854,7 @@ impl<P: StreamPrecision> StreamNet<P> {
         let zero = P::Value::default();
         state.u.fill(zero);
         state.spiked.fill(false);
-        state.counts.fill(0);
+        state.counts.fill(0.0);
         let VehicleNet {
             parts,
             u,
@@ -807,7 +872,7 @@ impl<P: StreamPrecision> StreamNet<P> {
                 spikes += self.neuron_step(p, part, u, spiked, acc, spike_values, counts);
                 let live = l.offset..l.offset + l.size;
                 for (n, &s) in window_counts[live.clone()].iter_mut().zip(&spiked[live]) {
-                    *n += u32::from(s);
+                    *n += f32::from(u8::from(s));
                 }
             }
             slot = if slot + 1 == self.window { 0 } else { slot + 1 };
@@ -848,10 +913,10 @@ impl<P: StreamPrecision> StreamNet<P> {
                     .fold(0u64, |bits, (b, &s)| bits | u64::from(s) << b);
                 let window = &mut state.counts[first..];
                 for b in Bits(new & !*old) {
-                    window[b] += 1;
+                    window[b] += 1.0;
                 }
                 for b in Bits(*old & !new) {
-                    window[b] -= 1;
+                    window[b] -= 1.0;
                 }
                 *old = new;
             }
@@ -875,12 +940,14 @@ impl<P: StreamPrecision> StreamNet<P> {
     ) -> u64 {
         let c = &self.compiled;
         let l = &self.layout[p];
-        let (live, padded) = (l.offset..l.offset + l.size, l.offset..l.offset + l.padded);
+        let live = l.offset..l.offset + l.size;
+        let padded = l.offset..l.offset + l.padded;
         acc[padded.clone()].copy_from_slice(&part[padded.clone()]);
         for &(k, q) in &l.from_populations {
             let source = &self.layout[q];
             let x = &spike_values[source.offset..source.offset + source.size];
-            counts.acs += self.accumulate(&mut acc[padded.clone()], k, x);
+            self.accumulate(k, &mut acc[padded.clone()], x);
+            counts.acs += effective(x, &c.projections[k].nnz_col);
         }
         c.precision.step_all(
             &c.populations[p].lif,
@@ -903,20 +970,43 @@ impl<P: StreamPrecision> StreamNet<P> {
         spiked[live].iter().filter(|&&s| s).count() as u64
     }
 
-    /// `z = W_out r + b_out` from the state's window counts or membranes.
+    /// `z_k = b_k + Σ_j W_out[k][j] r_j` from the state's window counts or membranes, in f32,
+    /// `j` ascending (the executors' readout): [`READOUT_LANES`] outputs at a time, each lane
+    /// accumulating in that order. Counts `Σ_{j: r_j ≠ 0}` (non-zero weights of column `j`).
     fn readout(&self, state: &mut VehicleNet<P>, counts: &mut UpdateCounts) {
         let c = &self.compiled;
         let ro = &c.readout;
         let offset = self.layout[ro.source].offset;
-        let steps = self.window as f32;
-        for (j, r) in state.rate.iter_mut().enumerate() {
-            *r = match ro.kind {
-                ReadoutKind::SpikeRate => state.counts[offset + j] as f32 / steps,
-                ReadoutKind::MembraneFinal => c.precision.to_f32(state.u[offset + j]),
-            };
+        let rate = &mut state.rate;
+        match ro.kind {
+            ReadoutKind::SpikeRate => {
+                let steps = self.window as f32;
+                for (r, &n) in rate.iter_mut().zip(&state.counts[offset..]) {
+                    *r = n / steps;
+                }
+            }
+            ReadoutKind::MembraneFinal => {
+                for (r, &u) in rate.iter_mut().zip(&state.u[offset..]) {
+                    *r = c.precision.to_f32(u);
+                }
+            }
         }
-        let mut ops = ProjectionCounts::default();
-        c.readout_logits(&state.rate, &mut state.logits, &mut ops);
-        counts.macs += ops.effective_macs;
+        counts.macs += effective(rate, &ro.nnz_col);
+        for group in 0..ro.outputs.div_ceil(READOUT_LANES) {
+            let outputs = group * READOUT_LANES..(ro.outputs).min((group + 1) * READOUT_LANES);
+            let at = group * READOUT_LANES;
+            let bias: [f32; READOUT_LANES] = self.readout_bias[at..at + READOUT_LANES]
+                .try_into()
+                .expect("a block");
+            let mut acc = f32x4::from(bias);
+            let w = &self.readout_blocks[at * ro.n_in..(at + READOUT_LANES) * ro.n_in];
+            for (&r, wj) in rate.iter().zip(w.chunks_exact(READOUT_LANES)) {
+                let wj: [f32; READOUT_LANES] = wj.try_into().expect("a block");
+                acc += f32x4::from(wj) * f32x4::splat(r);
+            }
+            for (z, a) in state.logits[outputs].iter_mut().zip(acc.to_array()) {
+                *z = a;
+            }
+        }
     }
 }
