@@ -27,8 +27,8 @@ fn bench(c: &mut Criterion) {
         let name = format!("{mode:?}_f32_1000_vehicles").to_lowercase();
         g.bench_function(name, |b| {
             b.iter(|| {
-                fleet.round(&xs, |z, _| {
-                    black_box(z);
+                fleet.round(&xs, |out| {
+                    black_box(out.logits);
                 })
             })
         });
@@ -51,9 +51,9 @@ fn report() {
         let mut total = UpdateCounts::default();
         let (start, cpu) = (Instant::now(), thread_cpu_ns());
         for _ in 0..rounds {
-            fleet.round(&xs, |z, c| {
-                black_box(z);
-                total += c;
+            fleet.round(&xs, |out| {
+                black_box(out.logits);
+                total += out.counts;
             });
         }
         let ns = start.elapsed().as_nanos() as f64 / (rounds * VEHICLES) as f64;

@@ -9,22 +9,25 @@
 //!
 //! Arguments: mode (`windowed`, `continuous`), rounds (each one step of every vehicle, after a
 //! primed window). Instructions per update = callgrind's total / (rounds · 1,000). Prints the
-//! thread CPU time per update.
+//! thread CPU time per update and the share of hidden neuron-steps that spike.
 
 #[path = "../benches/stream_workload.rs"]
 mod stream_workload;
 
-use spikelane_engine::StreamMode;
+use spikelane_engine::{StreamMode, UpdateCounts};
 use std::hint::black_box;
-use stream_workload::{Fleet, VEHICLES, inputs, thread_cpu_ns};
+use stream_workload::{FEATURES, Fleet, VEHICLES, inputs, thread_cpu_ns};
 
 #[inline(never)]
-fn measure(fleet: &mut Fleet, xs: &[[f32; 5]], rounds: usize) -> f32 {
-    let mut sum = 0.0;
+fn measure(fleet: &mut Fleet, xs: &[[f32; FEATURES]], rounds: usize) -> (f32, UpdateCounts) {
+    let (mut sum, mut total) = (0.0, UpdateCounts::default());
     for _ in 0..rounds {
-        fleet.round(xs, |z, _| sum += z);
+        fleet.round(xs, |out| {
+            sum += out.logits.map_or(0.0, |z| z[0]);
+            total += out.counts;
+        });
     }
-    sum
+    (sum, total)
 }
 
 fn main() {
@@ -37,12 +40,14 @@ fn main() {
     let xs = inputs();
     let mut fleet = Fleet::new(mode, &xs);
     let before = thread_cpu_ns();
-    black_box(measure(&mut fleet, &xs, rounds));
+    let (sum, total) = measure(&mut fleet, &xs, rounds);
+    let after = thread_cpu_ns();
+    black_box(sum);
     let updates = (rounds * VEHICLES) as f64;
-    if let (Some(a), Some(b)) = (before, thread_cpu_ns()) {
-        println!(
-            "{mode:?}: {:.1} ns on CPU per update",
-            (b - a) as f64 / updates
-        );
+    let spikes = total.events as f64 - FEATURES as f64 * updates;
+    let activity = 100.0 * spikes / total.membrane_updates as f64;
+    if let (Some(a), Some(b)) = (before, after) {
+        let ns = (b - a) as f64 / updates;
+        println!("{mode:?}: {ns:.1} ns on CPU per update; {activity:.1} % of neuron-steps spike");
     }
 }

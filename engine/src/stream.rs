@@ -95,7 +95,7 @@ use crate::network::{InputId, InputKind, Network, ReadoutKind, Source};
 use crate::precision::{Bits, Fixed, Float, FloatX8, LANES, Precision};
 use crate::stimulus::EventKind;
 use serde::{Deserialize, Serialize};
-use std::ops::{Add, AddAssign};
+use std::ops::{Add, AddAssign, Range};
 use thiserror::Error;
 use wide::{f32x4, f32x8, i32x8};
 
@@ -418,6 +418,19 @@ fn blocked<T: Copy>(
     out
 }
 
+/// A projection from an input group into a population, as the input part sums it.
+#[derive(Clone, Debug)]
+struct InputTerm {
+    projection: usize,
+    /// The group's values in the held inputs.
+    inputs: Range<usize>,
+    /// The target's padded neurons in a row.
+    target: Range<usize>,
+    /// The target's first term: its accumulators start from the bias.
+    first: bool,
+    real_valued: bool,
+}
+
 /// Where a population sits in a row of per-neuron values, and what feeds it.
 #[derive(Clone, Debug)]
 struct Layout {
@@ -425,9 +438,6 @@ struct Layout {
     size: usize,
     /// `size` rounded up to whole [`LANES`] chunks.
     padded: usize,
-    /// Projections from input groups, in projection order: `(projection, offset of the group
-    /// in the held inputs)`.
-    from_inputs: Vec<(usize, usize)>,
     /// Projections from earlier populations, in projection order: `(projection, source)`.
     from_populations: Vec<(usize, usize)>,
     /// Whether a projection takes this population's spikes.
@@ -448,12 +458,18 @@ pub struct StreamNet<P: StreamPrecision = Float> {
     blocks: Vec<Vec<P::Value>>,
     /// `Σ_p b_p` of every population, one row.
     bias: Vec<P::Acc>,
+    /// The projections from input groups, by population, in projection order.
+    terms: Vec<InputTerm>,
+    /// The padded neurons of the populations without one: their input part is the bias.
+    bias_only: Vec<Range<usize>>,
     /// The readout in blocks of [`READOUT_LANES`] outputs: `W_out[g·4 + l][j]` at
     /// `(g · n_in + j) · 4 + l`, and `b_out` padded.
     readout_blocks: Vec<f32>,
     readout_bias: Vec<f32>,
     /// No projection from a population: each population's window runs alone in the lane kernel.
     input_driven: bool,
+    /// Per input group: its offset in the held inputs, size and kind.
+    groups: Vec<(usize, usize, InputKind)>,
 }
 
 /// The persistent engine state of one vehicle, created at rest by [`StreamNet::state`] (all its
@@ -527,13 +543,24 @@ impl<P: StreamPrecision> StreamNet<P> {
         }
         let compiled = Compiled::new(network, precision)?;
         let mut layout = Vec::with_capacity(compiled.populations.len());
+        let (mut terms, mut bias_only) = (Vec::new(), Vec::new());
         let mut row = 0;
         for (p, pop) in compiled.populations.iter().enumerate() {
-            let (mut from_inputs, mut from_populations) = (Vec::new(), Vec::new());
+            let padded = pop.size.next_multiple_of(LANES);
+            let mut from_populations = Vec::new();
+            let first_term = terms.len();
             for &k in &pop.incoming {
-                match compiled.projections[k].source {
+                let proj = &compiled.projections[k];
+                match proj.source {
                     Source::Input(g) if from_populations.is_empty() => {
-                        from_inputs.push((k, compiled.input_offsets[g.0]));
+                        let offset = compiled.input_offsets[g.0];
+                        terms.push(InputTerm {
+                            projection: k,
+                            inputs: offset..offset + proj.n_in,
+                            target: row..row + padded,
+                            first: terms.len() == first_term,
+                            real_valued: proj.real_valued,
+                        });
                     }
                     Source::Input(_) => {
                         return Err(BuildError::Stream(format!(
@@ -545,12 +572,13 @@ impl<P: StreamPrecision> StreamNet<P> {
                     Source::Population(q) => from_populations.push((k, q.0)),
                 }
             }
-            let padded = pop.size.next_multiple_of(LANES);
+            if terms.len() == first_term {
+                bias_only.push(row..row + padded);
+            }
             layout.push(Layout {
                 offset: row,
                 size: pop.size,
                 padded,
-                from_inputs,
                 from_populations,
                 feeds: false,
             });
@@ -579,7 +607,14 @@ impl<P: StreamPrecision> StreamNet<P> {
         let readout_blocks = blocked(ro.outputs, ro.n_in, READOUT_LANES, w, 0.0);
         let mut readout_bias = ro.bias.clone();
         readout_bias.resize(ro.outputs.next_multiple_of(READOUT_LANES), 0.0);
+        let groups = network
+            .inputs()
+            .iter()
+            .zip(&compiled.input_offsets)
+            .map(|(g, &offset)| (offset, g.size, g.kind))
+            .collect();
         Ok(Self {
+            groups,
             readout_blocks,
             readout_bias,
             input_driven: layout.iter().all(|l| l.from_populations.is_empty()),
@@ -590,6 +625,8 @@ impl<P: StreamPrecision> StreamNet<P> {
             row,
             blocks,
             bias,
+            terms,
+            bias_only,
         })
     }
 
@@ -676,7 +713,7 @@ impl<P: StreamPrecision> StreamNet<P> {
         };
         let mut spike_inputs = false;
         for e in events {
-            let held = &mut state.inputs[c.input_offsets[e.group.0] + e.index];
+            let held = &mut state.inputs[self.groups[e.group.0].0 + e.index];
             match e.kind {
                 EventKind::Set(v) => *held = c.precision.value(v),
                 EventKind::Spike => {
@@ -707,7 +744,7 @@ impl<P: StreamPrecision> StreamNet<P> {
         state.reusable = !spike_inputs;
         if spike_inputs {
             for e in events.iter().filter(|e| e.kind == EventKind::Spike) {
-                state.inputs[c.input_offsets[e.group.0] + e.index] = P::Value::default();
+                state.inputs[self.groups[e.group.0].0 + e.index] = P::Value::default();
             }
         }
         state.steps += 1;
@@ -731,8 +768,33 @@ impl<P: StreamPrecision> StreamNet<P> {
         })
     }
 
-    /// Checks a step's events against the network (module docs, *A step*).
+    /// Checks a step's events against the network (module docs, *A step*): known group, index
+    /// inside it, kind, finite value, and a strictly increasing position `offset + index` in the
+    /// held inputs (which is strictly increasing `(group, index)`).
+    #[inline(always)]
     fn check(&self, events: &[StepEvent]) -> Result<(), StepError> {
+        let mut next = 0;
+        for e in events {
+            let Some(&(offset, size, kind)) = self.groups.get(e.group.0) else {
+                return self.validate(events);
+            };
+            let valid = match (kind, e.kind) {
+                (InputKind::Real, EventKind::Set(v)) => v.is_finite(),
+                (InputKind::Spike, EventKind::Spike) => true,
+                _ => false,
+            };
+            if !(valid && e.index < size && offset + e.index >= next) {
+                return self.validate(events);
+            }
+            next = offset + e.index + 1;
+        }
+        Ok(())
+    }
+
+    /// Checks events one by one, naming the first thing wrong (the slow path of
+    /// [`check`](Self::check)).
+    #[cold]
+    fn validate(&self, events: &[StepEvent]) -> Result<(), StepError> {
         let groups = self.compiled.network.inputs();
         let mut prev = None;
         for (n, e) in events.iter().enumerate() {
@@ -786,23 +848,63 @@ impl<P: StreamPrecision> StreamNet<P> {
     }
 
     /// Every population's input part of a step into `part` (one row), with its operations:
-    /// `Σ_p b_p`, then each projection from an input group in projection order.
+    /// `Σ_p b_p`, then each projection from an input group in projection order, a block of
+    /// [`LANES`] accumulators at a time in registers (the first term starts from the bias).
     fn input_part(&self, inputs: &[P::Value], part: &mut [P::Acc], counts: &mut UpdateCounts) {
-        part.copy_from_slice(&self.bias);
-        for l in &self.layout {
-            let acc = &mut part[l.offset..l.offset + l.padded];
-            for &(k, offset) in &l.from_inputs {
-                let proj = &self.compiled.projections[k];
-                let x = &inputs[offset..offset + proj.n_in];
-                self.accumulate(k, acc, x);
-                let ops = effective(x, &proj.nnz_col);
-                if proj.real_valued {
-                    counts.macs += ops;
-                } else {
-                    counts.acs += ops;
-                }
+        for range in &self.bias_only {
+            part[range.clone()].copy_from_slice(&self.bias[range.clone()]);
+        }
+        for term in &self.terms {
+            let x = &inputs[term.inputs.clone()];
+            // Small fan-ins (the paper's 5 features) with the column loop unrolled.
+            let ops = match x.len() {
+                1 => self.input_term::<1>(term, x, part),
+                2 => self.input_term::<2>(term, x, part),
+                3 => self.input_term::<3>(term, x, part),
+                4 => self.input_term::<4>(term, x, part),
+                5 => self.input_term::<5>(term, x, part),
+                6 => self.input_term::<6>(term, x, part),
+                7 => self.input_term::<7>(term, x, part),
+                8 => self.input_term::<8>(term, x, part),
+                _ => self.input_term::<0>(term, x, part),
+            };
+            if term.real_valued {
+                counts.macs += ops;
+            } else {
+                counts.acs += ops;
             }
         }
+    }
+
+    /// One term of [`input_part`](Self::input_part) (`N` = its fan-in, or 0 for any); returns
+    /// its effective operations.
+    #[inline(always)]
+    fn input_term<const N: usize>(
+        &self,
+        term: &InputTerm,
+        x: &[P::Value],
+        part: &mut [P::Acc],
+    ) -> u64 {
+        let p = &self.compiled.precision;
+        let n_in = if N == 0 { x.len() } else { N };
+        let x = &x[..n_in];
+        let stride = n_in * LANES;
+        let weights = &self.blocks[term.projection];
+        for (b, at) in term.target.clone().step_by(LANES).enumerate() {
+            let from = if term.first { &self.bias } else { &*part };
+            let mut a: [P::Acc; LANES] = from[at..at + LANES].try_into().expect("a block");
+            let w = &weights[b * stride..(b + 1) * stride];
+            for (&xj, wj) in x.iter().zip(w.chunks_exact(LANES)) {
+                for (a, &w) in a.iter_mut().zip(wj) {
+                    *a = p.mac(*a, w, xj);
+                }
+            }
+            part[at..at + LANES].copy_from_slice(&a);
+        }
+        effective(
+            x,
+            &self.compiled.projections[term.projection].nnz_col[..n_in],
+        )
     }
 
     /// `acc_i += W[i][j] x_j` of projection `k` over its target's padded neurons `acc`, `j`
