@@ -12,8 +12,9 @@
 //! ```
 //!
 //! The caller owns the states: it creates one when a vehicle appears, drops it on eviction, and
-//! calls [`VehicleNet::reset`] (or takes a fresh state) when a trajectory restarts (a gap).
-//! `step` allocates nothing; a state holds `O(window_steps · neurons)` values.
+//! calls [`VehicleNet::reset`] (or takes a fresh state) when a trajectory restarts (a gap). A
+//! state belongs to the `StreamNet` that made it. `step` allocates nothing; a state holds
+//! `O(window_steps · neurons)` values (the paper's network, windowed: about 2 KB).
 //!
 //! # A step
 //!
@@ -52,7 +53,8 @@
 //!   paper's model was not trained so). The state after step `k` is the dense executor's after
 //!   running steps `0..=k` of the same events, bit for bit in every precision (the same
 //!   operations in the same order), hence the event executor's bit for bit in [`Fixed`] and
-//!   within [`F32_TOLERANCE`](crate::F32_TOLERANCE) in f32 (crate docs, *Exactness*).
+//!   within [`F32_TOLERANCE`](crate::F32_TOLERANCE) in f32 (crate docs, *Exactness*; tested
+//!   with identical spikes and delayed reset timing, as the executors' equivalence tests are).
 //!
 //! A population's projections from input groups must come before its projections from
 //! populations ([`StreamNet::new`] refuses another order): the input part is their prefix of
@@ -86,6 +88,17 @@
 //!   `t`): the profile's input-part operations are `Σ_t c_t m_t` against the streamer's
 //!   `Σ_t m_t`; for a constant `m`, `W (n - W + 1) m` against `n m`, of which the first `W - 1`
 //!   steps (no logits yet) carry `(W - 1) m`. Input events likewise: `W` per step there.
+//!
+//! # Cost
+//!
+//! The paper's network, f32, direct encoding, 1,000 vehicles round-robin, ~16 % of hidden
+//! neuron-steps spiking (`benches/stream_update.rs`; instructions by callgrind,
+//! `examples/stream_probe.rs`, building the 5 events included): a windowed update is 2,314
+//! instructions, of which the 12-step window of 24 neurons is ~1,030 (three 8-lane chunks
+//! stepped side by side, 72 instructions per step); a continuous one 1,847. Against today's
+//! trainer-kernel predictor on the same weights (root `benches/stream_kernels.rs`, softmax on
+//! both sides): 2,414 against 1,769 instructions windowed, 1,947 against 823 continuous; the
+//! engine's update also checks its events and counts its operations.
 //!
 use crate::compiled::Compiled;
 use crate::energy::EnergyPreset;
@@ -696,10 +709,11 @@ impl<P: StreamPrecision> StreamNet<P> {
         }
     }
 
-    /// One model step of one vehicle: this step's input events (in strictly increasing
-    /// `(group, index)` order; direct encoding: every feature, send-on-delta: the moved ones)
-    /// → the update's logits once `window_steps` steps are held, and what this step performed.
-    /// Allocates nothing. On an error the state is unchanged.
+    /// One model step of one vehicle (`state` from this net's [`state`](Self::state)): this
+    /// step's input events (in strictly increasing `(group, index)` order; direct encoding:
+    /// every feature, send-on-delta: the moved ones) → the update's logits once
+    /// `window_steps` steps are held, and what this step performed. Allocates nothing. On an
+    /// error the state is unchanged.
     pub fn step<'s>(
         &self,
         state: &'s mut VehicleNet<P>,
