@@ -3,7 +3,7 @@
 //! [`Encoder::adapt_weights`] of its trained weights (biases kept), everything else is copied.
 
 use crate::{AdaptError, Encoder};
-use spikelane_engine::{InputKind, Network, NetworkBuilder, Source};
+use spikelane_engine::{InputKind, InputSpec, Network};
 
 /// `network` with its single real-valued input group re-encoded for `encoder`.
 pub fn adapt_network(network: &Network, encoder: &dyn Encoder) -> Result<Network, AdaptError> {
@@ -14,32 +14,13 @@ pub fn adapt_network(network: &Network, encoder: &dyn Encoder) -> Result<Network
         return Err(AdaptError::NoRealInput);
     }
     let features = input.size;
-    let mut b = NetworkBuilder::new();
-    let group = b.input(
-        &input.name,
-        features * encoder.channels(),
-        encoder.input_kind(),
-    );
-    for pop in network.populations() {
-        b.population(&pop.name, pop.size, pop.lif);
-    }
-    for proj in network.projections() {
-        let (source, weights) = match proj.source {
-            Source::Input(_) => (
-                Source::Input(group),
-                encoder.adapt_weights(&proj.weights, proj.bias.len(), features),
-            ),
-            other => (other, proj.weights.clone()),
-        };
-        b.projection(&proj.name, source, proj.target, weights, proj.bias.clone());
-    }
-    let ro = network.readout();
-    b.readout(
-        &ro.name,
-        ro.source,
-        ro.kind,
-        ro.weights.clone(),
-        ro.bias.clone(),
-    );
-    Ok(b.build()?)
+    let group = InputSpec {
+        name: input.name.clone(),
+        size: features * encoder.channels(),
+        kind: encoder.input_kind(),
+    };
+    let adapted = network.with_inputs(vec![group], |proj| {
+        encoder.adapt_weights(&proj.weights, proj.bias.len(), features)
+    })?;
+    Ok(adapted)
 }

@@ -3,7 +3,7 @@
 
 use crate::counts::{OpCounts, PopulationCounts, ProjectionCounts};
 use crate::error::{BuildError, RunError};
-use crate::lif::Lif;
+use crate::lif::{Lif, LifParams, ResetMode};
 use crate::network::{InputKind, Network, ReadoutKind, Source};
 use crate::precision::{Decay, Precision};
 use crate::stimulus::{EventKind, Stimulus};
@@ -21,31 +21,59 @@ pub(crate) struct CompiledProjection<P: Precision> {
     /// Per column, a bit set of the targets with a non-zero weight (`words` u64 per column).
     pub masks: Vec<u64>,
     pub words: usize,
+    /// One step late (a recurrent projection).
+    pub delayed: bool,
 }
 
 pub(crate) struct CompiledPopulation<P: Precision> {
     pub size: usize,
     pub lif: Lif<P::Value>,
     pub decay: Decay,
-    /// `Σ_p b_p`, summed in projection order, as an accumulator.
+    /// The synapse as a kernel without reset (`β = α`): `syn_t = integrate(syn_{t-1}, I_t)`.
+    pub synapse: Option<Lif<P::Value>>,
+    /// `Σ_p b_p` over the projections without delay, summed in projection order, as an
+    /// accumulator: the bias current of step 0.
     pub bias: Vec<P::Acc>,
+    /// `Σ_p b_p` over all incoming projections, in projection order: the bias current from
+    /// step 1 on (equal to `bias` without delayed projections).
+    pub bias_all: Vec<P::Acc>,
+    /// `Σ_p b_p` over the delayed projections (what the bias current gains at step 1), and a
+    /// bit set of the neurons where it is non-zero.
+    pub late_bias: Vec<P::Acc>,
+    pub late_mask: Vec<u64>,
     /// Incoming projections, in projection order.
     pub incoming: Vec<usize>,
     /// The incoming projections fed by real-valued inputs, as `(input group, projection)`.
     pub real_inputs: Vec<(usize, usize)>,
-    /// The incoming projections fed by spikes (spike inputs or earlier populations).
+    /// The incoming projections without delay fed by spikes (spike inputs or earlier
+    /// populations).
     pub spike_inputs: Vec<usize>,
+    /// The incoming delayed projections (spikes of the previous step).
+    pub delayed_inputs: Vec<usize>,
+    /// Read by a [`ReadoutKind::MembraneMean`] term: the executors sum its membranes.
+    pub mean_read: bool,
+    /// Stepped at every step by the event executor: a population with a synapse (its two
+    /// coupled states have no closed form) or read by a membrane mean.
+    pub clocked: bool,
 }
 
-pub(crate) struct CompiledReadout {
+/// One term of the readout.
+pub(crate) struct CompiledTerm {
     pub source: usize,
     pub kind: ReadoutKind,
-    pub outputs: usize,
     pub n_in: usize,
     /// Row-major `[outputs][n_in]`.
     pub w_row: Vec<f32>,
-    pub bias: Vec<f32>,
     pub nnz_col: Vec<u64>,
+}
+
+pub(crate) struct CompiledReadout {
+    pub outputs: usize,
+    pub bias: Vec<f32>,
+    /// The terms in summation order; their `r` lie side by side in a rates buffer.
+    pub terms: Vec<CompiledTerm>,
+    /// Length of the rates buffer, `Σ n_in`.
+    pub n_in: usize,
 }
 
 pub(crate) struct Compiled<P: Precision> {
@@ -115,8 +143,30 @@ impl<P: Precision> Compiled<P> {
                 nnz_col,
                 masks,
                 words,
+                delayed: spec.delayed,
             });
         }
+        let spec = network.readout();
+        let terms: Vec<CompiledTerm> = spec
+            .terms()
+            .map(|(source, kind, weights)| {
+                let n_in = network.populations()[source.0].size;
+                let w_col = column_major(weights, spec.outputs, n_in, |w| w);
+                CompiledTerm {
+                    source: source.0,
+                    kind,
+                    n_in,
+                    w_row: weights.to_vec(),
+                    nnz_col: nnz_columns(&w_col, spec.outputs, |w| w == 0.0),
+                }
+            })
+            .collect();
+        let readout = CompiledReadout {
+            outputs: spec.outputs,
+            bias: spec.bias.clone(),
+            n_in: terms.iter().map(|t| t.n_in).sum(),
+            terms,
+        };
         let mut populations = Vec::new();
         for (p, spec) in network.populations().iter().enumerate() {
             let lif = precision.lif(&spec.lif);
@@ -129,17 +179,42 @@ impl<P: Precision> Compiled<P> {
             let incoming: Vec<usize> = (0..projections.len())
                 .filter(|&k| projections[k].target == p)
                 .collect();
-            let mut bias = vec![P::Acc::default(); spec.size];
-            for &k in &incoming {
-                for (acc, &b) in bias.iter_mut().zip(&network.projections()[k].bias) {
-                    *acc = precision.add(*acc, precision.bias(precision.value(b)));
+            let bias_of = |delayed: Option<bool>| {
+                let mut bias = vec![P::Acc::default(); spec.size];
+                for &k in incoming
+                    .iter()
+                    .filter(|&&k| delayed.is_none_or(|d| projections[k].delayed == d))
+                {
+                    for (acc, &b) in bias.iter_mut().zip(&network.projections()[k].bias) {
+                        *acc = precision.add(*acc, precision.bias(precision.value(b)));
+                    }
+                }
+                bias
+            };
+            let late_bias = bias_of(Some(true));
+            let mut late_mask = vec![0u64; spec.size.div_ceil(64)];
+            for &k in incoming.iter().filter(|&&k| projections[k].delayed) {
+                for (i, &b) in network.projections()[k].bias.iter().enumerate() {
+                    if !P::is_zero(precision.value(b)) {
+                        late_mask[i / 64] |= 1 << (i % 64);
+                    }
                 }
             }
+            let mean_read = readout
+                .terms
+                .iter()
+                .any(|t| t.source == p && t.kind == ReadoutKind::MembraneMean);
+            let synapse = spec
+                .synapse
+                .map(|s| precision.lif(&LifParams::new(s.alpha, 1.0).with_reset(ResetMode::None)));
             populations.push(CompiledPopulation {
                 size: spec.size,
                 lif,
                 decay: Decay::new(spec.lif.beta, 64),
-                bias,
+                bias: bias_of(Some(false)),
+                bias_all: bias_of(None),
+                late_bias,
+                late_mask,
                 real_inputs: incoming
                     .iter()
                     .filter_map(|&k| match projections[k].source {
@@ -150,24 +225,19 @@ impl<P: Precision> Compiled<P> {
                 spike_inputs: incoming
                     .iter()
                     .copied()
-                    .filter(|&k| !projections[k].real_valued)
+                    .filter(|&k| !projections[k].real_valued && !projections[k].delayed)
+                    .collect(),
+                delayed_inputs: incoming
+                    .iter()
+                    .copied()
+                    .filter(|&k| projections[k].delayed)
                     .collect(),
                 incoming,
+                mean_read,
+                clocked: synapse.is_some() || mean_read,
+                synapse,
             });
         }
-        let spec = network.readout();
-        let n_in = network.populations()[spec.source.0].size;
-        let w_col = column_major(&spec.weights, spec.outputs, n_in, |w| w);
-        let nnz_col = nnz_columns(&w_col, spec.outputs, |w| w == 0.0);
-        let readout = CompiledReadout {
-            source: spec.source.0,
-            kind: spec.kind,
-            outputs: spec.outputs,
-            n_in,
-            w_row: spec.weights.clone(),
-            bias: spec.bias.clone(),
-            nnz_col,
-        };
         let compiled = Self {
             precision,
             network: network.clone(),
@@ -300,19 +370,24 @@ impl<P: Precision> Compiled<P> {
         }
     }
 
-    /// `z_k = b_k + Σ_j W[k][j] r_j` in f32, accumulated in `j` order; counts the readout's ops.
+    /// `z_k = b_k + Σ_terms Σ_j W[k][j] r_j` in f32, accumulated in term order, then `j`
+    /// order (`r` holds the terms' inputs side by side); counts the readout's ops.
     pub fn readout_logits(&self, r: &[f32], logits: &mut [f32], counts: &mut ProjectionCounts) {
         let ro = &self.readout;
-        for ((z, &b), row) in logits
-            .iter_mut()
-            .zip(&ro.bias)
-            .zip(ro.w_row.chunks_exact(ro.n_in))
-        {
-            *z = row.iter().zip(r).fold(b, |acc, (&w, &x)| acc + w * x);
+        for (k, (z, &b)) in logits.iter_mut().zip(&ro.bias).enumerate() {
+            let mut offset = 0;
+            *z = b;
+            for term in &ro.terms {
+                let row = &term.w_row[k * term.n_in..(k + 1) * term.n_in];
+                let x = &r[offset..offset + term.n_in];
+                *z = row.iter().zip(x).fold(*z, |acc, (&w, &x)| acc + w * x);
+                offset += term.n_in;
+            }
         }
+        let nnz = ro.terms.iter().flat_map(|t| &t.nnz_col);
         counts.effective_macs += r
             .iter()
-            .zip(&ro.nnz_col)
+            .zip(nnz)
             .filter(|(x, _)| **x != 0.0)
             .map(|(_, &n)| n)
             .sum::<u64>();

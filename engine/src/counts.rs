@@ -5,6 +5,7 @@
 //! | `dense_synops` | synaptic operations of a dense execution: `in x out` per projection per step (per run for the readout), whatever the data |
 //! | `effective_macs` | multiply-accumulates actually needed with a real-valued input: dense executor, `x_j ≠ 0` and `w_ij ≠ 0` (NeuroBench); event executor, the updates `w_ij Δx_j` it performs (`Δx_j ≠ 0`, `w_ij ≠ 0`) |
 //! | `effective_acs` | accumulates with a spike input: spike `s_j = 1` and `w_ij ≠ 0` |
+//! | `synapse_updates` | synaptic-current computations `syn = α syn + I` of populations with a [`Synapse`](crate::Synapse): one per neuron per step in both executors |
 //! | `membrane_updates` | LIF state computations: dense, one per neuron per step; event (f32), one per processed neuron-step (`ActiveSet`: every neuron of a stepped block of [`LANES`](crate::LANES)) plus one per closed-form catch-up (`k` skipped steps cost one update); event (fixed point), catch-ups replay every skipped step and cost `k` |
 //! | `prediction_evals` | event executor only: trajectory evaluations spent predicting the next threshold crossing (queued strategies), or `can_cross` bounds evaluated (`ActiveSet`: one per stepped neuron that did not spike and was touched or has just reset) |
 //! | `events` | input events received (projections: source events delivered; populations: spikes emitted and predicted crossings processed) |
@@ -51,6 +52,9 @@ pub struct PopulationCounts {
     /// Neurons x steps of the runs (what a clock-driven executor updates).
     pub neuron_steps: u64,
     pub membrane_updates: u64,
+    /// Synaptic-current updates (populations with a synapse only).
+    #[serde(default)]
+    pub synapse_updates: u64,
     pub prediction_evals: u64,
     pub spikes: u64,
     /// Predicted threshold crossings popped from the scheduler.
@@ -65,6 +69,7 @@ impl PopulationCounts {
         }
         self.neuron_steps += other.neuron_steps;
         self.membrane_updates += other.membrane_updates;
+        self.synapse_updates += other.synapse_updates;
         self.prediction_evals += other.prediction_evals;
         self.spikes += other.spikes;
         self.crossing_events += other.crossing_events;
@@ -106,6 +111,8 @@ pub struct LayerCounts {
     /// Zero for the readout.
     pub neuron_steps: u64,
     pub membrane_updates: u64,
+    #[serde(default)]
+    pub synapse_updates: u64,
     pub prediction_evals: u64,
     pub spikes: u64,
     pub events: u64,
@@ -142,6 +149,11 @@ impl OpCounts {
         self.populations.iter().map(|p| p.membrane_updates).sum()
     }
 
+    /// Total synaptic-current updates.
+    pub fn synapse_updates(&self) -> u64 {
+        self.populations.iter().map(|p| p.synapse_updates).sum()
+    }
+
     /// Total scheduler operations.
     pub fn queue_ops(&self) -> u64 {
         self.populations.iter().map(|p| p.queue_ops).sum()
@@ -156,6 +168,7 @@ impl OpCounts {
                 name: p.name.clone(),
                 neuron_steps: p.neuron_steps,
                 membrane_updates: p.membrane_updates,
+                synapse_updates: p.synapse_updates,
                 prediction_evals: p.prediction_evals,
                 spikes: p.spikes,
                 events: p.spikes + p.crossing_events,

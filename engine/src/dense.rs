@@ -3,7 +3,11 @@
 //! Per step `t`, for each population in order, the current is accumulated exactly as the
 //! trainer does, `acc_i = b_i; for j in 0..n_in { acc_i += W[i][j] x_j }` (projections in order,
 //! biases of all incoming projections summed first), then each neuron takes one LIF step.
-//! Spikes of population `q` at `t` feed later populations at the same `t`.
+//! Spikes of population `q` at `t` feed later populations at the same `t`; a delayed
+//! (recurrent) projection reads its source's spikes of `t - 1` and is skipped at step 0, bias
+//! included. A population with a synapse first updates `syn = α syn + current(acc)` (the
+//! kernel's [`Lif::integrate`](crate::Lif::integrate) without reset) and steps its membrane
+//! with `syn`.
 
 use crate::compiled::Compiled;
 use crate::error::{BuildError, RunError};
@@ -21,12 +25,20 @@ pub struct DenseExecutor<P: Precision = Float> {
     inputs: Vec<Vec<P::Value>>,
     /// Per population, this step's spikes as values (0 or 1).
     spike_values: Vec<Vec<P::Value>>,
+    /// Per population read by a delayed projection, the previous step's spikes as values.
+    previous_spikes: Vec<Vec<P::Value>>,
+    /// Per population, the synaptic currents (empty without a synapse).
+    synapse: Vec<Vec<P::Value>>,
+    /// Per population read by a membrane mean, `Σ_t u_t` (else empty).
+    membrane_sums: Vec<Vec<f64>>,
     membrane: Vec<Vec<P::Value>>,
     spiked: Vec<Vec<bool>>,
     acc: Vec<Vec<P::Acc>>,
     spiking_inputs: Vec<(usize, usize)>,
     /// Whether a projection takes population `p`'s spikes as input.
     feeds_forward: Vec<bool>,
+    /// Whether a delayed projection takes population `p`'s spikes as input.
+    feeds_back: Vec<bool>,
     rates: Vec<f32>,
     trace: bool,
     membrane_trace: Vec<Vec<f32>>,
@@ -40,22 +52,39 @@ impl<P: Precision> DenseExecutor<P> {
         let sizes: Vec<usize> = network.populations().iter().map(|p| p.size).collect();
         let zeros = |n: usize| vec![P::Value::default(); n];
         let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
+        let read_by = |p: usize, delayed: bool| {
+            let source = Source::Population(PopulationId(p));
+            compiled
+                .projections
+                .iter()
+                .any(|proj| proj.source == source && proj.delayed == delayed)
+        };
+        let feeds_back: Vec<bool> = (0..sizes.len()).map(|p| read_by(p, true)).collect();
+        let pops = &compiled.populations;
         Ok(Self {
             inputs: network.inputs().iter().map(|g| zeros(g.size)).collect(),
             spike_values: sizes.iter().map(|&n| zeros(n)).collect(),
+            previous_spikes: sizes
+                .iter()
+                .zip(&feeds_back)
+                .map(|(&n, &back)| zeros(if back { n } else { 0 }))
+                .collect(),
+            synapse: pops
+                .iter()
+                .map(|p| zeros(if p.synapse.is_some() { p.size } else { 0 }))
+                .collect(),
+            membrane_sums: pops
+                .iter()
+                .map(|p| vec![0.0; if p.mean_read { p.size } else { 0 }])
+                .collect(),
             membrane: sizes.iter().map(|&n| zeros(n)).collect(),
             spiked: sizes.iter().map(|&n| vec![false; n]).collect(),
             acc: sizes.iter().map(|&n| vec![P::Acc::default(); n]).collect(),
             spiking_inputs: Vec::new(),
             feeds_forward: (0..sizes.len())
-                .map(|p| {
-                    let source = Source::Population(PopulationId(p));
-                    compiled
-                        .projections
-                        .iter()
-                        .any(|proj| proj.source == source)
-                })
+                .map(|p| read_by(p, false) || feeds_back[p])
                 .collect(),
+            feeds_back,
             rates: vec![0.0; compiled.readout.n_in],
             trace: false,
             membrane_trace: sizes.iter().map(|_| Vec::new()).collect(),
@@ -164,8 +193,13 @@ impl<P: Precision> DenseExecutor<P> {
             .iter_mut()
             .chain(&mut self.membrane)
             .chain(&mut self.spike_values)
+            .chain(&mut self.previous_spikes)
+            .chain(&mut self.synapse)
         {
             v.fill(P::Value::default());
+        }
+        for sums in &mut self.membrane_sums {
+            sums.fill(0.0);
         }
         for s in &mut self.spiked {
             s.fill(false);
@@ -180,10 +214,12 @@ impl<P: Precision> DenseExecutor<P> {
         let p_ = &c.precision;
         for (p, pop) in c.populations.iter().enumerate() {
             let acc = &mut self.acc[p];
-            acc.copy_from_slice(&pop.bias);
+            acc.copy_from_slice(if t == 0 { &pop.bias } else { &pop.bias_all });
             for &k in &pop.incoming {
                 let proj = &c.projections[k];
                 let source = match proj.source {
+                    _ if proj.delayed && t == 0 => continue,
+                    Source::Population(q) if proj.delayed => &self.previous_spikes[q.0],
                     Source::Input(id) => &self.inputs[id.0],
                     Source::Population(q) => &self.spike_values[q.0],
                 };
@@ -203,7 +239,25 @@ impl<P: Precision> DenseExecutor<P> {
                 counts.dense_synops += (proj.n_in * proj.n_out) as u64;
             }
             let (membrane, spiked) = (&mut self.membrane[p], &mut self.spiked[p]);
-            p_.step_all(&pop.lif, membrane, spiked, acc);
+            match &pop.synapse {
+                Some(synapse) => {
+                    let syn = &mut self.synapse[p];
+                    for (((u, s), i), &a) in membrane
+                        .iter_mut()
+                        .zip(spiked.iter_mut())
+                        .zip(syn)
+                        .zip(acc.iter())
+                    {
+                        *i = synapse.integrate(p_, *i, false, p_.current(a));
+                        (*u, *s) = pop.lif.step(p_, *u, *s, *i);
+                    }
+                    self.record.counts.populations[p].synapse_updates += pop.size as u64;
+                }
+                None => p_.step_all(&pop.lif, membrane, spiked, acc),
+            }
+            for (sum, &u) in self.membrane_sums[p].iter_mut().zip(membrane.iter()) {
+                *sum += f64::from(p_.to_f32(u));
+            }
             let (spikes, spike_counts) =
                 (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
             let before = spikes.len();
@@ -231,16 +285,35 @@ impl<P: Precision> DenseExecutor<P> {
         for (g, j) in self.spiking_inputs.drain(..) {
             self.inputs[g][j] = P::Value::default();
         }
+        for (previous, (now, &back)) in self
+            .previous_spikes
+            .iter_mut()
+            .zip(self.spike_values.iter().zip(&self.feeds_back))
+        {
+            if back {
+                previous.copy_from_slice(now);
+            }
+        }
     }
 
     fn finish(&mut self, steps: u32) {
         let c = &self.compiled;
-        let source = c.readout.source;
-        for (j, r) in self.rates.iter_mut().enumerate() {
-            *r = match c.readout.kind {
-                ReadoutKind::SpikeRate => self.record.spike_counts[source][j] as f32 / steps as f32,
-                ReadoutKind::MembraneFinal => c.precision.to_f32(self.membrane[source][j]),
-            };
+        let mut offset = 0;
+        for term in &c.readout.terms {
+            let source = term.source;
+            let rates = &mut self.rates[offset..offset + term.n_in];
+            for (j, r) in rates.iter_mut().enumerate() {
+                *r = match term.kind {
+                    ReadoutKind::SpikeRate => {
+                        self.record.spike_counts[source][j] as f32 / steps as f32
+                    }
+                    ReadoutKind::MembraneFinal => c.precision.to_f32(self.membrane[source][j]),
+                    ReadoutKind::MembraneMean => {
+                        (self.membrane_sums[source][j] / f64::from(steps)) as f32
+                    }
+                };
+            }
+            offset += term.n_in;
         }
         c.readout_logits(
             &self.rates,

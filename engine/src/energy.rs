@@ -1,10 +1,12 @@
 //! Energy estimates: a cost per counted operation (RON presets with their sources), applied to
 //! the counts of an event-driven run to compare, per layer:
 //!
-//! - **event**: `MACs·E_mac + ACs·E_ac + (membrane updates + prediction evals)·E_update
-//!   + (neuron-steps − membrane updates)·E_idle + queue ops·E_queue` (effective counts of the run);
+//! - **event**: `MACs·E_mac + ACs·E_ac + (membrane updates + synapse updates + prediction
+//!   evals)·E_update + (neuron-steps − membrane updates)·E_idle + queue ops·E_queue`
+//!   (effective counts of the run);
 //! - **dense**: the same SNN run clock-driven without zero-skipping: `real-input synops·E_mac +
-//!   spike-input synops·E_ac + neuron-steps·E_update`;
+//!   spike-input synops·E_ac + (neuron-steps + synapse updates)·E_update` (both executors update
+//!   every synaptic current every step, so the counts agree);
 //! - **ANN-equivalent**: the same topology with real-valued activations, every synop a MAC:
 //!   `synops·E_mac` (activation functions are not charged).
 //!
@@ -116,13 +118,14 @@ impl EnergyReport {
                 let idle = l.neuron_steps.saturating_sub(l.membrane_updates);
                 let event_pj = l.effective_macs as f64 * e.mac_pj
                     + l.effective_acs as f64 * e.ac_pj
-                    + (l.membrane_updates + l.prediction_evals) as f64 * e.neuron_update_pj
+                    + (l.membrane_updates + l.synapse_updates + l.prediction_evals) as f64
+                        * e.neuron_update_pj
                     + idle as f64 * e.neuron_idle_pj
                     + l.queue_ops as f64 * e.queue_op_pj;
                 let spike_synops = l.dense_synops - l.dense_real_synops;
                 let dense_pj = l.dense_real_synops as f64 * e.mac_pj
                     + spike_synops as f64 * e.ac_pj
-                    + l.neuron_steps as f64 * e.neuron_update_pj;
+                    + (l.neuron_steps + l.synapse_updates) as f64 * e.neuron_update_pj;
                 let ann_pj = l.dense_synops as f64 * e.mac_pj;
                 LayerEnergy {
                     name: l.name,

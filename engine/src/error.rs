@@ -20,15 +20,20 @@ pub enum BuildError {
         what: &'static str,
         index: usize,
     },
-    /// A projection from a population to itself or to an earlier one (only feed-forward is allowed).
+    /// A projection without delay from a population to itself or to an earlier one.
     #[error(
-        "projection '{projection}' goes from population #{source_index} to #{target_index}: only feed-forward projections (source before target) are supported"
+        "projection '{projection}' goes from population #{source_index} to #{target_index}: a projection without delay must go from an earlier population to a later one (a recurrent one is one step late: `recurrent_projection`)"
     )]
     NotFeedForward {
         projection: String,
         source_index: usize,
         target_index: usize,
     },
+    /// A delayed (recurrent) projection from an input group.
+    #[error(
+        "projection '{projection}' is delayed but comes from an input group: only population spikes can be delayed"
+    )]
+    DelayedInput { projection: String },
     /// A weight matrix or bias vector has the wrong length.
     #[error("{what} of '{name}' has {got} values, expected {expected} ({shape})")]
     Shape {

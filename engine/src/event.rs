@@ -15,11 +15,20 @@
 //!    touched neurons and those that may cross (active, or due) are stepped, their spikes
 //!    going to later populations at the same step.
 //!
-//! Because projections only feed later populations, with no delay, a population's step `t`
-//! depends on its own past and on step `t` of its sources only. The executor therefore runs
-//! the populations one after another over all steps (population-major), keeping each
-//! population's spikes of every step as bit sets for the next: every neuron performs exactly
-//! the operations, in exactly the order, of the step-by-step schedule above.
+//! Because projections without delay only feed later populations, a population's step `t`
+//! depends on its own past, on step `t` of its sources and on step `t - 1` of the sources of
+//! its delayed (recurrent) projections only. The executor therefore runs the populations one
+//! after another over all steps (population-major), keeping each population's spikes of every
+//! step as bit sets for the next; a delayed projection from a *later* population ties the
+//! populations between the two into a block that runs step-major (each step of every member
+//! before the next step). Either way every neuron performs exactly the operations, in exactly
+//! the order, of the step-by-step schedule above. A delayed projection delivers the spikes of
+//! `t - 1` as pulses at `t ≥ 1`, and its bias joins the held currents at step 1.
+//!
+//! A population with a synapse, or read by a [`ReadoutKind::MembraneMean`] term, is *clocked*:
+//! its inputs still arrive as events, but every neuron steps at every step (the synapse's and
+//! the membrane's coupled decays have no closed form the segments could use, and a membrane
+//! mean needs every step's membrane), as in the dense executor.
 //!
 //! With a queue, predictions are deferred by one step so that a neuron touched at every step
 //! (a dense stream of input changes) never pays for one; the prediction made at `t + 1` from
@@ -73,6 +82,10 @@ struct Neurons<P: Precision> {
     spikes: Vec<u64>,
     /// Words of 64 neurons per bit set.
     words: usize,
+    /// Synaptic currents (clocked populations with a synapse; else empty).
+    synapse: Vec<P::Value>,
+    /// `Σ_t u_t` (populations read by a membrane mean; else empty).
+    membrane_sums: Vec<f64>,
 }
 
 /// How a population finds the neurons that may cross θ ([`SchedulerKind`]).
@@ -81,6 +94,8 @@ enum Strategy {
     Active(ActiveSet),
     /// [`SchedulerKind::Calendar`] and [`SchedulerKind::PriorityQueue`]: predicted crossings.
     Queued(Queued),
+    /// Every neuron at every step (a synapse, or a membrane mean read).
+    Clocked,
 }
 
 /// [`SchedulerKind::ActiveSet`]'s state.
@@ -160,6 +175,9 @@ pub struct EventExecutor<P: Precision = Float> {
     /// Per spike-input group, the spikes of every step, `[t * words + w]` (bit sets).
     input_spikes: Vec<Vec<u64>>,
     pops: Vec<PopulationState<P>>,
+    /// Ranges of populations run together: alone (population-major), or step-major when a
+    /// delayed projection goes from the block's last population back to its first.
+    blocks: Vec<std::ops::Range<usize>>,
     rates: Vec<f32>,
     record: RunRecord,
 }
@@ -195,11 +213,21 @@ impl<P: Precision> EventExecutor<P> {
                         touched: vec![0; words],
                         spikes: Vec::new(),
                         words,
+                        synapse: vec![
+                            P::Value::default();
+                            if pop.synapse.is_some() { n } else { 0 }
+                        ],
+                        membrane_sums: vec![0.0; if pop.mean_read { n } else { 0 }],
                     },
-                    strategy: Strategy::new(kind, n),
+                    strategy: if pop.clocked {
+                        Strategy::Clocked
+                    } else {
+                        Strategy::new(kind, n)
+                    },
                 }
             })
             .collect();
+        let blocks = blocks(&compiled);
         let record = RunRecord::shaped(compiled.readout.outputs, &sizes, compiled.idle_counts());
         Ok(Self {
             held_inputs: network
@@ -211,6 +239,7 @@ impl<P: Precision> EventExecutor<P> {
             input_spikes: network.inputs().iter().map(|_| Vec::new()).collect(),
             rates: vec![0.0; compiled.readout.n_in],
             pops,
+            blocks,
             sizes,
             compiled,
             record,
@@ -247,8 +276,19 @@ impl<P: Precision> EventExecutor<P> {
         let steps = stimulus.steps();
         self.reset(steps);
         self.read_inputs(stimulus);
+        for b in 0..self.blocks.len() {
+            let block = self.blocks[b].clone();
+            if block.len() == 1 {
+                self.run_population(block.start, 0..steps, steps);
+            } else {
+                for t in 0..steps {
+                    for p in block.clone() {
+                        self.run_population(p, t..t + 1, steps);
+                    }
+                }
+            }
+        }
         for p in 0..self.pops.len() {
-            self.run_population(p, steps);
             self.record_spikes(p);
         }
         self.finish(steps);
@@ -277,6 +317,7 @@ impl<P: Precision> EventExecutor<P> {
                     let counts = &mut self.record.counts.populations[p];
                     queued.reset(&c.precision, pop, &neurons.segment_current, steps, counts);
                 }
+                Strategy::Clocked => {}
             }
         }
     }
@@ -311,33 +352,50 @@ impl<P: Precision> EventExecutor<P> {
         }
     }
 
-    /// Runs population `p` over all steps, its inputs at each step coming from the input
-    /// changes, the spike inputs and the spikes of earlier populations.
-    fn run_population(&mut self, p: usize, steps: u32) {
+    /// Runs population `p` over the steps `range` of a run of `steps` steps, its inputs at
+    /// each step coming from the input changes, the spike inputs, the spikes of earlier
+    /// populations and, for delayed projections, any population's spikes of the step before.
+    fn run_population(&mut self, p: usize, range: std::ops::Range<u32>, steps: u32) {
         let c = &self.compiled;
         let (earlier, rest) = self.pops.split_at_mut(p);
-        let state = &mut rest[0];
+        let (state, later) = rest.split_first_mut().expect("population p exists");
         let counts = &mut self.record.counts;
         let (projections, population) = (&mut counts.projections, &mut counts.populations[p]);
         let mut feed = Feed {
             compiled: c,
             population: p,
             changes: &self.changes,
-            cursor: 0,
+            cursor: self.changes.partition_point(|ch| ch.step < range.start),
             input_spikes: &self.input_spikes,
             earlier,
+            later,
             counts: projections,
         };
         let pop = &c.populations[p];
         let neurons = &mut state.neurons;
         match &mut state.strategy {
             Strategy::Active(active) => {
-                active.run(neurons, &c.precision, pop, steps, population, &mut feed);
+                active.run(
+                    neurons,
+                    &c.precision,
+                    pop,
+                    (range, steps),
+                    population,
+                    &mut feed,
+                );
             }
             Strategy::Queued(queued) => {
-                for t in 0..steps {
-                    feed.apply(t, &mut neurons.currents());
+                for t in range {
+                    let (own, mut currents) = neurons.inputs();
+                    feed.apply(t, own, &mut currents);
                     queued.step(neurons, &c.precision, pop, t, steps, population);
+                }
+            }
+            Strategy::Clocked => {
+                for t in range {
+                    let (own, mut currents) = neurons.inputs();
+                    feed.apply(t, own, &mut currents);
+                    neurons.step_clocked(&c.precision, pop, t, population);
                 }
             }
         }
@@ -378,25 +436,37 @@ impl<P: Precision> EventExecutor<P> {
             .iter_mut()
             .zip(&c.projections)
         {
-            counts.dense_synops += (proj.n_in * proj.n_out) as u64 * u64::from(steps);
+            let calls = u64::from(steps) - u64::from(proj.delayed);
+            counts.dense_synops += (proj.n_in * proj.n_out) as u64 * calls;
         }
-        let source = c.readout.source;
-        match c.readout.kind {
-            ReadoutKind::SpikeRate => {
-                for (r, &n) in self.rates.iter_mut().zip(&self.record.spike_counts[source]) {
-                    *r = n as f32 / steps as f32;
-                }
-            }
-            ReadoutKind::MembraneFinal => {
-                let (state, pop) = (&mut self.pops[source], &c.populations[source]);
-                let counts = &mut self.record.counts.populations[source];
-                for (i, r) in self.rates.iter_mut().enumerate() {
-                    let (u, k) = state.membrane_at(&c.precision, pop, i, steps);
-                    if k > 0 {
-                        (state.neurons.u0[i], state.neurons.done[i]) = (u, steps);
-                        counts.membrane_updates += P::advance_cost(k);
+        let mut offset = 0;
+        for term in &c.readout.terms {
+            let source = term.source;
+            let rates = &mut self.rates[offset..offset + term.n_in];
+            offset += term.n_in;
+            match term.kind {
+                ReadoutKind::SpikeRate => {
+                    for (r, &n) in rates.iter_mut().zip(&self.record.spike_counts[source]) {
+                        *r = n as f32 / steps as f32;
                     }
-                    *r = c.precision.to_f32(u);
+                }
+                ReadoutKind::MembraneFinal => {
+                    let (state, pop) = (&mut self.pops[source], &c.populations[source]);
+                    let counts = &mut self.record.counts.populations[source];
+                    for (i, r) in rates.iter_mut().enumerate() {
+                        let (u, k) = state.membrane_at(&c.precision, pop, i, steps);
+                        if k > 0 {
+                            (state.neurons.u0[i], state.neurons.done[i]) = (u, steps);
+                            counts.membrane_updates += P::advance_cost(k);
+                        }
+                        *r = c.precision.to_f32(u);
+                    }
+                }
+                ReadoutKind::MembraneMean => {
+                    let sums = &self.pops[source].neurons.membrane_sums;
+                    for (r, &sum) in rates.iter_mut().zip(sums) {
+                        *r = (sum / f64::from(steps)) as f32;
+                    }
                 }
             }
         }
@@ -433,13 +503,16 @@ struct Feed<'a, P: Precision> {
     input_spikes: &'a [Vec<u64>],
     /// The populations before this one (their spikes of every step are known).
     earlier: &'a [PopulationState<P>],
+    /// The populations after this one (their spikes are known up to the step before).
+    later: &'a [PopulationState<P>],
     counts: &'a mut [ProjectionCounts],
 }
 
 impl<P: Precision> Feed<'_, P> {
-    /// Applies the input changes and delivers the spikes of step `t`.
+    /// Applies the input changes and delivers the spikes of step `t`, and for delayed
+    /// projections those of `t - 1` (`own`: this population's spikes, `[t * words + w]`).
     #[inline(always)]
-    fn apply(&mut self, t: u32, currents: &mut Currents<'_, P>) {
+    fn apply(&mut self, t: u32, own: &[u64], currents: &mut Currents<'_, P>) {
         let (c, pop) = (self.compiled, &self.compiled.populations[self.population]);
         while let Some(change) = self.changes.get(self.cursor).filter(|ch| ch.step == t) {
             self.cursor += 1;
@@ -467,7 +540,53 @@ impl<P: Precision> Feed<'_, P> {
             let row = &bits[t as usize * words..(t as usize + 1) * words];
             deliver_spikes(&c.precision, proj, row, currents, &mut self.counts[k]);
         }
+        if t == 0 || pop.delayed_inputs.is_empty() {
+            return;
+        }
+        for &k in &pop.delayed_inputs {
+            let proj = &c.projections[k];
+            let Source::Population(q) = proj.source else {
+                unreachable!("validated: delayed projections come from populations")
+            };
+            let bits = match q.0.cmp(&self.population) {
+                std::cmp::Ordering::Less => &self.earlier[q.0].neurons.spikes,
+                std::cmp::Ordering::Equal => own,
+                std::cmp::Ordering::Greater => {
+                    &self.later[q.0 - self.population - 1].neurons.spikes
+                }
+            };
+            let words = proj.n_in.div_ceil(64);
+            let row = &bits[(t as usize - 1) * words..t as usize * words];
+            deliver_spikes(&c.precision, proj, row, currents, &mut self.counts[k]);
+        }
+        if t == 1 && pop.late_mask.iter().any(|&w| w != 0) {
+            for (h, &b) in currents.held.iter_mut().zip(&pop.late_bias) {
+                *h = c.precision.add(*h, b);
+            }
+            mark(currents.touched, &pop.late_mask);
+        }
     }
+}
+
+/// The populations in blocks: each alone, except that a delayed projection from population
+/// `q` back to an earlier `p` puts `p..=q` (and any block overlapping it) in one block.
+fn blocks<P: Precision>(compiled: &Compiled<P>) -> Vec<std::ops::Range<usize>> {
+    let n = compiled.populations.len();
+    let mut reach: Vec<usize> = (0..n).collect();
+    for proj in compiled.projections.iter().filter(|p| p.delayed) {
+        if let Source::Population(q) = proj.source {
+            reach[proj.target] = reach[proj.target].max(q.0);
+        }
+    }
+    let (mut blocks, mut start, mut end) = (Vec::new(), 0, 0);
+    for (p, &r) in reach.iter().enumerate() {
+        end = end.max(r);
+        if p == end {
+            blocks.push(start..p + 1);
+            (start, end) = (p + 1, p + 1);
+        }
+    }
+    blocks
 }
 
 /// `held += W[:, j] Δx_j` for a real-valued input change through projection `proj`.
@@ -527,7 +646,7 @@ impl<P: Precision> PopulationState<P> {
         let n = &self.neurons;
         let fresh = match &self.strategy {
             Strategy::Active(active) => bit(&active.fresh, i),
-            Strategy::Queued(_) => false,
+            Strategy::Queued(_) | Strategy::Clocked => false,
         };
         let k = if fresh { 0 } else { steps - n.done[i] };
         if k == 0 {
@@ -560,13 +679,56 @@ impl<P: Precision> Neurons<P> {
         self.touched.fill(0);
         self.spikes.clear();
         self.spikes.resize(steps as usize * self.words, 0);
+        self.synapse.fill(P::Value::default());
+        self.membrane_sums.fill(0.0);
     }
 
-    fn currents(&mut self) -> Currents<'_, P> {
-        Currents {
+    /// The spikes so far and the currents, for [`Feed::apply`].
+    fn inputs(&mut self) -> (&[u64], Currents<'_, P>) {
+        let currents = Currents {
             held: &mut self.held,
             pulse: &mut self.pulse,
             touched: &mut self.touched,
+        };
+        (&self.spikes, currents)
+    }
+
+    /// A clocked population's step `t`: every neuron takes one step with `held + pulse`
+    /// (through its synapse, `syn = α syn + I`, when it has one).
+    fn step_clocked(
+        &mut self,
+        precision: &P,
+        pop: &CompiledPopulation<P>,
+        t: u32,
+        counts: &mut PopulationCounts,
+    ) {
+        let words = self.words;
+        for i in 0..pop.size {
+            let current = precision.current(precision.add(self.held[i], self.pulse[i]));
+            self.pulse[i] = P::Acc::default();
+            let input = match &pop.synapse {
+                Some(synapse) => {
+                    self.synapse[i] = synapse.integrate(precision, self.synapse[i], false, current);
+                    self.synapse[i]
+                }
+                None => current,
+            };
+            let (u, s) = pop
+                .lif
+                .step(precision, self.u0[i], bit(&self.spiked0, i), input);
+            self.u0[i] = u;
+            let (w, b) = (i / 64, i % 64);
+            self.spiked0[w] = self.spiked0[w] & !(1 << b) | u64::from(s) << b;
+            self.spikes[t as usize * words + w] |= u64::from(s) << b;
+            self.done[i] = t + 1;
+        }
+        for (sum, &u) in self.membrane_sums.iter_mut().zip(&self.u0) {
+            *sum += f64::from(precision.to_f32(u));
+        }
+        self.touched.fill(0);
+        counts.membrane_updates += pop.size as u64;
+        if pop.synapse.is_some() {
+            counts.synapse_updates += pop.size as u64;
         }
     }
 }
@@ -592,8 +754,9 @@ impl ActiveSet {
         }
     }
 
-    /// [`SchedulerKind::ActiveSet`]: runs the population over all steps, in blocks of
-    /// [`LANES`] neurons (one SIMD chunk of [`Precision::step_lanes`]). At step `t`, after
+    /// [`SchedulerKind::ActiveSet`]: runs the population over the steps of `range` (of a run
+    /// of `steps`), in blocks of [`LANES`] neurons (one SIMD chunk of
+    /// [`Precision::step_lanes`]). At step `t`, after
     /// `feed` has applied the step's inputs, every block holding a touched or active neuron
     /// steps as a whole. A neuron of it that was left alone is first caught up to the start of
     /// `t` under its segment current; each then takes one step with `held + pulse`. It stays
@@ -606,11 +769,11 @@ impl ActiveSet {
         neurons: &mut Neurons<P>,
         precision: &P,
         pop: &CompiledPopulation<P>,
-        steps: u32,
+        (range, steps): (std::ops::Range<u32>, u32),
         counts: &mut PopulationCounts,
         feed: &mut Feed<'_, P>,
     ) {
-        let spike_fed = !pop.spike_inputs.is_empty();
+        let spike_fed = !pop.spike_inputs.is_empty() || !pop.delayed_inputs.is_empty();
         let Neurons {
             u0,
             spiked0,
@@ -621,6 +784,7 @@ impl ActiveSet {
             touched,
             spikes,
             words,
+            ..
         } = neurons;
         let words = *words;
         let Self { active, fresh, .. } = self;
@@ -632,9 +796,10 @@ impl ActiveSet {
         );
         let (active, fresh, spikes) = (&mut active[..], &mut fresh[..], &mut spikes[..]);
         let (mut updates, mut evals) = (0, 0);
-        for t in 0..steps {
+        for t in range {
             feed.apply(
                 t,
+                spikes,
                 &mut Currents {
                     held,
                     pulse,

@@ -3,11 +3,11 @@
 //!
 //! # Model
 //!
-//! Discrete time `t = 0..T`. A [`Network`] has input groups, LIF populations, feed-forward
-//! projections and one readout, wired once with [`NetworkBuilder`] and validated by
-//! [`NetworkBuilder::build`] (shapes, ids, non-finite weights, `0 ≤ β ≤ 1`, `θ > 0`: each error
-//! names the element and says what is wrong). A population's current is the sum over its
-//! incoming projections of `b + W x` (weights row-major `[out][in]`, as `nn.Linear.weight`):
+//! Discrete time `t = 0..T`. A [`Network`] has input groups, LIF populations, projections and
+//! one readout, wired once with [`NetworkBuilder`] and validated by [`NetworkBuilder::build`]
+//! (shapes, ids, non-finite weights, `0 ≤ β ≤ 1`, `θ > 0`, `0 ≤ α ≤ 1`: each error names the
+//! element and says what is wrong). A population's current is the sum over its incoming
+//! projections of `b + W x` (weights row-major `[out][in]`, as `nn.Linear.weight`):
 //!
 //! ```text
 //! I_t      = Σ_p (b_p + W_p x_{p,t})        x = held real inputs, or spikes (1 this step, else 0)
@@ -21,6 +21,16 @@
 //! Reset to zero, no reset and snnTorch's immediate reset (`reset_delay=False`) are options
 //! ([`ResetMode`], [`ResetTiming`], equations in [`lif`]). The bias is a constant current every
 //! step. Spikes of a population feed later populations in the same step (no synaptic delay).
+//!
+//! What NIR graphs need besides (`spikelane-nir` maps them): *recurrent* projections
+//! ([`NetworkBuilder::recurrent_projection`]), one step late from any population, itself and
+//! later ones included: `I_t += b + W s_{t-1}` for `t ≥ 1`, nothing (no bias either) at step 0,
+//! as nirtorch runs a cycle; a current-based [`Synapse`]
+//! ([`NetworkBuilder::synaptic_population`], snnTorch's `Synaptic`): `syn_t = α syn_{t-1} + I_t`
+//! charges the membrane instead of `I_t` (the kernel's [`Lif::integrate`] with no reset, so the
+//! LIF update is still written once); and a readout over several populations
+//! ([`NetworkBuilder::readout_term`]: `z = b + Σ_k W_k r_k`, terms summed in order), with
+//! [`ReadoutKind::MembraneMean`] `r_j = (1/T) Σ_t u_{t,j}` for leaky integrators.
 //! The step is written once, [`Lif::step`] over a [`LifMath`] (the number type and lane
 //! width): both executors, every [`Precision`], the SIMD path and the trainer of
 //! `spikelane-models` run it.
@@ -63,10 +73,13 @@
 //! get their next crossing predicted (deferred one step so that a neuron touched every step
 //! never pays for a prediction), (c) due crossings are popped, (d) touched and due (or active)
 //! neurons are stepped in ascending index, and their spikes (ascending) go to later
-//! populations. Projections only feed later populations, without delay, so the event executor
+//! populations. Projections without delay only feed later populations, so the event executor
 //! runs one population over all steps before the next (its spikes kept as per-step bit sets):
-//! the same operations in the same order per neuron. Spike lists in a [`RunRecord`] are in
-//! `(step, neuron)` order in both executors.
+//! the same operations in the same order per neuron. A recurrent projection delivers its
+//! source's spikes of `t - 1` at (2a); one from a later population `q` back to `p` makes
+//! `p..=q` a block that runs step-major. A population with a synapse, or read by a membrane
+//! mean, is *clocked*: inputs arrive as events, but every neuron steps every step. Spike lists
+//! in a [`RunRecord`] are in `(step, neuron)` order in both executors.
 //!
 //! **Cost** (callgrind instructions per 12-step run, `examples/workload_probe.rs`): on a
 //! 1,024 x 1,024 layer at 5 % input changes the event executor does 13.9x fewer than the dense
@@ -102,7 +115,8 @@
 //! NeuroBench's `x ≠ 0 ∧ w ≠ 0` in the dense executor, the performed `w Δx` updates with
 //! `Δx ≠ 0 ∧ w ≠ 0` in the event executor), effective ACs (spike `∧ w ≠ 0`), membrane updates,
 //! prediction evaluations (closed-form trajectory evaluations of a crossing prediction, or the
-//! `can_cross` bounds evaluated with `ActiveSet`), events and queue operations.
+//! `can_cross` bounds evaluated with `ActiveSet`), synaptic-current updates, events and queue
+//! operations. A recurrent projection is called `T - 1` times (not at step 0).
 //! Membrane updates in the event executor:
 //! one per stepped neuron (with `ActiveSet`, every neuron of a stepped block) plus one per
 //! closed-form catch-up of `k` skipped steps (f32); in fixed point a catch-up replays and costs
@@ -165,7 +179,7 @@ pub use executor::Executor;
 pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, ResetMode, ResetTiming};
 pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
-    ProjectionSpec, ReadoutKind, ReadoutSpec, Source,
+    ProjectionSpec, ReadoutKind, ReadoutSpec, ReadoutTerm, Source, Synapse,
 };
 pub use precision::{Fixed, Float, LANES, LaneBits, Lanes, Precision, step_each};
 pub use record::{RunRecord, Spike, argmax, softmax};

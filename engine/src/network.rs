@@ -3,6 +3,11 @@
 //!
 //! Weights are row-major `[out][in]`, as PyTorch's `nn.Linear.weight`. A population's input
 //! current is the sum over its incoming projections `p` of `b_p + W_p x_p` (DESIGN §3.1, §4).
+//! A *recurrent* projection ([`NetworkBuilder::recurrent_projection`]) is one step late: it
+//! delivers `b_p + W_p s_{t-1}` at steps `t ≥ 1` and nothing at step 0, and may come from any
+//! population (itself, a later one). A population may have a current-based [`Synapse`]
+//! between its current and its membrane, and the readout may sum terms over several
+//! populations ([`NetworkBuilder::readout_term`]).
 
 use crate::error::BuildError;
 use crate::lif::LifParams;
@@ -43,6 +48,9 @@ pub enum ReadoutKind {
     SpikeRate,
     /// `r_j = u_{T-1,j}`, the membrane potential after the last step.
     MembraneFinal,
+    /// `r_j = (1/T) Σ_t u_{t,j}`, the mean membrane potential over the steps (a leaky
+    /// integrator read every step, as NIR's `LI` feeding an `Output`).
+    MembraneMean,
 }
 
 /// A group of inputs.
@@ -53,12 +61,24 @@ pub struct InputSpec {
     pub kind: InputKind,
 }
 
+/// A current-based synapse (NIR's `CubaLIF`, snnTorch's `Synaptic`): the population's current
+/// `I_t` first charges a synaptic current `syn_t = α syn_{t-1} + I_t` (`syn_{-1} = 0`, never
+/// reset), which is what the membrane receives. Valid when `0 ≤ α ≤ 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Synapse {
+    /// Synaptic decay per step, `α`.
+    pub alpha: f32,
+}
+
 /// A LIF population.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PopulationSpec {
     pub name: String,
     pub size: usize,
     pub lif: LifParams,
+    /// A current-based synapse in front of the membrane, if any.
+    #[serde(default)]
+    pub synapse: Option<Synapse>,
 }
 
 /// A dense projection `I += b + W x` onto a population.
@@ -71,9 +91,22 @@ pub struct ProjectionSpec {
     pub weights: Vec<f32>,
     /// One per target neuron.
     pub bias: Vec<f32>,
+    /// One step late: `b + W x_{t-1}` at `t ≥ 1`, nothing at step 0 (a recurrent projection).
+    #[serde(default)]
+    pub delayed: bool,
 }
 
-/// The readout `z = W r + b`, computed once per run in f32 from `r` (see [`ReadoutKind`]).
+/// One term `W r` of the readout, read from a population (see [`ReadoutKind`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReadoutTerm {
+    pub source: PopulationId,
+    pub kind: ReadoutKind,
+    /// Row-major `[outputs][source size]`.
+    pub weights: Vec<f32>,
+}
+
+/// The readout `z = W r + b (+ Σ_k W_k r_k)`, computed once per run in f32 (see
+/// [`ReadoutKind`]); the further terms `extra` are summed after the first, in order.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReadoutSpec {
     pub name: String,
@@ -84,6 +117,25 @@ pub struct ReadoutSpec {
     /// Row-major `[outputs][source size]`.
     pub weights: Vec<f32>,
     pub bias: Vec<f32>,
+    /// Further terms over other populations (or the same one read another way).
+    #[serde(default)]
+    pub extra: Vec<ReadoutTerm>,
+}
+
+impl ReadoutSpec {
+    /// Every term, the first (`source`, `kind`, `weights`) included, in summation order.
+    pub fn terms(&self) -> impl Iterator<Item = (PopulationId, ReadoutKind, &[f32])> {
+        std::iter::once((self.source, self.kind, &self.weights[..])).chain(
+            self.extra
+                .iter()
+                .map(|t| (t.source, t.kind, &t.weights[..])),
+        )
+    }
+
+    /// Number of weights over all terms (the readout's dense synaptic operations per run).
+    pub fn synapses(&self) -> usize {
+        self.terms().map(|(_, _, w)| w.len()).sum()
+    }
 }
 
 /// Collects the parts of a network; [`build`](Self::build) validates them all at once.
@@ -93,6 +145,7 @@ pub struct NetworkBuilder {
     populations: Vec<PopulationSpec>,
     projections: Vec<ProjectionSpec>,
     readout: Option<ReadoutSpec>,
+    extra_terms: Vec<ReadoutTerm>,
 }
 
 impl NetworkBuilder {
@@ -117,8 +170,22 @@ impl NetworkBuilder {
             name: name.to_owned(),
             size,
             lif,
+            synapse: None,
         });
         PopulationId(self.populations.len() - 1)
+    }
+
+    /// Adds a population of `size` neurons behind a current-based [`Synapse`] of decay `alpha`.
+    pub fn synaptic_population(
+        &mut self,
+        name: &str,
+        size: usize,
+        lif: LifParams,
+        alpha: f32,
+    ) -> PopulationId {
+        let id = self.population(name, size, lif);
+        self.populations[id.0].synapse = Some(Synapse { alpha });
+        id
     }
 
     /// Adds a projection `I_target += bias + weights · x_source` (weights row-major `[out][in]`).
@@ -136,7 +203,24 @@ impl NetworkBuilder {
             target,
             weights,
             bias,
+            delayed: false,
         });
+        self
+    }
+
+    /// Adds a recurrent projection from population `source` (any population, `target` itself
+    /// included), one step late: `I_target,t += bias + weights · s_source,t-1` for `t ≥ 1`,
+    /// nothing at step 0.
+    pub fn recurrent_projection(
+        &mut self,
+        name: &str,
+        source: PopulationId,
+        target: PopulationId,
+        weights: Vec<f32>,
+        bias: Vec<f32>,
+    ) -> &mut Self {
+        self.projection(name, Source::Population(source), target, weights, bias);
+        self.projections.last_mut().expect("just added").delayed = true;
         self
     }
 
@@ -157,13 +241,46 @@ impl NetworkBuilder {
             outputs,
             weights,
             bias,
+            extra: Vec::new(),
+        });
+        self
+    }
+
+    /// Adds a term `weights · r` over `source` to the readout (weights row-major
+    /// `[outputs][n]`), summed after the earlier ones.
+    pub fn readout_term(
+        &mut self,
+        source: PopulationId,
+        kind: ReadoutKind,
+        weights: Vec<f32>,
+    ) -> &mut Self {
+        self.extra_terms.push(ReadoutTerm {
+            source,
+            kind,
+            weights,
         });
         self
     }
 
     /// Validates shapes, ids, finiteness and parameter ranges and returns the network.
     pub fn build(self) -> Result<Network, BuildError> {
-        let readout = self.readout.clone().ok_or(BuildError::NoReadout)?;
+        let mut readout = self.readout.ok_or(BuildError::NoReadout)?;
+        readout.extra.extend(self.extra_terms);
+        let network = Network {
+            inputs: self.inputs,
+            populations: self.populations,
+            projections: self.projections,
+            readout,
+        };
+        network.validate()?;
+        Ok(network)
+    }
+}
+
+impl Network {
+    /// Checks what [`NetworkBuilder::build`] checks (for a network that was deserialised).
+    pub fn validate(&self) -> Result<(), BuildError> {
+        let readout = &self.readout;
         let mut names = HashSet::new();
         let all_names = self
             .inputs
@@ -191,13 +308,7 @@ impl NetworkBuilder {
         for proj in &self.projections {
             self.validate_projection(proj)?;
         }
-        self.validate_readout(&readout)?;
-        Ok(Network {
-            inputs: self.inputs,
-            populations: self.populations,
-            projections: self.projections,
-            readout,
-        })
+        self.validate_readout(readout)
     }
 
     fn population_size(&self, owner: &str, id: PopulationId) -> Result<usize, BuildError> {
@@ -226,7 +337,7 @@ impl NetworkBuilder {
             }
             Source::Population(id) => {
                 let size = self.population_size(&proj.name, id)?;
-                if id.0 >= proj.target.0 {
+                if id.0 >= proj.target.0 && !proj.delayed {
                     return Err(BuildError::NotFeedForward {
                         projection: proj.name.clone(),
                         source_index: id.0,
@@ -236,24 +347,26 @@ impl NetworkBuilder {
                 size
             }
         };
+        if proj.delayed && !matches!(proj.source, Source::Population(_)) {
+            return Err(BuildError::DelayedInput {
+                projection: proj.name.clone(),
+            });
+        }
         check_matrix(&proj.name, &proj.weights, &proj.bias, out, n_in)
     }
 
     fn validate_readout(&self, readout: &ReadoutSpec) -> Result<(), BuildError> {
-        let n_in = self.population_size(&readout.name, readout.source)?;
         if readout.outputs == 0 {
             return Err(BuildError::EmptyLayer {
                 what: "readout",
                 name: readout.name.clone(),
             });
         }
-        check_matrix(
-            &readout.name,
-            &readout.weights,
-            &readout.bias,
-            readout.outputs,
-            n_in,
-        )
+        for (source, _, weights) in readout.terms() {
+            let n_in = self.population_size(&readout.name, source)?;
+            check_matrix(&readout.name, weights, &readout.bias, readout.outputs, n_in)?;
+        }
+        Ok(())
     }
 }
 
@@ -280,6 +393,16 @@ fn validate_population(pop: &PopulationSpec) -> Result<(), BuildError> {
             parameter: "threshold",
             value: theta,
             range: "finite, > 0",
+        });
+    }
+    if let Some(Synapse { alpha }) = pop.synapse
+        && !(alpha.is_finite() && (0.0..=1.0).contains(&alpha))
+    {
+        return Err(BuildError::Parameter {
+            population: pop.name.clone(),
+            parameter: "alpha",
+            value: alpha,
+            range: "0 <= alpha <= 1",
         });
     }
     Ok(())
@@ -371,5 +494,33 @@ impl Network {
             Source::Input(id) => self.inputs[id.0].size,
             Source::Population(id) => self.populations[id.0].size,
         }
+    }
+
+    /// The same network with other input groups (replacing them by index) and, for every
+    /// projection from an input group, the weights `weights(projection)`; validated.
+    pub fn with_inputs(
+        &self,
+        inputs: Vec<InputSpec>,
+        mut weights: impl FnMut(&ProjectionSpec) -> Vec<f32>,
+    ) -> Result<Network, BuildError> {
+        let projections = self
+            .projections
+            .iter()
+            .map(|p| match p.source {
+                Source::Input(_) => ProjectionSpec {
+                    weights: weights(p),
+                    ..p.clone()
+                },
+                Source::Population(_) => p.clone(),
+            })
+            .collect();
+        let network = Network {
+            inputs,
+            populations: self.populations.clone(),
+            projections,
+            readout: self.readout.clone(),
+        };
+        network.validate()?;
+        Ok(network)
     }
 }

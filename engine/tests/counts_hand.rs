@@ -313,3 +313,36 @@ fn presets_load_by_name_and_from_user_ron() {
     );
     assert!(EnergyPreset::from_ron("(name: \"x\")").is_err());
 }
+
+/// A synaptic population with a recurrent projection over four steps: both executors count
+/// one synapse update per neuron and step, and the recurrent projection's dense synops for the
+/// three steps it runs (it is skipped at step 0); its ACs are its source's spikes of the
+/// steps before.
+#[test]
+fn synapse_and_recurrent_counts() {
+    let mut b = NetworkBuilder::new();
+    let x = b.input("x", 2, InputKind::Real);
+    let lif = LifParams::new(0.5, 1.0).with_reset(ResetMode::Zero);
+    let h = b.synaptic_population("h", 3, lif, 0.5);
+    b.projection("fc1", Source::Input(x), h, vec![2.0; 6], vec![0.0; 3]);
+    b.recurrent_projection("rec", h, h, vec![0.1; 9], vec![0.0; 3]);
+    b.readout("fc2", h, ReadoutKind::SpikeRate, vec![1.0; 3], vec![0.0]);
+    let net = b.build().unwrap();
+    let mut s = Stimulus::new(4);
+    s.set(0, x, 0, 1.0).unwrap();
+    let mut dense = DenseExecutor::new(&net, Float).unwrap();
+    let d = dense.run(&s).unwrap().clone();
+    let mut event = EventExecutor::new(&net, Float).unwrap();
+    let e = event.run(&s).unwrap().clone();
+    assert_eq!(d.spikes, e.spikes);
+    // I = 2 every step; syn = 2, 3, 3.5 + rec, ...: all three spike at t0 (v = 2 > 1).
+    assert_eq!(d.spikes[0].iter().filter(|s| s.step == 0).count(), 3);
+    for r in [&d, &e] {
+        let (pop, rec) = (&r.counts.populations[0], &r.counts.projections[1]);
+        assert_eq!(pop.synapse_updates, 12);
+        assert_eq!(rec.dense_synops, 9 * 3);
+        let earlier: u64 = r.spikes[0].iter().filter(|s| s.step < 3).count() as u64;
+        assert_eq!(rec.effective_acs, 3 * earlier);
+    }
+    assert_eq!(e.counts.populations[0].membrane_updates, 12);
+}

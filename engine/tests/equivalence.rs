@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{Case, InputPattern, network, stimulus};
+use common::{Case, Extras, InputPattern, network, stimulus};
 use proptest::prelude::*;
 use spikelane_engine::*;
 
@@ -48,7 +48,7 @@ prop_compose! {
         timing in timings,
         readout in readout(),
     ) -> Case {
-        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout }
+        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout, extras: Extras::default() }
     }
 }
 
@@ -71,6 +71,31 @@ proptest! {
     }
 }
 
+fn extras() -> impl Strategy<Value = Extras> {
+    (any::<bool>(), any::<bool>(), any::<bool>()).prop_map(|(recurrent, synapse, membrane_mean)| {
+        Extras {
+            recurrent,
+            synapse,
+            membrane_mean,
+        }
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(common::cases(128)))]
+
+    /// Recurrent projections, synapses and a membrane-mean readout term (what NIR graphs need).
+    #[test]
+    fn fixed_point_event_equals_dense_with_nir_extras(case in case(timing().boxed()), extras in extras(), frac_bits in 6u32..=20) {
+        fixed_point_agrees(&Case { extras, ..case }, frac_bits)?;
+    }
+
+    #[test]
+    fn f32_event_agrees_with_dense_with_nir_extras(case in case(Just(ResetTiming::Delayed).boxed()), extras in extras()) {
+        f32_agrees(&Case { extras, ..case })?;
+    }
+}
+
 /// Fixed point: event (every scheduler) and dense executors agree bit for bit on `case`.
 fn fixed_point_agrees(case: &Case, frac_bits: u32) -> Result<(), TestCaseError> {
     let net = network(case);
@@ -90,6 +115,9 @@ fn fixed_point_agrees(case: &Case, frac_bits: u32) -> Result<(), TestCaseError> 
     for (a, b) in d.counts.projections.iter().zip(&e.counts.projections) {
         prop_assert_eq!(a.dense_synops, b.dense_synops);
         prop_assert_eq!(a.effective_acs, b.effective_acs);
+    }
+    for (a, b) in d.counts.populations.iter().zip(&e.counts.populations) {
+        prop_assert_eq!(a.synapse_updates, b.synapse_updates);
     }
     prop_assert_eq!(
         d.logits.iter().map(|z| z.to_bits()).collect::<Vec<_>>(),
@@ -133,7 +161,7 @@ fn f32_agrees(case: &Case) -> Result<(), TestCaseError> {
     let tolerance = F32_TOLERANCE * scale;
     match first_divergence(&d, &e) {
         None => {
-            if case.readout == ReadoutKind::SpikeRate {
+            if case.readout == ReadoutKind::SpikeRate && !case.extras.membrane_mean {
                 prop_assert_eq!(
                     &d.logits,
                     &e.logits,

@@ -10,7 +10,7 @@
 
 mod common;
 
-use common::{Case, InputPattern, network, stimulus};
+use common::{Case, Extras, InputPattern, network, stimulus};
 use proptest::prelude::*;
 use spikelane_engine::*;
 
@@ -29,6 +29,8 @@ trait Arith: Copy {
         s: bool,
         i: Self::V,
     ) -> (Self::V, Self::V, bool);
+    /// A synaptic current's step `α syn + I` (fixed point: `sat(round(α syn) + I)`).
+    fn synapse(&self, alpha: Self::V, syn: Self::V, i: Self::V) -> Self::V;
     /// A membrane as f32 (what `membranes()` reports).
     fn to_f32(&self, v: Self::V) -> f32;
     fn zero(&self) -> Self::V;
@@ -80,6 +82,9 @@ impl Arith for F64 {
                 (v, u, s)
             }
         }
+    }
+    fn synapse(&self, alpha: f64, syn: f64, i: f64) -> f64 {
+        alpha * syn + i
     }
     fn to_f32(&self, v: f64) -> f32 {
         v as f32
@@ -156,6 +161,9 @@ impl Arith for Q {
             }
         }
     }
+    fn synapse(&self, alpha: i32, syn: i32, i: i32) -> i32 {
+        Q::sat(self.round(i64::from(alpha) * i64::from(syn)) + i64::from(i))
+    }
     fn to_f32(&self, v: i32) -> f32 {
         (f64::from(v) / 2f64.powi(self.f as i32)) as f32
     }
@@ -222,7 +230,9 @@ fn input_frames(net: &Network, stim: &Stimulus) -> Vec<Vec<Vec<f32>>> {
     frames
 }
 
-/// Runs `net` on `stim` in arithmetic `a`, step by step and neuron by neuron.
+/// Runs `net` on `stim` in arithmetic `a`, step by step and neuron by neuron. A delayed
+/// projection reads its source's spikes of the step before and adds nothing (no bias) at
+/// step 0; a synapse integrates the current before the membrane does.
 fn reference<A: Arith>(a: A, net: &Network, stim: &Stimulus) -> RefRun<A::V> {
     let frames = input_frames(net, stim);
     let pops = net.populations();
@@ -243,31 +253,41 @@ fn reference<A: Arith>(a: A, net: &Network, stim: &Stimulus) -> RefRun<A::V> {
     };
     let mut u: Vec<Vec<A::V>> = pops.iter().map(|p| vec![a.zero(); p.size]).collect();
     let mut s: Vec<Vec<bool>> = pops.iter().map(|p| vec![false; p.size]).collect();
-    for frame in &frames {
+    let mut syn: Vec<Vec<A::V>> = pops.iter().map(|p| vec![a.zero(); p.size]).collect();
+    for (t, frame) in frames.iter().enumerate() {
+        let previous = s.clone();
         for (p, pop) in pops.iter().enumerate() {
             let incoming: Vec<&ProjectionSpec> = net
                 .projections()
                 .iter()
-                .filter(|k| k.target.0 == p)
+                .filter(|k| k.target.0 == p && (t > 0 || !k.delayed))
                 .collect();
             let (mut vs, mut us, mut ss) = (Vec::new(), Vec::new(), Vec::new());
             for i in 0..pop.size {
                 let bias: Vec<A::V> = incoming.iter().map(|k| a.value(k.bias[i])).collect();
                 let mut terms = Vec::new();
                 for k in &incoming {
+                    let spikes = |fired: &[bool]| -> Vec<A::V> {
+                        fired
+                            .iter()
+                            .map(|&f| if f { a.one() } else { a.zero() })
+                            .collect()
+                    };
                     let source: Vec<A::V> = match k.source {
                         Source::Input(g) => frame[g.0].iter().map(|&x| a.value(x)).collect(),
-                        Source::Population(q) => s[q.0]
-                            .iter()
-                            .map(|&fired| if fired { a.one() } else { a.zero() })
-                            .collect(),
+                        Source::Population(q) if k.delayed => spikes(&previous[q.0]),
+                        Source::Population(q) => spikes(&s[q.0]),
                     };
                     let n_in = source.len();
                     for (j, &x) in source.iter().enumerate() {
                         terms.push((a.value(k.weights[i * n_in + j]), x));
                     }
                 }
-                let current = a.current(&bias, &terms);
+                let mut current = a.current(&bias, &terms);
+                if let Some(synapse) = pop.synapse {
+                    syn[p][i] = a.synapse(a.value(synapse.alpha), syn[p][i], current);
+                    current = syn[p][i];
+                }
                 let (v, next, fired) = a.step(&lifs[p], u[p][i], s[p][i], current);
                 (u[p][i], s[p][i]) = (next, fired);
                 vs.push(v);
@@ -279,25 +299,34 @@ fn reference<A: Arith>(a: A, net: &Network, stim: &Stimulus) -> RefRun<A::V> {
             run.s[p].push(ss);
         }
     }
-    // z_k = b_k + Σ_j W[k][j] r_j in f32, j ascending.
+    // z_k = b_k + Σ_terms Σ_j W[k][j] r_j in f32, terms in order, j ascending.
     let ro = net.readout();
-    let src = ro.source.0;
-    let n = pops[src].size;
     let steps = frames.len();
-    let r: Vec<f32> = (0..n)
-        .map(|j| match ro.kind {
-            ReadoutKind::SpikeRate => {
-                run.s[src].iter().filter(|row| row[j]).count() as f32 / steps as f32
-            }
-            ReadoutKind::MembraneFinal => a.to_f32(u[src][j]),
-        })
-        .collect();
-    run.logits = (0..ro.outputs)
-        .map(|k| {
-            let row = &ro.weights[k * n..(k + 1) * n];
-            row.iter().zip(&r).fold(ro.bias[k], |z, (&w, &x)| z + w * x)
-        })
-        .collect();
+    let mut logits = ro.bias.clone();
+    for (source, kind, weights) in ro.terms() {
+        let src = source.0;
+        let n = pops[src].size;
+        let r: Vec<f32> = (0..n)
+            .map(|j| match kind {
+                ReadoutKind::SpikeRate => {
+                    run.s[src].iter().filter(|row| row[j]).count() as f32 / steps as f32
+                }
+                ReadoutKind::MembraneFinal => a.to_f32(u[src][j]),
+                ReadoutKind::MembraneMean => {
+                    let sum: f64 = run.u[src]
+                        .iter()
+                        .map(|row| f64::from(a.to_f32(row[j])))
+                        .sum();
+                    (sum / steps as f64) as f32
+                }
+            })
+            .collect();
+        for (k, z) in logits.iter_mut().enumerate() {
+            let row = &weights[k * n..(k + 1) * n];
+            *z = row.iter().zip(&r).fold(*z, |z, (&w, &x)| z + w * x);
+        }
+    }
+    run.logits = logits;
     run
 }
 
@@ -406,7 +435,11 @@ fn f32_follows_reference(net: &Network, stim: &Stimulus) -> Result<(), TestCaseE
                     );
                 }
             }
-            if net.readout().kind == ReadoutKind::SpikeRate {
+            if net
+                .readout()
+                .terms()
+                .all(|(_, kind, _)| kind == ReadoutKind::SpikeRate)
+            {
                 prop_assert_eq!(&record.logits, &want.logits, "{}: same spikes", name);
             }
             return Ok(None);
@@ -474,7 +507,7 @@ prop_compose! {
         timing in timing(),
         readout in prop_oneof![Just(ReadoutKind::SpikeRate), Just(ReadoutKind::MembraneFinal)],
     ) -> Case {
-        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout }
+        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout, extras: Extras::default() }
     }
 }
 
@@ -489,6 +522,34 @@ proptest! {
     /// Both reset timings (the immediate one included), every reset mode.
     #[test]
     fn f32_executors_follow_the_f64_reference(case in case()) {
+        f32_follows_reference(&network(&case), &stimulus(&case))?;
+    }
+}
+
+fn extras() -> impl Strategy<Value = Extras> {
+    (any::<bool>(), any::<bool>(), any::<bool>()).prop_map(|(recurrent, synapse, membrane_mean)| {
+        Extras {
+            recurrent,
+            synapse,
+            membrane_mean,
+        }
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(common::cases(96)))]
+
+    /// Recurrent projections (a step-major block with two populations), synapses and a
+    /// membrane-mean readout term.
+    #[test]
+    fn fixed_point_executors_equal_the_reference_with_nir_extras(case in case(), extras in extras(), f in 4u32..=20) {
+        let case = Case { extras, ..case };
+        fixed_point_equals_reference(&network(&case), &stimulus(&case), f)?;
+    }
+
+    #[test]
+    fn f32_executors_follow_the_f64_reference_with_nir_extras(case in case(), extras in extras()) {
+        let case = Case { extras, ..case };
         f32_follows_reference(&network(&case), &stimulus(&case))?;
     }
 }
@@ -653,4 +714,60 @@ fn fixed_point_saturates_once_per_step() {
         let (u, _) = fixed_neuron(0, lif, &[x, x]);
         assert_eq!(u, want, "{reset:?} {timing:?} x = {x}");
     }
+}
+
+/// One neuron fed `x` (weight 1, bias 0), optionally behind a synapse and with a recurrent
+/// projection `(weight, bias)` onto itself: every executor against the reference at F = 4,
+/// and the reference's `(v_t, s_t)` in raw units.
+fn fixed_cell(
+    lif: LifParams,
+    alpha: Option<f32>,
+    recurrent: Option<(f32, f32)>,
+    inputs: &[f32],
+) -> (Vec<i32>, Vec<bool>) {
+    let mut b = NetworkBuilder::new();
+    let x = b.input("x", 1, InputKind::Real);
+    let h = match alpha {
+        Some(alpha) => b.synaptic_population("h", 1, lif, alpha),
+        None => b.population("h", 1, lif),
+    };
+    b.projection("w", Source::Input(x), h, vec![1.0], vec![0.0]);
+    if let Some((w, bias)) = recurrent {
+        b.recurrent_projection("rec", h, h, vec![w], vec![bias]);
+    }
+    b.readout("out", h, ReadoutKind::MembraneMean, vec![1.0], vec![0.0]);
+    let net = b.build().unwrap();
+    let mut stim = Stimulus::new(inputs.len() as u32);
+    stim.push_frames(x, 1, inputs, FrameEvents::EveryStep)
+        .unwrap();
+    fixed_point_equals_reference(&net, &stim, 4).unwrap();
+    let run = reference(Q { f: 4 }, &net, &stim);
+    let v = run.v[0].iter().map(|row| row[0]).collect();
+    let s = run.s[0].iter().map(|row| row[0]).collect();
+    (v, s)
+}
+
+#[test]
+fn fixed_point_synapse_by_hand() {
+    // F = 4: α = 0.5 → 8, β = 0.75 → 12, θ = 16, immediate reset to zero (NIR's CubaLIF as
+    // snnTorch's Synaptic runs it), I = 0.625 → 10 every step.
+    // syn0 = 10, v0 = 10; syn1 = (80+8)>>4 + 10 = 15, v1 = (120+8)>>4 + 15 = 23: spike, u1 = 0;
+    // syn2 = (120+8)>>4 + 10 = 18, v2 = 0 + 18: spike; syn3 = (144+8)>>4 + 10 = 19: spike.
+    let lif = LifParams::new(0.75, 1.0)
+        .with_reset(ResetMode::Zero)
+        .with_timing(ResetTiming::Immediate);
+    let (v, s) = fixed_cell(lif, Some(0.5), None, &[0.625; 4]);
+    assert_eq!(v, [10, 23, 18, 19]);
+    assert_eq!(s, [false, true, true, true]);
+}
+
+#[test]
+fn fixed_point_recurrent_projection_by_hand() {
+    // F = 4, β = 0, θ = 16, no reset: v_t = I_t. x = 0.875 → 14; the recurrent projection
+    // (w = -0.5 → -8, b = 0.25 → 4) adds nothing at step 0 (its bias neither), then
+    // 4 - 8 s_{t-1}: v0 = 14; v1 = 14 + 4 = 18 (spike); v2 = 14 + 4 - 8 = 10; v3 = 18 (spike).
+    let lif = LifParams::new(0.0, 1.0).with_reset(ResetMode::None);
+    let (v, s) = fixed_cell(lif, None, Some((-0.5, 0.25)), &[0.875; 4]);
+    assert_eq!(v, [14, 18, 10, 18]);
+    assert_eq!(s, [false, true, false, true]);
 }

@@ -194,3 +194,35 @@ fn run_errors() {
         RunError::FrameShape { .. }
     ));
 }
+
+#[test]
+fn recurrent_synaptic_and_multi_term_networks_are_validated() {
+    let base = |alpha: f32| {
+        let mut b = NetworkBuilder::new();
+        let x = b.input("x", 2, InputKind::Real);
+        let h = b.synaptic_population("h", 2, LifParams::default(), alpha);
+        b.projection("p", Source::Input(x), h, vec![0.0; 4], vec![0.0; 2]);
+        b.recurrent_projection("rec", h, h, vec![0.0; 4], vec![0.0; 2]);
+        b.readout("out", h, ReadoutKind::SpikeRate, vec![0.0; 2], vec![0.0]);
+        (b, h)
+    };
+    let (b, h) = base(0.8);
+    let net = b.clone().build().unwrap();
+    assert!(net.projections()[1].delayed);
+    let msg = base(1.5).0.build().unwrap_err().to_string();
+    assert!(msg.contains("'h'") && msg.contains("alpha"), "{msg}");
+    let mut wrong_term = b.clone();
+    wrong_term.readout_term(h, ReadoutKind::MembraneMean, vec![0.0; 3]);
+    let msg = wrong_term.build().unwrap_err().to_string();
+    assert!(msg.contains("weights of 'out' has 3 values"), "{msg}");
+    // Only a deserialised network can hold a delayed projection from an input group.
+    let text = ron::to_string(&net).unwrap();
+    assert!(text.contains("delayed:false"), "{text}");
+    let bad: Network = ron::from_str(&text.replacen("delayed:false", "delayed:true", 1)).unwrap();
+    assert_eq!(
+        bad.validate().unwrap_err(),
+        BuildError::DelayedInput {
+            projection: "p".into()
+        }
+    );
+}

@@ -18,6 +18,19 @@ pub enum InputPattern {
     Spikes,
 }
 
+/// What the NIR import needs beyond feed-forward LIF layers, drawn from their own seeded
+/// stream (so that a case without extras is the network it always was).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Extras {
+    /// Recurrent (delayed) projections: `h → h`, and with a second population `h2 → h` (a
+    /// block run step-major by the event executor) and `h → h2`.
+    pub recurrent: bool,
+    /// A current-based synapse on the last population.
+    pub synapse: bool,
+    /// A second readout term over `h`, read as its membrane mean.
+    pub membrane_mean: bool,
+}
+
 #[derive(Clone, Debug)]
 pub struct Case {
     pub seed: u64,
@@ -30,6 +43,7 @@ pub struct Case {
     pub reset: ResetMode,
     pub timing: ResetTiming,
     pub readout: ReadoutKind,
+    pub extras: Extras,
 }
 
 fn matrix(rng: &mut ChaCha8Rng, rows: usize, cols: usize, scale: f32) -> Vec<f32> {
@@ -50,9 +64,12 @@ fn lif(rng: &mut ChaCha8Rng, case: &Case) -> LifParams {
         .with_timing(case.timing)
 }
 
-/// A random network for `case`: inputs -> LIF (-> LIF) -> readout.
+/// A random network for `case`: inputs -> LIF (-> LIF) -> readout, with `case.extras`.
 pub fn network(case: &Case) -> Network {
     let mut rng = ChaCha8Rng::seed_from_u64(case.seed);
+    let mut extra = ChaCha8Rng::seed_from_u64(case.seed ^ 0xe1ec7);
+    let extras = case.extras;
+    let alpha = extra.random_range(0.0..=1.0);
     let mut b = NetworkBuilder::new();
     let kind = if matches!(case.pattern, InputPattern::Spikes) {
         InputKind::Spike
@@ -60,14 +77,23 @@ pub fn network(case: &Case) -> Network {
         InputKind::Real
     };
     let x = b.input("x", case.inputs, kind);
-    let h = b.population("h", case.hidden, lif(&mut rng, case));
+    let last_synaptic = extras.synapse && case.second.is_none();
+    let h = if last_synaptic {
+        b.synaptic_population("h", case.hidden, lif(&mut rng, case), alpha)
+    } else {
+        b.population("h", case.hidden, lif(&mut rng, case))
+    };
     let scale = 2.0 / (case.inputs as f32).sqrt();
     let w1 = matrix(&mut rng, case.hidden, case.inputs, scale * 1.5);
     let b1 = matrix(&mut rng, case.hidden, 1, 0.6);
     b.projection("fc1", Source::Input(x), h, w1, b1);
     let mut last = h;
     if let Some(n2) = case.second {
-        let h2 = b.population("h2", n2, lif(&mut rng, case));
+        let h2 = if extras.synapse {
+            b.synaptic_population("h2", n2, lif(&mut rng, case), alpha)
+        } else {
+            b.population("h2", n2, lif(&mut rng, case))
+        };
         let w = matrix(&mut rng, n2, case.hidden, 2.0 / (case.hidden as f32).sqrt());
         let bias = matrix(&mut rng, n2, 1, 0.4);
         b.projection("fc2", Source::Population(h), h2, w, bias);
@@ -77,6 +103,24 @@ pub fn network(case: &Case) -> Network {
     let wo = matrix(&mut rng, case.outputs, n_last, 1.0);
     let bo = matrix(&mut rng, case.outputs, 1, 0.5);
     b.readout("out", last, case.readout, wo, bo);
+    let n = case.hidden;
+    if extras.recurrent {
+        let w = matrix(&mut extra, n, n, 1.5 / (n as f32).sqrt());
+        let bias = matrix(&mut extra, n, 1, 0.3);
+        b.recurrent_projection("rec", h, h, w, bias);
+        if let Some(n2) = case.second {
+            let w = matrix(&mut extra, n, n2, 1.5 / (n2 as f32).sqrt());
+            let bias = matrix(&mut extra, n, 1, 0.3);
+            b.recurrent_projection("back", last, h, w, bias);
+            let w = matrix(&mut extra, n2, n, 1.5 / (n as f32).sqrt());
+            let bias = matrix(&mut extra, n2, 1, 0.3);
+            b.recurrent_projection("late", h, last, w, bias);
+        }
+    }
+    if extras.membrane_mean {
+        let w = matrix(&mut extra, case.outputs, n, 1.0);
+        b.readout_term(h, ReadoutKind::MembraneMean, w);
+    }
     b.build().expect("random network is valid")
 }
 
