@@ -51,6 +51,14 @@ pub enum NirError {
         type_name: &'static str,
         problem: String,
     },
+    /// A node (or, exporting, an element of the network) that spikelane's engine cannot run
+    /// (or NIR cannot hold), and why.
+    #[error("node `{node}` ({type_name}) is not supported: {problem}")]
+    Unsupported {
+        node: String,
+        type_name: &'static str,
+        problem: String,
+    },
     /// An edge of graph `graph` (`/` for the top level) that cannot be.
     #[error("graph `{graph}`: edge ({src}, {dst}): {problem}")]
     Edge {

@@ -81,12 +81,14 @@
 #![forbid(unsafe_code)]
 
 mod array;
+pub mod engine;
 mod error;
 mod node;
 mod read;
 mod write;
 
 pub use array::{Array, DType, Data};
+pub use engine::{DT, Imported, from_network, to_network};
 pub use error::NirError;
 pub use node::{
     Affine, CubaLi, CubaLif, Delay, Flatten, I, If, Input, Li, Lif, Linear, MetaValue, Metadata,
