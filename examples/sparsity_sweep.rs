@@ -72,9 +72,9 @@ fn main() -> anyhow::Result<()> {
     let scratch = tempfile::tempdir()?;
     let (windows_name, model_name, (windows, norm, network)) = match args.as_slice() {
         [w, m, ..] => {
-            let (file, network) = load_network(m.as_ref())?;
+            let (norm, network) = load_network(m.as_ref())?;
             let windows = read_windows_csv(w.as_ref())?;
-            (w.clone(), m.clone(), (windows, file.normalisation, network))
+            (w.clone(), m.clone(), (windows, norm, network))
         }
         [] => (
             "synthetic (10 min, seed 1, stride 5)".to_string(),

@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod interchange;
 pub mod logging;
 pub mod output;
 pub mod pipeline;

@@ -178,8 +178,8 @@ pub use event::EventExecutor;
 pub use executor::Executor;
 pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, ResetMode, ResetTiming};
 pub use network::{
-    InputId, InputKind, InputSpec, Network, NetworkBuilder, PopulationId, PopulationSpec,
-    ProjectionSpec, ReadoutKind, ReadoutSpec, ReadoutTerm, Source, Synapse,
+    InputId, InputKind, InputSpec, Network, NetworkBuilder, NetworkParts, PopulationId,
+    PopulationSpec, ProjectionSpec, ReadoutKind, ReadoutSpec, ReadoutTerm, Source, Synapse,
 };
 pub use precision::{Fixed, Float, LANES, LaneBits, Lanes, Precision, step_each};
 pub use record::{RunRecord, Spike, argmax, softmax};

@@ -503,24 +503,44 @@ impl Network {
         inputs: Vec<InputSpec>,
         mut weights: impl FnMut(&ProjectionSpec) -> Vec<f32>,
     ) -> Result<Network, BuildError> {
-        let projections = self
-            .projections
-            .iter()
-            .map(|p| match p.source {
-                Source::Input(_) => ProjectionSpec {
-                    weights: weights(p),
-                    ..p.clone()
-                },
-                Source::Population(_) => p.clone(),
-            })
-            .collect();
-        let network = Network {
-            inputs,
+        let mut parts = self.to_parts();
+        parts.inputs = inputs;
+        for p in &mut parts.projections {
+            if let Source::Input(_) = p.source {
+                p.weights = weights(p);
+            }
+        }
+        Network::from_parts(parts)
+    }
+
+    /// The network's parts, to edit and rebuild with [`Network::from_parts`].
+    pub fn to_parts(&self) -> NetworkParts {
+        NetworkParts {
+            inputs: self.inputs.clone(),
             populations: self.populations.clone(),
-            projections,
+            projections: self.projections.clone(),
             readout: self.readout.clone(),
+        }
+    }
+
+    /// The network of `parts`, validated as [`NetworkBuilder::build`] does.
+    pub fn from_parts(parts: NetworkParts) -> Result<Network, BuildError> {
+        let network = Network {
+            inputs: parts.inputs,
+            populations: parts.populations,
+            projections: parts.projections,
+            readout: parts.readout,
         };
         network.validate()?;
         Ok(network)
     }
+}
+
+/// A network's parts, in execution order, as [`Network::to_parts`] gives them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetworkParts {
+    pub inputs: Vec<InputSpec>,
+    pub populations: Vec<PopulationSpec>,
+    pub projections: Vec<ProjectionSpec>,
+    pub readout: ReadoutSpec,
 }

@@ -1,5 +1,9 @@
 //! `spikelane eval`: evaluates a model file on one split of a windows CSV (default `test`),
-//! normalising with the statistics stored in the model file.
+//! normalising with the statistics stored in the model file. An imported network (a network
+//! file from `spikelane import`, or a `.nir` graph directly) is run on the raw window features
+//! on the engine's dense executor (class scores: the mean over the window's steps of the
+//! graph's Output); its `model` summary is `kind, source, n_params, weight_bytes, file_bytes,
+//! populations` (it has no training record), and `--engine-check` does not apply to it.
 //!
 //! The metrics are those of [`spikelane_models::metrics`], on the natural distribution of the
 //! split; balanced accuracy and macro F1 / AUC are the class-balanced figures. With `--json`
@@ -10,14 +14,15 @@
 //! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
 
 use crate::cli::values::SubsetArg;
+use crate::interchange::{Loaded, NetworkFile, load, predict};
 use crate::pipeline::Subset;
-use crate::pipeline::evaluate::evaluate;
-use anyhow::Context;
+use crate::pipeline::evaluate::{Evaluation, evaluate};
+use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::read_windows_csv;
 use spikelane_models::dataset::write_predictions_csv;
 use spikelane_models::engine_check::{EngineAgreement, compare_with_engine};
-use spikelane_models::{Metrics, ModelFile, ModelSummary};
+use spikelane_models::{Metrics, ModelSummary, Normalisation};
 use std::path::PathBuf;
 
 /// Flags of `spikelane eval`.
@@ -52,43 +57,108 @@ struct EvalSummary {
     windows_file: String,
     split: String,
     metrics: Metrics,
-    model: ModelSummary,
+    model: ModelInfo,
     #[serde(skip_serializing_if = "Option::is_none")]
     engine: Option<EngineAgreement>,
 }
 
+/// What `model` describes: a trained model, or an imported network.
+#[derive(Debug, Serialize)]
+#[serde(untagged)]
+enum ModelInfo {
+    Trained(ModelSummary),
+    Imported(NetworkSummary),
+}
+
+/// The size of an imported network.
+#[derive(Debug, Serialize)]
+struct NetworkSummary {
+    kind: String,
+    /// The `.nir` file it comes from.
+    source: String,
+    n_params: usize,
+    weight_bytes: usize,
+    file_bytes: Option<u64>,
+    /// `name (size)` per population, in execution order.
+    populations: Vec<String>,
+}
+
+impl NetworkSummary {
+    fn of(file: &NetworkFile, file_bytes: Option<u64>) -> Self {
+        Self {
+            kind: file.kind.clone(),
+            source: file.source.clone(),
+            n_params: file.n_params(),
+            weight_bytes: 4 * file.n_params(),
+            file_bytes,
+            populations: file
+                .network
+                .populations()
+                .iter()
+                .map(|p| format!("{} ({})", p.name, p.size))
+                .collect(),
+        }
+    }
+}
+
 /// Runs `spikelane eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let file = ModelFile::load(&args.model)?;
-    let mut model = file.model(&args.model)?;
+    let loaded = load(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
     let subset = Subset::from(args.split);
-    let ds = super::select_split(&args.windows, &windows, &file.normalisation, subset)?;
+    let file_bytes = std::fs::metadata(&args.model).ok().map(|m| m.len());
+    let normalisation = match &loaded {
+        Loaded::Model(file) => file.normalisation.clone(),
+        Loaded::Network(_) => Normalisation::identity(),
+    };
+    let ds = super::select_split(&args.windows, &windows, &normalisation, subset)?;
     tracing::info!(
         "evaluating {} on {} windows",
         args.model.display(),
         ds.len()
     );
-    let evaluation = evaluate(&mut *model, &ds);
+    let (kind, model_info, evaluation, engine) = match &loaded {
+        Loaded::Model(file) => {
+            let mut model = file.model(&args.model)?;
+            let evaluation = evaluate(&mut *model, &ds);
+            let engine = if args.engine_check {
+                let snn = file.snn(&args.model)?;
+                Some(compare_with_engine(&snn, &ds)?)
+            } else {
+                None
+            };
+            let info = ModelInfo::Trained(file.summary(file_bytes));
+            (file.kind.clone(), info, evaluation, engine)
+        }
+        Loaded::Network(file) => {
+            if args.engine_check {
+                bail!(
+                    "--engine-check compares the trainer's forward pass with the engine; {} is an imported network, which runs on the engine only",
+                    args.model.display()
+                );
+            }
+            file.check_fits_windows(&args.model)?;
+            let probs = predict(&file.network, &ds)?;
+            let evaluation = Evaluation {
+                metrics: Metrics::compute(&ds.y, &probs),
+                probs,
+            };
+            let info = ModelInfo::Imported(NetworkSummary::of(file, file_bytes));
+            (file.kind.clone(), info, evaluation, None)
+        }
+    };
     if let Some(path) = &args.predictions {
         write_predictions_csv(path, &windows, &ds, &evaluation.probs)
             .with_context(|| format!("writing predictions to {}", path.display()))?;
         tracing::info!("wrote {} predictions to {}", ds.len(), path.display());
     }
-    let engine = if args.engine_check {
-        let snn = file.snn(&args.model)?;
-        Some(compare_with_engine(&snn, &ds)?)
-    } else {
-        None
-    };
-    let file_bytes = std::fs::metadata(&args.model).ok().map(|m| m.len());
     let summary = EvalSummary {
         model_file: args.model.display().to_string(),
-        kind: file.kind.clone(),
+        kind,
         windows_file: args.windows.display().to_string(),
         split: subset.name().to_string(),
         metrics: evaluation.metrics.context("no windows")?,
-        model: file.summary(file_bytes),
+        model: model_info,
         engine,
     };
     if args.json {
@@ -132,16 +202,26 @@ fn print_summary(s: &EvalSummary) {
     for row in &m.confusion {
         println!("  {row:?}");
     }
-    let x = &s.model;
-    println!(
-        "model: {} parameters, {} bytes of weights, {} bytes on disk; trained {:.1} s, {} epochs, best {}",
-        x.n_params,
-        x.weight_bytes,
-        x.file_bytes.map_or("?".into(), |b| b.to_string()),
-        x.training_seconds,
-        x.epochs_run,
-        x.epochs_to_converge
-    );
+    let bytes = |b: Option<u64>| b.map_or("?".into(), |b| b.to_string());
+    match &s.model {
+        ModelInfo::Trained(x) => println!(
+            "model: {} parameters, {} bytes of weights, {} bytes on disk; trained {:.1} s, {} epochs, best {}",
+            x.n_params,
+            x.weight_bytes,
+            bytes(x.file_bytes),
+            x.training_seconds,
+            x.epochs_run,
+            x.epochs_to_converge
+        ),
+        ModelInfo::Imported(x) => println!(
+            "network imported from {}: {} parameters, {} bytes of weights, {} bytes on disk; populations {}",
+            x.source,
+            x.n_params,
+            x.weight_bytes,
+            bytes(x.file_bytes),
+            x.populations.join(", ")
+        ),
+    }
     if let Some(e) = &s.engine {
         println!(
             "engine: dense identical {}/{}, event identical spikes {}/{} ({} threshold ties, \

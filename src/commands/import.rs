@@ -1,20 +1,48 @@
-//! `spikelane import`: not built yet (issue: NIR import).
+//! `spikelane import`: reads a NIR graph, maps it onto the engine (`docs/nir.md`; unsupported
+//! nodes and parameters are refused naming the node, its type and what is missing) and writes a
+//! network file (RON, [`crate::interchange::NetworkFile`]) that `eval` and `profile` take like
+//! a model file; they also take the `.nir` file directly. Prints how each population was mapped
+//! and whether the graph fits windows of the paper's features (5 inputs, 3 classes).
+
+use crate::cli::values::InterchangeArg;
+use crate::interchange::NetworkFile;
+use std::path::PathBuf;
 
 /// Flags of `spikelane import`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Source format.
-    #[arg(long, value_enum)]
-    pub from: crate::cli::values::InterchangeArg,
-    /// Input file.
+    #[arg(long, value_enum, default_value_t = InterchangeArg::Nir)]
+    pub from: InterchangeArg,
+    /// NIR graph file (`.nir`).
+    #[arg(long, visible_alias = "input")]
+    pub model: PathBuf,
+    /// Output network file (RON).
     #[arg(long)]
-    pub input: std::path::PathBuf,
-    /// Output model file (RON).
-    #[arg(long)]
-    pub out: std::path::PathBuf,
+    pub out: PathBuf,
 }
 
 /// Runs `spikelane import`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    Err(super::not_built("import", "NIR import"))
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let InterchangeArg::Nir = args.from;
+    let file = NetworkFile::from_nir(&args.model)?;
+    crate::output::write_text(&args.out, &file.to_ron())?;
+    let net = &file.network;
+    println!(
+        "{} -> {}: {} populations, {} projections, readout '{}' ({} parameters)",
+        args.model.display(),
+        args.out.display(),
+        net.populations().len(),
+        net.projections().len(),
+        net.readout().name,
+        file.n_params()
+    );
+    for note in &file.notes {
+        println!("  {note}");
+    }
+    match file.check_fits_windows(&args.model) {
+        Ok(()) => println!("fits windows of the paper's features: eval and profile take it"),
+        Err(e) => println!("does not fit windows of the paper's features: {e}"),
+    }
+    Ok(())
 }

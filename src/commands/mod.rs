@@ -28,11 +28,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// The error of a subcommand whose issue has not landed yet.
-pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
-    anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
-}
-
 /// The windows of `subset` of `windows`, normalised with `norm`; an error naming the file
 /// `path` when there is none.
 pub(crate) fn select_split(

@@ -27,7 +27,7 @@ use std::path::PathBuf;
 /// Flags of `spikelane profile`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// Model file (RON) of a trained SNN.
+    /// Model file (RON) of a trained SNN, network file (`spikelane import`) or NIR graph.
     #[arg(long)]
     pub model: PathBuf,
     /// Windows CSV.
@@ -142,10 +142,10 @@ impl Args {
 /// Runs `spikelane profile`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let job = args.job()?;
-    let (file, network) = load_network(&args.model)?;
+    let (normalisation, network) = load_network(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
     let subset = Subset::from(args.split);
-    let ds = super::select_split(&args.windows, &windows, &file.normalisation, subset)?;
+    let ds = super::select_split(&args.windows, &windows, &normalisation, subset)?;
     let output = profile::profile(
         &job,
         ProfileInputs {

@@ -8,6 +8,7 @@
 //! (`EsnConfig::default()`: 500 units, its seeded reservoir's actual non-zero weights;
 //! `LstmConfig::default()`: 256 cells).
 
+use crate::interchange::Loaded;
 use crate::profile::report::{ReportInputs, ReportMeta};
 use crate::profile::sweep::{self, SweepPoint};
 use crate::profile::{ProfileReport, WindowSet, baselines, figures, markdown, run_encoder};
@@ -16,7 +17,7 @@ use serde::Serialize;
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{Direct, Encoder, Latency, Population, Rate, SendOnDelta};
 use spikelane_engine::{EnergyPreset, Network};
-use spikelane_models::{Dataset, Esn, EsnConfig, LstmConfig, ModelFile};
+use spikelane_models::{Dataset, Esn, EsnConfig, LstmConfig, Normalisation};
 use std::path::Path;
 
 /// Balanced-accuracy loss the sweep's verdict accepts for fewer events.
@@ -175,14 +176,22 @@ pub fn profile(job: &ProfileJob, input: ProfileInputs<'_>) -> anyhow::Result<Pro
     })
 }
 
-/// The trained SNN of a model file, as an engine network.
-pub fn load_network(path: &Path) -> anyhow::Result<(ModelFile, Network)> {
-    let file = ModelFile::load(path)?;
+/// The engine network of a model file's trained SNN, of a network file or of a `.nir` graph,
+/// with the normalisation its windows need (identity for imported networks, which take the raw
+/// features).
+pub fn load_network(path: &Path) -> anyhow::Result<(Normalisation, Network)> {
+    let file = match crate::interchange::load(path)? {
+        Loaded::Model(file) => file,
+        Loaded::Network(file) => {
+            file.check_fits_windows(path)?;
+            return Ok((Normalisation::identity(), file.network));
+        }
+    };
     let snn = file.snn(path)?;
     let network = snn
         .to_network()
         .with_context(|| format!("{}: cannot run on the engine", path.display()))?;
-    Ok((file, network))
+    Ok((file.normalisation, network))
 }
 
 /// The analytic baselines: ANN-equivalent of `trained`, default ESN and LSTM.

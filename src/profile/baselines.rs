@@ -28,7 +28,7 @@ pub fn ann_equivalent(network: &Network, steps: u64) -> BaselineMacs {
         .iter()
         .map(|p| p.weights.len() as u64)
         .sum();
-    let readout = network.readout().weights.len() as u64;
+    let readout = network.readout().synapses() as u64;
     BaselineMacs {
         model: "ann".into(),
         macs_per_window: steps * per_step + readout,

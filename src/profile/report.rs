@@ -143,7 +143,7 @@ pub struct LayerReport {
 pub struct Breakdown {
     pub mac_pj: f64,
     pub ac_pj: f64,
-    /// Membrane updates and crossing predictions.
+    /// Membrane and synapse updates and crossing predictions.
     pub update_pj: f64,
     pub idle_pj: f64,
     pub queue_pj: f64,
@@ -154,7 +154,8 @@ impl Breakdown {
         Self {
             mac_pj: l.effective_macs as f64 * e.mac_pj,
             ac_pj: l.effective_acs as f64 * e.ac_pj,
-            update_pj: (l.membrane_updates + l.prediction_evals) as f64 * e.neuron_update_pj,
+            update_pj: (l.membrane_updates + l.synapse_updates + l.prediction_evals) as f64
+                * e.neuron_update_pj,
             idle_pj: l.neuron_steps.saturating_sub(l.membrane_updates) as f64 * e.neuron_idle_pj,
             queue_pj: l.queue_ops as f64 * e.queue_op_pj,
         }
@@ -264,7 +265,7 @@ pub fn ann_layer_macs(network: &Network, samples: u64) -> Vec<u64> {
                 .sum()
         })
         .collect();
-    layers.push(network.readout().weights.len() as u64);
+    layers.push(network.readout().synapses() as u64);
     layers
 }
 
