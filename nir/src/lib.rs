@@ -27,7 +27,8 @@
 //! define, an unsupported dtype) with a [`NirError`] naming the node (by path, `outer/inner`
 //! for nested graphs), its type and what is missing or wrong. Reading and writing both
 //! [`validate`](NirGraph::validate) the graph. The meaning of the nodes in discrete time, as
-//! snnTorch and Norse simulate them, is in `docs/nir.md`.
+//! snnTorch and Norse simulate them, is in `docs/nir.md`; [`to_network`] and [`from_network`]
+//! ([`engine`]) map graphs onto `spikelane-engine` networks and back in those semantics.
 //!
 //! # HDF5 without C: the choice of `hdf5-pure`
 //!
