@@ -328,3 +328,28 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(common::cases(64)))]
+
+    /// A reset to zero gives the same spikes delayed (the trainer's) and immediate (snnTorch's
+    /// import of NIR): the immediate form's `v_t` is the delayed form's `u_t`. This is why a
+    /// model trained with `--reset zero` exports to NIR exactly.
+    #[test]
+    fn zero_reset_spikes_do_not_depend_on_the_timing(case in case(Just(ResetTiming::Delayed).boxed()), extras in extras(), frac_bits in 6u32..=20) {
+        let run = |timing: ResetTiming| {
+            let case = Case { reset: ResetMode::Zero, timing, extras, ..case.clone() };
+            let (net, stim) = (network(&case), stimulus(&case));
+            let float = DenseExecutor::new(&net, Float).unwrap().run(&stim).unwrap().clone();
+            let fixed = Fixed::new(frac_bits).unwrap();
+            let fixed = DenseExecutor::new(&net, fixed).unwrap().run(&stim).unwrap().clone();
+            (float.spikes, float.logits, fixed.spikes)
+        };
+        let (delayed, immediate) = (run(ResetTiming::Delayed), run(ResetTiming::Immediate));
+        prop_assert_eq!(&delayed.0, &immediate.0);
+        prop_assert_eq!(&delayed.2, &immediate.2);
+        if case.readout == ReadoutKind::SpikeRate && !extras.membrane_mean {
+            prop_assert_eq!(&delayed.1, &immediate.1);
+        }
+    }
+}

@@ -482,3 +482,149 @@ fn threshold_if_and_li_run_as_documented() {
         assert_eq!(run.logits, [0.375]);
     }
 }
+
+#[test]
+fn an_output_fed_by_two_populations_reads_both() {
+    // in(2) -> fc1 -> lif1 -> fc2 -> lif2; lif1 -> ro1 -> out; lif2 -> ro2 -> out; and a
+    // recurrent edge lif2 -> back -> lif1 (lif2 runs after lif1: one step late).
+    let lif = |n| NirNode::Lif(leaky(n, 0.9, 1.0));
+    let g = graph(
+        vec![
+            ("in", input(2)),
+            ("fc1", affine(3, 2, 0.5, 0.1)),
+            ("lif1", lif(3)),
+            ("fc2", affine(2, 3, 0.7, 0.0)),
+            ("lif2", lif(2)),
+            ("back", affine(3, 2, -0.2, 0.05)),
+            ("ro1", affine(3, 3, 1.0, 0.25)),
+            ("ro2", affine(3, 2, 2.0, 0.5)),
+            ("out", output(3)),
+        ],
+        &[
+            ("in", "fc1"),
+            ("fc1", "lif1"),
+            ("lif1", "fc2"),
+            ("fc2", "lif2"),
+            ("lif2", "back"),
+            ("back", "lif1"),
+            ("lif1", "ro1"),
+            ("lif2", "ro2"),
+            ("ro1", "out"),
+            ("ro2", "out"),
+        ],
+    );
+    let net = to_network(&g).unwrap().network;
+    let wiring: Vec<(&str, bool, Vec<f32>)> = net
+        .projections()
+        .iter()
+        .map(|p| (p.name.as_str(), p.delayed, p.bias.clone()))
+        .collect();
+    assert_eq!(
+        wiring,
+        [
+            ("fc1", false, vec![0.1; 3]),
+            ("back", true, vec![0.05; 3]),
+            ("fc2", false, vec![0.0; 2])
+        ]
+    );
+    let ro = net.readout();
+    assert_eq!(ro.name, "ro1+ro2");
+    let terms: Vec<(usize, ReadoutKind, Vec<f32>)> =
+        ro.terms().map(|(s, k, w)| (s.0, k, w.to_vec())).collect();
+    assert_eq!(
+        terms,
+        [
+            (0, ReadoutKind::SpikeRate, vec![1.0; 9]),
+            (1, ReadoutKind::SpikeRate, vec![2.0; 6])
+        ]
+    );
+    assert_eq!(ro.bias, [0.75; 3]);
+    // The recurrent block runs step-major in the event executor: the same spikes as dense.
+    let mut s = Stimulus::new(10);
+    s.push_frames(InputId(0), 2, &[1.5; 20], FrameEvents::EveryStep)
+        .unwrap();
+    let runs: Vec<_> = executors(&net)
+        .into_iter()
+        .map(|(_, mut e)| e.run(&s).unwrap().clone())
+        .collect();
+    assert!(runs[0].spikes.iter().all(|p| !p.is_empty()));
+    for r in &runs[1..] {
+        assert_eq!(r.spikes, runs[0].spikes);
+        assert_eq!(r.logits, runs[0].logits);
+    }
+}
+
+#[test]
+fn delays_the_engine_cannot_run_are_refused() {
+    let lif = |n| NirNode::Lif(leaky(n, 0.9, 1.0));
+    let w = || affine(2, 2, 1.0, 0.0);
+    // `m` runs before `q` (reached first, `q` feeds back into it): the edge q -> m is late,
+    // and m feeds the Output.
+    let g = graph(
+        vec![
+            ("in", input(2)),
+            ("p", lif(2)),
+            ("m", w()),
+            ("q", lif(2)),
+            ("out", output(2)),
+        ],
+        &[
+            ("in", "p"),
+            ("p", "m"),
+            ("m", "out"),
+            ("p", "q"),
+            ("q", "m"),
+            ("m", "q"),
+        ],
+    );
+    let msg = refused(&g);
+    assert!(
+        msg.contains("node `out` (Output)") && msg.contains("delayed) edge into the Output"),
+        "{msg}"
+    );
+    // m -> q is late and m mixes the Input in: a late edge from the Input.
+    let g = graph(
+        vec![
+            ("in", input(2)),
+            ("q", lif(2)),
+            ("m", w()),
+            ("out", output(2)),
+        ],
+        &[
+            ("in", "q"),
+            ("in", "m"),
+            ("q", "m"),
+            ("m", "q"),
+            ("q", "out"),
+        ],
+    );
+    let msg = refused(&g);
+    assert!(
+        msg.contains("node `q` (LIF)") && msg.contains("from the Input"),
+        "{msg}"
+    );
+    // q runs first, then m (reached before p), then p: p -> m and m -> q are both late, so
+    // p reaches q through two delays.
+    let g = graph(
+        vec![
+            ("in", input(2)),
+            ("q", lif(2)),
+            ("m", w()),
+            ("p", lif(2)),
+            ("out", output(2)),
+        ],
+        &[
+            ("in", "q"),
+            ("q", "m"),
+            ("q", "p"),
+            ("p", "m"),
+            ("m", "q"),
+            ("q", "out"),
+        ],
+    );
+    let msg = refused(&g);
+    assert!(
+        msg.contains("two recurrent (delayed) edges on one path"),
+        "{msg}"
+    );
+}
