@@ -555,6 +555,34 @@ impl<P: StreamPrecision> StreamNet<P> {
             )));
         }
         let compiled = Compiled::new(network, precision)?;
+        if compiled.readout.terms.len() != 1 {
+            return Err(BuildError::Stream(format!(
+                "the readout reads {} populations; streaming reads exactly one",
+                compiled.readout.terms.len()
+            )));
+        }
+        if compiled.readout.terms[0].kind == ReadoutKind::MembraneMean {
+            return Err(BuildError::Stream(
+                "a membrane-mean readout is not streamed (spike rate or final membrane only)"
+                    .into(),
+            ));
+        }
+        if let Some(k) = compiled.projections.iter().position(|p| p.delayed) {
+            return Err(BuildError::Stream(format!(
+                "projection '{}' is recurrent (one step late); streaming runs feed-forward networks",
+                network.projections()[k].name
+            )));
+        }
+        if let Some(p) = compiled
+            .populations
+            .iter()
+            .position(|p| p.synapse.is_some())
+        {
+            return Err(BuildError::Stream(format!(
+                "population '{}' has current-based synapses; streaming runs LIF populations without them",
+                network.populations()[p].name
+            )));
+        }
         let mut layout = Vec::with_capacity(compiled.populations.len());
         let (mut terms, mut bias_only) = (Vec::new(), Vec::new());
         let mut row = 0;
@@ -616,7 +644,8 @@ impl<P: StreamPrecision> StreamNet<P> {
             bias[l.offset..l.offset + l.size].copy_from_slice(&pop.bias);
         }
         let ro = &compiled.readout;
-        let w = |k: usize, j: usize| ro.w_row[k * ro.n_in + j];
+        let term = &ro.terms[0];
+        let w = |k: usize, j: usize| term.w_row[k * ro.n_in + j];
         let readout_blocks = blocked(ro.outputs, ro.n_in, READOUT_LANES, w, 0.0);
         let mut readout_bias = ro.bias.clone();
         readout_bias.resize(ro.outputs.next_multiple_of(READOUT_LANES), 0.0);
@@ -677,9 +706,10 @@ impl<P: StreamPrecision> StreamNet<P> {
     pub fn state(&self) -> VehicleNet<P> {
         let zeros = |n| vec![P::Value::default(); n];
         let ro = &self.compiled.readout;
-        let words = self.layout[ro.source].size.div_ceil(64);
+        let term = &ro.terms[0];
+        let words = self.layout[term.source].size.div_ceil(64);
         let continuous_rate =
-            self.mode == StreamMode::Continuous && ro.kind == ReadoutKind::SpikeRate;
+            self.mode == StreamMode::Continuous && term.kind == ReadoutKind::SpikeRate;
         let slots = match self.mode {
             StreamMode::Windowed => self.window,
             StreamMode::Continuous => 1,
@@ -1014,8 +1044,9 @@ impl<P: StreamPrecision> StreamNet<P> {
             spikes += self.neuron_step(p, &parts[..self.row], u, spiked, acc, spike_values, counts);
         }
         let ro = &self.compiled.readout;
-        if ro.kind == ReadoutKind::SpikeRate {
-            let l = &self.layout[ro.source];
+        let term = &ro.terms[0];
+        if term.kind == ReadoutKind::SpikeRate {
+            let l = &self.layout[term.source];
             let words = state.words;
             for (w, old) in state.history[slot * words..(slot + 1) * words]
                 .iter_mut()
@@ -1092,9 +1123,10 @@ impl<P: StreamPrecision> StreamNet<P> {
     fn readout(&self, state: &mut VehicleNet<P>, counts: &mut UpdateCounts) {
         let c = &self.compiled;
         let ro = &c.readout;
-        let offset = self.layout[ro.source].offset;
+        let term = &ro.terms[0];
+        let offset = self.layout[term.source].offset;
         let rate = &mut state.rate;
-        match ro.kind {
+        match term.kind {
             ReadoutKind::SpikeRate => {
                 let steps = self.window as f32;
                 for (r, &n) in rate.iter_mut().zip(&state.counts[offset..]) {
@@ -1106,8 +1138,9 @@ impl<P: StreamPrecision> StreamNet<P> {
                     *r = c.precision.to_f32(u);
                 }
             }
+            ReadoutKind::MembraneMean => unreachable!("refused by StreamNet::new"),
         }
-        counts.macs += effective(rate, &ro.nnz_col);
+        counts.macs += effective(rate, &term.nnz_col);
         for group in 0..ro.outputs.div_ceil(READOUT_LANES) {
             let outputs = group * READOUT_LANES..(ro.outputs).min((group + 1) * READOUT_LANES);
             let at = group * READOUT_LANES;

@@ -28,11 +28,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// The error of a subcommand whose issue has not landed yet.
-pub(crate) fn not_built(what: &str, issue: &str) -> anyhow::Error {
-    anyhow::anyhow!("`spikelane {what}` is not built yet (issue: {issue})")
-}
-
 /// Checks that the input file `path`, a `what` (e.g. "windows file"), can be opened: an error
 /// "cannot open {what} {path}: {reason}" otherwise.
 pub(crate) fn check_input(what: &str, path: &std::path::Path) -> anyhow::Result<()> {
