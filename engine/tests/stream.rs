@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{Case, InputPattern, network, stimulus};
+use common::{Case, Extras, InputPattern, network, stimulus};
 use proptest::prelude::*;
 use spikelane_engine::*;
 
@@ -271,6 +271,7 @@ fn continuous_agrees<P: StreamPrecision + Copy>(
                     )
                 }
                 ReadoutKind::MembraneFinal => readout(&net, &dense.membranes(source)),
+                ReadoutKind::MembraneMean => unreachable!("StreamNet refuses it"),
             };
             if ro.kind == ReadoutKind::MembraneFinal {
                 prop_assert_eq!(bits(&z), bits(&rec.logits));
@@ -342,7 +343,7 @@ prop_compose! {
         timing in prop_oneof![Just(ResetTiming::Delayed), Just(ResetTiming::Immediate)],
         readout in prop_oneof![Just(ReadoutKind::SpikeRate), Just(ReadoutKind::MembraneFinal)],
     ) -> Case {
-        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout }
+        Case { seed, inputs, hidden, second, outputs, steps, pattern, reset, timing, readout, extras: Extras::default() }
     }
 }
 
@@ -602,6 +603,7 @@ fn update_energy_is_the_report_formula() {
         reset: ResetMode::Subtract,
         timing: ResetTiming::Delayed,
         readout: ReadoutKind::SpikeRate,
+        extras: Extras::default(),
     };
     let net = network(&case);
     let mut dense = DenseExecutor::new(&net, Float).unwrap();
