@@ -58,6 +58,10 @@ struct ExportSummary {
 /// Runs `spikelane export`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let InterchangeArg::Nir = args.to;
+    super::check_input("model file", &args.model)?;
+    let mut inputs = vec![args.model.as_path()];
+    inputs.extend(args.windows.as_deref());
+    crate::output::check_out("--out", &args.out, &inputs)?;
     let file = ModelFile::load(&args.model)?;
     let export = export_snn(&file, &args.model, args.allow_reset_change)?;
     let bytes = NirFile::new(export.graph).to_bytes()?;

@@ -25,6 +25,8 @@ pub struct Args {
 /// Runs `spikelane import`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let InterchangeArg::Nir = args.from;
+    super::check_input("NIR graph file", &args.model)?;
+    crate::output::check_out("--out", &args.out, &[&args.model])?;
     let file = NetworkFile::from_nir(&args.model)?;
     crate::output::write_text(&args.out, &file.to_ron())?;
     let net = &file.network;

@@ -123,7 +123,11 @@ fn export_import_eval_and_profile() {
         .iter()
         .map(|l| l["name"].as_str().unwrap())
         .collect();
-    assert_eq!(layers, ["lif", "fc2"]);
+    assert_eq!(
+        layers,
+        ["fc1 → lif", "fc2"],
+        "a layer is named by its synapses and neurons"
+    );
     let lif = &p["layers"][0];
     assert!(lif["dense"]["membrane_updates"].as_u64().unwrap() > 0);
     assert!(lif["event"]["effective_macs"].as_u64().unwrap() > 0);
@@ -213,4 +217,28 @@ fn unsupported_and_unfit_graphs_are_refused() {
         let msg = fails(&[cmd, "--model", s, "--windows", w]);
         assert!(msg.contains("input has 2 values"), "{cmd}: {msg}");
     }
+}
+
+/// `import` and `export` never overwrite what they read.
+#[test]
+fn interchange_refuses_to_overwrite_its_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let graph = dir.path().join("paper.nir");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/nir/paper.nir"),
+        &graph,
+    )
+    .unwrap();
+    let before = std::fs::read(&graph).unwrap();
+    let g = graph.to_str().unwrap();
+    for args in [
+        ["import", "--model", g, "--out", g],
+        ["export", "--model", g, "--out", g],
+    ] {
+        let o = spikelane(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("is also an input"), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&graph).unwrap(), before);
 }
