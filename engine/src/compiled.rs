@@ -374,23 +374,21 @@ impl<P: Precision> Compiled<P> {
     /// order (`r` holds the terms' inputs side by side); counts the readout's ops.
     pub fn readout_logits(&self, r: &[f32], logits: &mut [f32], counts: &mut ProjectionCounts) {
         let ro = &self.readout;
-        for (k, (z, &b)) in logits.iter_mut().zip(&ro.bias).enumerate() {
-            let mut offset = 0;
-            *z = b;
-            for term in &ro.terms {
-                let row = &term.w_row[k * term.n_in..(k + 1) * term.n_in];
-                let x = &r[offset..offset + term.n_in];
+        logits.copy_from_slice(&ro.bias);
+        let mut offset = 0;
+        for term in &ro.terms {
+            let x = &r[offset..offset + term.n_in];
+            offset += term.n_in;
+            for (z, row) in logits.iter_mut().zip(term.w_row.chunks_exact(term.n_in)) {
                 *z = row.iter().zip(x).fold(*z, |acc, (&w, &x)| acc + w * x);
-                offset += term.n_in;
             }
+            counts.effective_macs += x
+                .iter()
+                .zip(&term.nnz_col)
+                .filter(|(x, _)| **x != 0.0)
+                .map(|(_, &n)| n)
+                .sum::<u64>();
         }
-        let nnz = ro.terms.iter().flat_map(|t| &t.nnz_col);
-        counts.effective_macs += r
-            .iter()
-            .zip(nnz)
-            .filter(|(x, _)| **x != 0.0)
-            .map(|(_, &n)| n)
-            .sum::<u64>();
         counts.dense_synops += (ro.outputs * ro.n_in) as u64;
     }
 }

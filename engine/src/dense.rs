@@ -255,8 +255,10 @@ impl<P: Precision> DenseExecutor<P> {
                 }
                 None => p_.step_all(&pop.lif, membrane, spiked, acc),
             }
-            for (sum, &u) in self.membrane_sums[p].iter_mut().zip(membrane.iter()) {
-                *sum += f64::from(p_.to_f32(u));
+            if pop.mean_read {
+                for (sum, &u) in self.membrane_sums[p].iter_mut().zip(membrane.iter()) {
+                    *sum += f64::from(p_.to_f32(u));
+                }
             }
             let (spikes, spike_counts) =
                 (&mut self.record.spikes[p], &mut self.record.spike_counts[p]);
@@ -285,13 +287,12 @@ impl<P: Precision> DenseExecutor<P> {
         for (g, j) in self.spiking_inputs.drain(..) {
             self.inputs[g][j] = P::Value::default();
         }
-        for (previous, (now, &back)) in self
-            .previous_spikes
-            .iter_mut()
-            .zip(self.spike_values.iter().zip(&self.feeds_back))
-        {
-            if back {
-                previous.copy_from_slice(now);
+        if self.feeds_back.contains(&true) {
+            for (previous, now) in self.previous_spikes.iter_mut().zip(&self.spike_values) {
+                // Empty unless a delayed projection reads this population.
+                if !previous.is_empty() {
+                    previous.copy_from_slice(now);
+                }
             }
         }
     }
@@ -302,18 +303,24 @@ impl<P: Precision> DenseExecutor<P> {
         for term in &c.readout.terms {
             let source = term.source;
             let rates = &mut self.rates[offset..offset + term.n_in];
-            for (j, r) in rates.iter_mut().enumerate() {
-                *r = match term.kind {
-                    ReadoutKind::SpikeRate => {
-                        self.record.spike_counts[source][j] as f32 / steps as f32
-                    }
-                    ReadoutKind::MembraneFinal => c.precision.to_f32(self.membrane[source][j]),
-                    ReadoutKind::MembraneMean => {
-                        (self.membrane_sums[source][j] / f64::from(steps)) as f32
-                    }
-                };
-            }
             offset += term.n_in;
+            match term.kind {
+                ReadoutKind::SpikeRate => {
+                    for (r, &n) in rates.iter_mut().zip(&self.record.spike_counts[source]) {
+                        *r = n as f32 / steps as f32;
+                    }
+                }
+                ReadoutKind::MembraneFinal => {
+                    for (r, &u) in rates.iter_mut().zip(&self.membrane[source]) {
+                        *r = c.precision.to_f32(u);
+                    }
+                }
+                ReadoutKind::MembraneMean => {
+                    for (r, &sum) in rates.iter_mut().zip(&self.membrane_sums[source]) {
+                        *r = (sum / f64::from(steps)) as f32;
+                    }
+                }
+            }
         }
         c.readout_logits(
             &self.rates,
