@@ -23,12 +23,13 @@
 use super::record::RecordWriter;
 use super::signal::Stop;
 use super::sink::LiveOut;
-use super::source::{LineError, StateInput, parse_line};
+use super::source::{LineError, StateInput, parse_bytes, parse_line};
 use super::state::fnv1a;
 use super::summary::{Latency, UpdateStats};
 use super::{StreamCounts, Streamer};
 use anyhow::{Context, bail};
 use std::io::Read;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
@@ -84,12 +85,6 @@ struct Worker {
     strict: bool,
 }
 
-/// Line numbers of a batch: consecutive from a first one, or listed.
-enum Numbers<'a> {
-    From(u64),
-    List(&'a [u64]),
-}
-
 /// Update lines and, for merging, `(input line, end offset)` of each.
 #[derive(Default)]
 struct Out {
@@ -99,12 +94,12 @@ struct Out {
 }
 
 impl Worker {
-    /// Runs the `\n`-terminated lines of `bytes`; their update lines go to `out` (marked with
-    /// their input line when `mark`). With `strict`, the first malformed line is returned.
-    fn run(
+    /// Runs `lines` (each without its `\n`, with its number); their update lines go to `out`
+    /// (marked with their input line when `mark`). With `strict`, the first malformed line is
+    /// returned.
+    fn run<'b>(
         &mut self,
-        bytes: &[u8],
-        numbers: Numbers<'_>,
+        lines: impl Iterator<Item = (&'b [u8], u64)>,
         out: &mut Out,
         mark: bool,
         warned: &AtomicU64,
@@ -116,20 +111,8 @@ impl Worker {
             frame_rate,
             strict,
         } = self;
-        let mut start = 0;
-        for (i, end) in memchr::memchr_iter(b'\n', bytes).enumerate() {
-            let line = &bytes[start..end];
-            start = end + 1;
-            let n = match numbers {
-                Numbers::From(first) => first + i as u64,
-                Numbers::List(list) => list[i],
-            };
-            let parsed = std::str::from_utf8(line)
-                .map_err(|e| LineError {
-                    line: n,
-                    message: format!("not UTF-8 (byte {} is invalid)", e.valid_up_to() + 1),
-                })
-                .and_then(|text| parse_line(text, n, *frame_rate));
+        for (line, n) in lines {
+            let parsed = parse_bytes(line, n, *frame_rate);
             let state = match parsed {
                 Ok(Some(state)) => state,
                 Ok(None) => continue,
@@ -173,6 +156,8 @@ struct Reader<'i, 'a> {
     /// error).
     abort: &'a AtomicBool,
     buf: Vec<u8>,
+    /// Buffers handed out, reused once every worker is done with them.
+    spare: Vec<Arc<Vec<u8>>>,
     /// Bytes of `buf` holding an incomplete line.
     carry: usize,
     /// Number of the next line.
@@ -184,6 +169,20 @@ struct Reader<'i, 'a> {
 
 /// A too-long line found while reading.
 struct TooLong(LineError);
+
+/// Complete lines read at once, shared by the workers: `data[..len]`, `\n`-terminated lines
+/// numbered from `first`.
+struct Chunk {
+    data: Arc<Vec<u8>>,
+    len: usize,
+    first: u64,
+}
+
+impl Chunk {
+    fn bytes(&self) -> &[u8] {
+        &self.data[..self.len]
+    }
+}
 
 impl<'i, 'a> Reader<'i, 'a> {
     fn new(input: Input<'i>, stop: &'a Stop, abort: &'a AtomicBool) -> Reader<'i, 'a> {
@@ -198,6 +197,7 @@ impl<'i, 'a> Reader<'i, 'a> {
             stop,
             abort,
             buf: vec![0; MAX_LINE_BYTES + CHUNK],
+            spare: Vec::new(),
             carry: 0,
             line: 1,
             skipping: false,
@@ -205,12 +205,12 @@ impl<'i, 'a> Reader<'i, 'a> {
         }
     }
 
-    /// Reads what is there and hands the complete lines (`\n`-terminated, numbered from the
-    /// returned first number) to `f`; `false` at the end of the input or on a stop.
+    /// Reads what is there and hands the complete lines to `f`; `false` at the end of the
+    /// input or on a stop.
     fn next(
         &mut self,
         too_long: &mut dyn FnMut(TooLong),
-        f: &mut dyn FnMut(&[u8], u64) -> anyhow::Result<()>,
+        f: &mut dyn FnMut(Chunk) -> anyhow::Result<()>,
     ) -> anyhow::Result<bool> {
         let stopped = |r: &Self| r.stop.signal().is_some() || r.abort.load(Ordering::Relaxed);
         if self.eof || stopped(self) {
@@ -272,15 +272,33 @@ impl<'i, 'a> Reader<'i, 'a> {
         };
         let complete = data_start + last + 1;
         let lines = memchr::memchr_iter(b'\n', &self.buf[..complete]).count() as u64;
-        f(&self.buf[..complete], self.line)?;
+        let mut next = self.fresh();
+        next[..end - complete].copy_from_slice(&self.buf[complete..end]);
+        let data = Arc::new(std::mem::replace(&mut self.buf, next));
+        self.spare.push(data.clone());
+        f(Chunk {
+            data,
+            len: complete,
+            first: self.line,
+        })?;
         self.line += lines;
-        self.buf.copy_within(complete..end, 0);
         self.carry = end - complete;
         if self.carry > MAX_LINE_BYTES {
             self.skipping = true;
             self.carry = 0;
         }
         Ok(true)
+    }
+
+    /// A buffer for the next read: a spare one no worker holds any more, or a new one.
+    fn fresh(&mut self) -> Vec<u8> {
+        if let Some(i) = self.spare.iter().position(|a| Arc::strong_count(a) == 1) {
+            let a = self.spare.swap_remove(i);
+            if let Ok(v) = Arc::try_unwrap(a) {
+                return v;
+            }
+        }
+        vec![0; MAX_LINE_BYTES + CHUNK]
     }
 
     /// Ends a skipped line: reports it and counts its number.
@@ -330,9 +348,10 @@ pub fn run_lines(
         let mut o = Out::default();
         let mut failed = None;
         while failed.is_none() {
-            let more = reader.next(&mut too_long, &mut |bytes, first| {
+            let more = reader.next(&mut too_long, &mut |chunk| {
                 o.bytes = std::mem::take(&mut out.buf);
-                let r = w.run(bytes, Numbers::From(first), &mut o, false, &warned);
+                let lines = split_lines(chunk.bytes()).zip(chunk.first..);
+                let r = w.run(lines, &mut o, false, &warned);
                 out.buf = std::mem::take(&mut o.bytes);
                 out.flush()?;
                 if let Err(e) = r {
@@ -378,10 +397,10 @@ pub fn run_lines(
     Ok(outcome)
 }
 
-/// A worker's batch: `\n`-terminated lines and their numbers.
-#[derive(Default)]
+/// A worker's batch: its lines of a chunk, as `(start, end)` in the chunk and their numbers.
 struct Batch {
-    bytes: Vec<u8>,
+    chunk: Arc<Vec<u8>>,
+    lines: Vec<(usize, usize)>,
     numbers: Vec<u64>,
 }
 
@@ -458,12 +477,14 @@ fn run_sharded(
                 let mut failed = false;
                 for batch in rx {
                     let mut o = Out {
-                        bytes: Vec::with_capacity(batch.bytes.len() * 4),
+                        bytes: Vec::with_capacity(batch.lines.len() * 256),
                         ..Out::default()
                     };
                     if !failed {
-                        let numbers = Numbers::List(&batch.numbers);
-                        if let Err(e) = w.run(&batch.bytes, numbers, &mut o, true, warned) {
+                        let data = &batch.chunk;
+                        let lines = batch.lines.iter().map(|&(a, b)| &data[a..b]);
+                        let lines = lines.zip(batch.numbers.iter().copied());
+                        if let Err(e) = w.run(lines, &mut o, true, warned) {
                             o.error = Some(e);
                             failed = true;
                         }
@@ -477,25 +498,28 @@ fn run_sharded(
         }
         let writer = scope.spawn(move || merge(from_workers, out, abort, stop));
         let mut read = || -> anyhow::Result<()> {
-            let mut batches: Vec<Batch> = (0..n).map(|_| Batch::default()).collect();
+            let mut cap = 1024;
             while !abort.load(Ordering::Relaxed) {
-                let more = reader.next(too_long, &mut |bytes, first| {
-                    for (i, line) in split_lines(bytes).enumerate() {
-                        let b = &mut batches[router.shard(line)];
-                        b.bytes.extend_from_slice(line);
-                        b.bytes.push(b'\n');
-                        b.numbers.push(first + i as u64);
+                let more = reader.next(too_long, &mut |chunk| {
+                    let mut batches: Vec<Batch> = (0..n)
+                        .map(|_| Batch {
+                            chunk: chunk.data.clone(),
+                            lines: Vec::with_capacity(cap),
+                            numbers: Vec::with_capacity(cap),
+                        })
+                        .collect();
+                    let mut start = 0;
+                    for (end, number) in
+                        memchr::memchr_iter(b'\n', chunk.bytes()).zip(chunk.first..)
+                    {
+                        let b = &mut batches[router.shard(&chunk.bytes()[start..end])];
+                        b.lines.push((start, end));
+                        b.numbers.push(number);
+                        start = end + 1;
                     }
-                    for (b, tx) in batches.iter_mut().zip(&to_workers) {
-                        let cap = b.bytes.len().max(1024);
-                        let full = std::mem::replace(
-                            b,
-                            Batch {
-                                bytes: Vec::with_capacity(cap),
-                                numbers: Vec::with_capacity(cap / 32),
-                            },
-                        );
-                        if tx.send(full).is_err() {
+                    for (b, tx) in batches.into_iter().zip(&to_workers) {
+                        cap = cap.max(b.lines.len());
+                        if tx.send(b).is_err() {
                             abort.store(true, Ordering::Relaxed);
                         }
                     }

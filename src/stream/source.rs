@@ -153,6 +153,242 @@ struct Line<'a> {
     ay: Option<f64>,
 }
 
+/// A scanner for well-formed lines of the schema's keys, values in their plain forms: numbers,
+/// strings without escapes, the `features` array of numbers. Anything else (other keys,
+/// duplicates, `null`, escapes, bad JSON) is `None`, and serde parses the line, with its errors.
+mod fast {
+    use super::{Features, Line, VehicleId};
+    use std::borrow::Cow;
+
+    pub(super) fn line(b: &[u8]) -> Option<Line<'_>> {
+        let mut s = Scan { b, i: 0 };
+        let mut l = Line {
+            frame: None,
+            t: None,
+            vehicle: VehicleId::Text(Cow::Borrowed("")),
+            features: None,
+            lat: None,
+            lane: None,
+            lane_centre: None,
+            lon: None,
+            vx: None,
+            ax: None,
+            vy: None,
+            ay: None,
+        };
+        let mut vehicle = false;
+        s.byte(b'{')?;
+        loop {
+            let key = s.string()?;
+            s.byte(b':')?;
+            let fresh = match key {
+                b"frame" => l.frame.replace(s.integer()?).is_none(),
+                b"t" => l.t.replace(s.number()?).is_none(),
+                b"vehicle" => {
+                    l.vehicle = if s.peek()? == b'"' {
+                        VehicleId::Text(Cow::Borrowed(std::str::from_utf8(s.string()?).ok()?))
+                    } else {
+                        VehicleId::number(u64::try_from(s.integer()?).ok()?)
+                    };
+                    !std::mem::replace(&mut vehicle, true)
+                }
+                b"features" => l.features.replace(s.features()?).is_none(),
+                b"lane" => l.lane.replace(u16::try_from(s.integer()?).ok()?).is_none(),
+                _ => {
+                    let slot = match key {
+                        b"lat" => &mut l.lat,
+                        b"lane_centre" => &mut l.lane_centre,
+                        b"lon" => &mut l.lon,
+                        b"vx" => &mut l.vx,
+                        b"ax" => &mut l.ax,
+                        b"vy" => &mut l.vy,
+                        b"ay" => &mut l.ay,
+                        _ => return None,
+                    };
+                    slot.replace(s.number()?).is_none()
+                }
+            };
+            if !fresh {
+                return None;
+            }
+            match s.next()? {
+                b',' => continue,
+                b'}' => break,
+                _ => return None,
+            }
+        }
+        s.ws();
+        (vehicle && s.i == b.len()).then_some(l)
+    }
+
+    struct Scan<'a> {
+        b: &'a [u8],
+        i: usize,
+    }
+
+    /// A scanned number.
+    struct Number<'a> {
+        text: &'a [u8],
+        /// No fraction and no exponent.
+        integer: bool,
+        /// `(negative, digits, exp10)` when the value is `digits × 10^exp10` exactly, with
+        /// `digits < 2^53` and `-22 ≤ exp10 ≤ 0`.
+        short: Option<(bool, u64, i32)>,
+    }
+
+    /// `10^k`, exact in f64 for `k ≤ 22`.
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+
+    impl<'a> Scan<'a> {
+        fn ws(&mut self) {
+            while self
+                .b
+                .get(self.i)
+                .is_some_and(|c| matches!(c, b' ' | b'\t' | b'\r' | b'\n'))
+            {
+                self.i += 1;
+            }
+        }
+
+        fn peek(&mut self) -> Option<u8> {
+            self.ws();
+            self.b.get(self.i).copied()
+        }
+
+        fn next(&mut self) -> Option<u8> {
+            let c = self.peek()?;
+            self.i += 1;
+            Some(c)
+        }
+
+        fn byte(&mut self, want: u8) -> Option<()> {
+            (self.next()? == want).then_some(())
+        }
+
+        /// A string without escapes or control characters.
+        fn string(&mut self) -> Option<&'a [u8]> {
+            self.byte(b'"')?;
+            let rest = &self.b[self.i..];
+            let end = rest
+                .iter()
+                .position(|&c| c == b'"' || c == b'\\' || c < 0x20)?;
+            (rest[end] == b'"').then(|| {
+                self.i += end + 1;
+                &rest[..end]
+            })
+        }
+
+        /// A JSON number (the grammar checked): its text and, when it is short, its value as
+        /// `±digits × 10^exp10` with `digits < 2^53`.
+        fn token(&mut self) -> Option<Number<'a>> {
+            self.ws();
+            let start = self.i;
+            let (mut digits, mut exp10, mut short) = (0u64, 0i32, true);
+            let mut run = |s: &mut Self, fraction: bool| {
+                let from = s.i;
+                while let Some(d) = s.b.get(s.i).filter(|c| c.is_ascii_digit()) {
+                    match digits.checked_mul(10) {
+                        Some(v) if v < 1 << 53 => digits = v + u64::from(d - b'0'),
+                        _ => short = false,
+                    }
+                    exp10 -= i32::from(fraction);
+                    s.i += 1;
+                }
+                s.i - from
+            };
+            let negative = self.b.get(self.i) == Some(&b'-');
+            self.i += usize::from(negative);
+            let int = self.i;
+            let n = run(self, false);
+            if n == 0 || (n > 1 && self.b[int] == b'0') {
+                return None;
+            }
+            let mut integer = true;
+            if self.b.get(self.i) == Some(&b'.') {
+                self.i += 1;
+                integer = false;
+                if run(self, true) == 0 {
+                    return None;
+                }
+            }
+            if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
+                self.i += 1;
+                integer = false;
+                short = false;
+                self.i += usize::from(matches!(self.b.get(self.i), Some(b'+' | b'-')));
+                let from = self.i;
+                while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
+                    self.i += 1;
+                }
+                if self.i == from {
+                    return None;
+                }
+            }
+            let text = &self.b[start..self.i];
+            let short = (short && exp10 >= -22).then_some((negative, digits, exp10));
+            Some(Number {
+                text,
+                integer,
+                short,
+            })
+        }
+
+        /// A finite number (correctly rounded: exact `digits / 10^k`, else the standard parse).
+        fn number(&mut self) -> Option<f64> {
+            let n = self.token()?;
+            if let Some((negative, digits, exp10)) = n.short {
+                // Both exact in f64 (digits < 2^53, 10^k ≤ 10^22): one rounding, the correct one.
+                let v = digits as f64 / POW10[(-exp10) as usize];
+                return Some(if negative { -v } else { v });
+            }
+            let text = std::str::from_utf8(n.text).ok()?;
+            text.parse().ok().filter(|v: &f64| v.is_finite())
+        }
+
+        /// An integer (no fraction, no exponent; serde reads `-0` as a float).
+        fn integer(&mut self) -> Option<i64> {
+            let n = self.token()?;
+            if !n.integer || n.text == b"-0" {
+                return None;
+            }
+            match n.short {
+                Some((negative, digits, _)) => {
+                    let v = digits as i64;
+                    Some(if negative { -v } else { v })
+                }
+                None => std::str::from_utf8(n.text).ok()?.parse().ok(),
+            }
+        }
+
+        fn features(&mut self) -> Option<Features> {
+            self.byte(b'[')?;
+            let mut f = Features {
+                values: [0.0; super::N_FEATURES],
+                len: 0,
+            };
+            if self.peek()? == b']' {
+                self.i += 1;
+                return Some(f);
+            }
+            loop {
+                let v = self.number()?;
+                if let Some(slot) = f.values.get_mut(f.len) {
+                    *slot = v;
+                }
+                f.len += 1;
+                match self.next()? {
+                    b',' => continue,
+                    b']' => return Some(f),
+                    _ => return None,
+                }
+            }
+        }
+    }
+}
+
 /// Parses line number `line` (1-based) of a stream at `frame_rate` Hz; `Ok(None)` for a blank
 /// line.
 pub fn parse_line(
@@ -160,11 +396,31 @@ pub fn parse_line(
     line: u64,
     frame_rate: f64,
 ) -> Result<Option<JsonState<'_>>, LineError> {
-    if text.trim().is_empty() {
-        return Ok(None);
-    }
+    parse_bytes(text.as_bytes(), line, frame_rate)
+}
+
+/// [`parse_line`] of a line's bytes (an error if they are not UTF-8).
+pub fn parse_bytes(
+    bytes: &[u8],
+    line: u64,
+    frame_rate: f64,
+) -> Result<Option<JsonState<'_>>, LineError> {
     let err = |message: String| LineError { line, message };
-    let l: Line = serde_json::from_str(text).map_err(|e| err(e.to_string()))?;
+    let l: Line = match fast::line(bytes) {
+        Some(l) => l,
+        None => {
+            let text = std::str::from_utf8(bytes).map_err(|e| {
+                err(format!(
+                    "not UTF-8 (byte {} is invalid)",
+                    e.valid_up_to() + 1
+                ))
+            })?;
+            if text.trim().is_empty() {
+                return Ok(None);
+            }
+            serde_json::from_str(text).map_err(|e| err(e.to_string()))?
+        }
+    };
     let frame = match (l.frame, l.t) {
         (Some(f), None) => f,
         (None, Some(t)) if t.is_finite() => (t * frame_rate).round() as i64,
@@ -266,6 +522,65 @@ mod tests {
         assert_eq!((b.vehicle.as_str(), b.frame), ("31", 12));
         assert!(matches!(b.input, StateInput::Raw(o) if o.lane == 1 && o.vy.is_none()));
         assert_eq!(parse_line("  ", 3, 10.0), Ok(None));
+    }
+
+    #[test]
+    fn the_scanner_reads_what_serde_reads_or_leaves_it_to_serde() {
+        let lines = [
+            r#"{"frame": 5, "vehicle": "a", "features": [0.1, 30, -1e-3, 2E2, 0]}"#,
+            r#" { "t":1.25 ,"vehicle":31,"lat":1.9,"lane":1,"lane_centre":1.85,"vx":30.2 } "#,
+            r#"{"frame":0,"vehicle":"é","lon":-12.5,"ax":0,"vy":0.1,"ay":-0.2,"lat":0,"lane":0,"lane_centre":0}"#,
+            r#"{"frame": 5, "vehicle": "a", "features": []}"#,
+            r#"{"frame": 5, "vehicle": "a", "features": [1, 2, 3, 4, 5, 6, 7]}"#,
+        ];
+        for text in lines {
+            let fast = fast::line(text.as_bytes()).expect(text);
+            let serde: Line = serde_json::from_str(text).unwrap();
+            assert_eq!(fast.frame, serde.frame, "{text}");
+            assert_eq!(fast.t.map(f64::to_bits), serde.t.map(f64::to_bits));
+            assert_eq!(fast.vehicle, serde.vehicle);
+            let feats = |f: &Option<Features>| f.as_ref().map(|f| (f.values, f.len));
+            assert_eq!(feats(&fast.features), feats(&serde.features));
+            let raw = |l: &Line| [l.lat, l.lane_centre, l.lon, l.vx, l.ax, l.vy, l.ay];
+            assert_eq!(raw(&fast), raw(&serde));
+            assert_eq!(fast.lane, serde.lane);
+        }
+        // Numbers are correctly rounded: the standard parser's value, bit for bit.
+        for text in [
+            "0.1",
+            "-2.675",
+            "30.2",
+            "0.000123",
+            "123456789.987654321",
+            "1e-7",
+            "7",
+            "-0.0",
+        ] {
+            let line = format!(r#"{{"frame": 1, "vehicle": 1, "t": {text}}}"#);
+            let t = fast::line(line.as_bytes()).unwrap().t.unwrap();
+            assert_eq!(
+                t.to_bits(),
+                text.parse::<f64>().unwrap().to_bits(),
+                "{text}"
+            );
+        }
+        // Left to serde: escapes, null, unknown or repeated keys, bad numbers and JSON.
+        for text in [
+            r#"{"frame": 5, "vehicle": "a\u0062"}"#,
+            r#"{"frame": 5, "vehicle": "a", "vx": null}"#,
+            r#"{"frame": 5, "vehicle": "a", "speed": 3}"#,
+            r#"{"frame": 5, "frame": 6, "vehicle": "a"}"#,
+            r#"{"frame": 5.0, "vehicle": "a"}"#,
+            r#"{"frame": 05, "vehicle": "a"}"#,
+            r#"{"frame": -0, "vehicle": "a"}"#,
+            r#"{"frame": 5, "vehicle": -3}"#,
+            r#"{"frame": 5, "vehicle": "a", "vx": 1e999}"#,
+            r#"{"frame": 5, "vehicle": "a"} x"#,
+            r#"{"frame": 5}"#,
+            r#"{"frame": 5, "vehicle": "a",}"#,
+        ] {
+            assert!(fast::line(text.as_bytes()).is_none(), "{text}");
+        }
     }
 
     #[test]
