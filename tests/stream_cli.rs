@@ -39,6 +39,15 @@ fn spikelane() -> Command {
     Command::new(env!("CARGO_BIN_EXE_spikelane"))
 }
 
+/// The summary (with `--json`, stdout's last line) of a run that must have succeeded.
+fn summary_of(out: &std::process::Output) -> serde_json::Value {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = std::str::from_utf8(&out.stdout).unwrap();
+    let last: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    last["summary"].clone()
+}
+
 #[test]
 fn replayed_recording_gives_updates_summary_and_plot() {
     let dir = tempfile::tempdir().unwrap();
@@ -59,17 +68,14 @@ fn replayed_recording_gives_updates_summary_and_plot() {
         .arg(&svg)
         .output()
         .unwrap();
-    assert!(run.status.success());
     // `--out` holds the updates; the summary is stdout's last (and only) line.
     let updates: Vec<serde_json::Value> = std::fs::read_to_string(&out)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    let stdout = String::from_utf8(run.stdout).unwrap();
-    assert_eq!(stdout.lines().count(), 1, "{stdout}");
-    let summary: serde_json::Value = serde_json::from_str(stdout.trim_end()).unwrap();
-    let s = &summary["summary"];
+    assert_eq!(run.stdout.iter().filter(|&&b| b == b'\n').count(), 1);
+    let s = &summary_of(&run);
     assert_eq!(
         s["counts"]["updates"].as_u64().unwrap() as usize,
         updates.len()
@@ -180,15 +186,7 @@ fn scoring_can_be_restricted_to_listed_vehicles() {
             .output()
             .unwrap()
     };
-    let out = run(&list);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    let s = &summary["summary"];
+    let s = &summary_of(&run(&list));
     assert_eq!(
         s["counts"]["updates"].as_u64().unwrap(),
         x.stats.windows.candidates
@@ -290,14 +288,7 @@ fn recordings_are_scored_with_the_models_extraction() {
         .arg(fixture())
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    let gt = &summary["summary"]["ground_truth"];
+    let gt = &summary_of(&out)["ground_truth"];
     assert_eq!(gt["horizon_s"], 0.0);
     assert_eq!(
         gt["lane_changes"].as_u64().unwrap() as usize,
