@@ -6,7 +6,8 @@
 //! [`super::signal`]) stops the reading; what was read is still computed and written.
 //!
 //! **One thread** (`threads = 1`): the calling thread parses, updates and formats each chunk
-//! and writes its update lines before it reads again.
+//! and writes its update lines before it reads again, and within a chunk whenever the oldest
+//! unwritten line is 1 ms old (looked at every 64 lines).
 //!
 //! **`N` threads**: the calling thread reads and splits each chunk into `N` batches by the
 //! vehicle's shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
@@ -37,6 +38,8 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 pub const CHUNK: usize = 64 * 1024;
 /// The longest line accepted (bytes).
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
+/// Lines run between two looks at the 1 ms flush deadline (one thread).
+const BETWEEN_FLUSHES: usize = 64;
 /// Malformed lines logged one by one (the rest are counted).
 const WARN_LINES: u64 = 20;
 
@@ -349,15 +352,15 @@ pub fn run_lines(
         let mut failed = None;
         while failed.is_none() {
             let more = reader.next(&mut too_long, &mut |chunk| {
-                o.bytes = std::mem::take(&mut out.buf);
-                let lines = split_lines(chunk.bytes()).zip(chunk.first..);
-                let r = w.run(lines, &mut o, false, &warned);
-                out.buf = std::mem::take(&mut o.bytes);
-                out.flush()?;
-                if let Err(e) = r {
-                    failed = Some(e);
+                let mut lines = split_lines(chunk.bytes()).zip(chunk.first..).peekable();
+                while failed.is_none() && lines.peek().is_some() {
+                    o.bytes = std::mem::take(&mut out.buf);
+                    let r = w.run(lines.by_ref().take(BETWEEN_FLUSHES), &mut o, false, &warned);
+                    out.buf = std::mem::take(&mut o.bytes);
+                    out.maybe_flush()?;
+                    failed = r.err();
                 }
-                Ok(())
+                out.flush()
             })?;
             if !more {
                 break;
