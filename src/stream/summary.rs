@@ -544,7 +544,8 @@ pub struct StreamSummary {
     pub energy_pj_per_update: std::collections::BTreeMap<String, MeanP99>,
     /// Worker threads the vehicles were sharded over.
     pub threads: usize,
-    /// Peak resident memory of the process (`VmHWM`, Linux), bytes.
+    /// Peak resident memory of the process (`VmHWM`, Linux; in `run`, since the last model's
+    /// training reset it), bytes.
     pub peak_rss_bytes: Option<u64>,
     /// The signal that stopped the stream (`SIGINT`, `SIGTERM`), if one did.
     pub interrupted_by: Option<String>,
