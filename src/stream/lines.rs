@@ -258,6 +258,9 @@ impl<'i, 'a> Reader<'i, 'a> {
             match memchr::memchr(b'\n', &self.buf[data_start..end]) {
                 Some(i) => {
                     self.finish_skip(too_long);
+                    if stopped(self) {
+                        return Ok(false);
+                    }
                     self.buf.copy_within(data_start + i + 1..end, 0);
                     end -= data_start + i + 1;
                     data_start = 0;
@@ -341,6 +344,7 @@ pub fn run_lines(
     let mut too_long = |t: TooLong| {
         if cfg.strict && strict_error.is_none() {
             strict_error = Some(t.0);
+            abort.store(true, Ordering::Relaxed);
         } else {
             long_lines += 1;
             warn_malformed(&t.0, &warned);
@@ -638,6 +642,15 @@ mod tests {
     }
 
     fn run(input: &[u8], threads: usize) -> (String, LinesOutcome) {
+        let (text, o) = run_strict(input, threads, false);
+        (text, o.unwrap())
+    }
+
+    fn run_strict(
+        input: &[u8],
+        threads: usize,
+        strict: bool,
+    ) -> (String, anyhow::Result<LinesOutcome>) {
         let snn = Snn::new(SnnConfig::default(), 1);
         let cfg = StreamConfig::new(10.0, 0.1);
         let make = || Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
@@ -648,7 +661,7 @@ mod tests {
         let lines = LinesConfig {
             threads,
             frame_rate: 10.0,
-            strict: false,
+            strict,
         };
         let o = run_lines(
             &lines,
@@ -657,8 +670,7 @@ mod tests {
             &make,
             &rec,
             &mut out,
-        )
-        .unwrap();
+        );
         let text = String::from_utf8(shared.0.lock().unwrap().clone()).unwrap();
         (text, o)
     }
@@ -686,6 +698,13 @@ mod tests {
         let (two, o2) = run(&input, 2);
         assert_eq!(two, one);
         assert_eq!((o2.malformed, o2.counts.states), (2, 43));
+        // Strict: the long line (line 19) ends the stream, nothing after it is run.
+        for threads in [1, 2] {
+            let (text, o) = run_strict(&input, threads, true);
+            let e = o.unwrap_err().to_string();
+            assert!(e.contains("line 19: longer than"), "{e}");
+            assert_eq!(text, "");
+        }
     }
 
     #[test]
