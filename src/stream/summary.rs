@@ -562,13 +562,14 @@ impl StreamSummary {
         let mut s = String::new();
         let _ = write!(
             s,
-            "stream ({} mode, {} thread{}): {} updates of {} vehicles from {} states in {:.2} s \
+            "stream ({} mode, {} thread{}): {} updates of {} vehicle{} from {} states in {:.2} s \
              ({:.0} updates/s)",
             self.mode,
             self.threads,
             if self.threads == 1 { "" } else { "s" },
             c.updates,
             c.vehicles,
+            if c.vehicles == 1 { "" } else { "s" },
             c.states,
             self.seconds,
             self.updates_per_second
