@@ -1,5 +1,5 @@
-//! The streaming workload shared by `stream_update`, `examples/stream_probe.rs` and the root
-//! crate's `benches/stream_kernels.rs` (which includes this file by path, hence a generator of
+//! The streaming workload shared by `stream_update`, `examples/stream_probe.rs` and
+//! `models/benches/stream_kernels.rs` (which includes this file by path, hence a generator of
 //! its own rather than `rand`): the paper's 5-24-3 network with random trained-like weights,
 //! 1,000 vehicles with smooth normalised features, updated round-robin, one step of direct
 //! encoding (5 `Set` events) each.

@@ -96,7 +96,7 @@
 //! `examples/stream_probe.rs`, building the 5 events included): a windowed update is 2,314
 //! instructions, of which the 12-step window of 24 neurons is ~1,030 (three 8-lane chunks
 //! stepped side by side, 72 instructions per step); a continuous one 1,847. Against today's
-//! trainer-kernel predictor on the same weights (root `benches/stream_kernels.rs`, softmax on
+//! trainer-kernel predictor on the same weights (`models/benches/stream_kernels.rs`, softmax on
 //! both sides): 2,414 against 1,769 instructions windowed, 1,947 against 823 continuous; the
 //! engine's update also checks its events and counts its operations.
 //!

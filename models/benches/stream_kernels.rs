@@ -1,25 +1,28 @@
-//! The per-vehicle update of today's streamer (`stream::Predictor`: the trainer's kernel, a ring
-//! of the last 12 input currents, the 12-step forward from rest per update) against the
-//! engine's (`spikelane_engine::StreamNet`), side by side on the same network, inputs and
-//! vehicles: the workload of `engine/benches/stream_update.rs` (included below), the paper's
-//! 5-24-3 network with random trained-like weights, 1,000 vehicles round-robin, one step each.
-//! Both give probabilities (the engine's logits through the models' softmax); they are checked
-//! equal bit for bit before anything is timed.
+//! The per-vehicle update of the trainer-kernel streamer (`spikelane::stream::Predictor` as of
+//! d16540f, copied below as [`TrainerKernel`]: a ring of the last 12 input currents and the
+//! 12-step forward pass from rest per update, or one step per update in continuous mode)
+//! against the engine's (`spikelane_engine::StreamNet`), side by side on the same network,
+//! inputs and vehicles: the workload of `engine/benches/stream_update.rs` (included below), the
+//! paper's 5-24-3 network with random trained-like weights, 1,000 vehicles round-robin, one
+//! step each. Both give probabilities (the engine's logits through the models' softmax); they
+//! are checked equal bit for bit before anything is timed. The copy keeps the comparison when
+//! the root crate's streamer moves to the engine.
 //!
-//! `cargo bench --bench stream_kernels -- --warm-up-time 1 --measurement-time 3`: criterion, then
-//! each side's thread CPU time per update (unaffected by descheduling on a loaded machine) and
-//! the ratio. Instruction counts: with `STREAM_KERNELS_PROBE=<trainer|engine>-<windowed|continuous>:<rounds>`
-//! the binary only runs that many rounds inside `measure`, for
+//! `cargo bench -p spikelane-models --bench stream_kernels -- --warm-up-time 1 --measurement-time 3`:
+//! criterion, then each side's thread CPU time per update (unaffected by descheduling on a
+//! loaded machine) and the ratio. Instruction counts: with
+//! `STREAM_KERNELS_PROBE=<trainer|engine>-<windowed|continuous>:<rounds>` the binary only runs
+//! that many rounds inside `measure`, for
 //! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*measure*'`.
 
-#[path = "../engine/benches/stream_workload.rs"]
+#[path = "../../engine/benches/stream_workload.rs"]
 mod stream_workload;
 
 use criterion::{Criterion, Throughput, criterion_group};
-use spikelane::stream::{Mode, NetState, Predictor};
-use spikelane_datasets::N_CLASSES;
+use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_engine::StreamMode;
 use spikelane_models::numeric::softmax;
+use spikelane_models::snn::{HIDDEN, HiddenRow, SnnForward};
 use spikelane_models::{Snn, SnnConfig};
 use std::hint::black_box;
 use stream_workload::{FEATURES, Fleet, TRACE, VEHICLES, WINDOW, inputs, network, thread_cpu_ns};
@@ -32,9 +35,86 @@ fn snn() -> Snn {
     Snn::from_params(SnnConfig::default(), params.concat()).expect("219 parameters")
 }
 
-/// Today's streamer's per-vehicle state and update, over the same vehicles as [`Fleet`].
+/// How [`TrainerKernel`] runs.
+#[derive(Clone, Copy)]
+enum Mode {
+    Windowed,
+    Continuous,
+}
+
+/// The trainer-kernel streamer's per-vehicle state (`NetState` of `src/stream/predictor.rs`).
+#[derive(Clone)]
+struct NetState {
+    currents: [HiddenRow; WINDOW_STEPS],
+    head: usize,
+    filled: usize,
+    u: HiddenRow,
+    s: HiddenRow,
+    spike_bits: [u32; WINDOW_STEPS],
+    spike_counts: [u8; HIDDEN],
+}
+
+impl Default for NetState {
+    fn default() -> Self {
+        NetState {
+            currents: [[0.0; HIDDEN]; WINDOW_STEPS],
+            head: 0,
+            filled: 0,
+            u: [0.0; HIDDEN],
+            s: [0.0; HIDDEN],
+            spike_bits: [0; WINDOW_STEPS],
+            spike_counts: [0; HIDDEN],
+        }
+    }
+}
+
+/// The trainer-kernel streamer's update (`Predictor::step` of `src/stream/predictor.rs`).
+struct TrainerKernel {
+    forward: SnnForward,
+    mode: Mode,
+}
+
+impl TrainerKernel {
+    #[inline]
+    fn step(&self, net: &mut NetState, x: &[f32; N_FEATURES]) -> Option<[f32; N_CLASSES]> {
+        let current = self.forward.current(x);
+        let slot = net.head;
+        net.head = (net.head + 1) % WINDOW_STEPS;
+        net.filled = (net.filled + 1).min(WINDOW_STEPS);
+        match self.mode {
+            Mode::Windowed => {
+                net.currents[slot] = current;
+                if net.filled < WINDOW_STEPS {
+                    return None;
+                }
+                let (newer, older) = net.currents.split_at(net.head);
+                Some(self.forward.proba_from_currents(older.iter().chain(newer)))
+            }
+            Mode::Continuous => {
+                self.forward.step(&current, &mut net.u, &mut net.s);
+                let leaving = net.spike_bits[slot];
+                let mut bits = 0u32;
+                for h in 0..HIDDEN {
+                    let spiked = net.s[h] > 0.0;
+                    bits |= u32::from(spiked) << h;
+                    net.spike_counts[h] =
+                        net.spike_counts[h] + u8::from(spiked) - ((leaving >> h) & 1) as u8;
+                }
+                net.spike_bits[slot] = bits;
+                if net.filled < WINDOW_STEPS {
+                    return None;
+                }
+                let steps = WINDOW_STEPS as f32;
+                let rate = net.spike_counts.map(|c| f32::from(c) / steps);
+                Some(self.forward.proba_from_rate(&rate))
+            }
+        }
+    }
+}
+
+/// The trainer kernel's per-vehicle states and updates, over the same vehicles as [`Fleet`].
 struct TrainerFleet {
-    predictor: Predictor,
+    predictor: TrainerKernel,
     vehicles: Vec<NetState>,
     t: usize,
 }
@@ -42,7 +122,10 @@ struct TrainerFleet {
 impl TrainerFleet {
     fn new(mode: Mode, xs: &[[f32; FEATURES]]) -> Self {
         let mut fleet = Self {
-            predictor: Predictor::new(snn().forward(), mode),
+            predictor: TrainerKernel {
+                forward: snn().forward(),
+                mode,
+            },
             vehicles: vec![NetState::default(); VEHICLES],
             t: 0,
         };
