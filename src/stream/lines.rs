@@ -35,7 +35,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
 /// Bytes read at most per chunk.
-pub const CHUNK: usize = 64 * 1024;
+pub const CHUNK: usize = 128 * 1024;
 /// The longest line accepted (bytes).
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
 /// Lines run between two looks at the 1 ms flush deadline (one thread).

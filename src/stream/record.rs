@@ -21,7 +21,8 @@ use super::{Update, UpdateCounts};
 use spikelane_engine::EnergyPreset;
 
 /// Entries of the cache of formatted counts.
-pub const TAIL_SLOTS: usize = 256;
+pub const TAIL_SLOTS: usize = 1 << TAIL_BITS;
+const TAIL_BITS: u32 = 10;
 
 /// Formats updates (see the module docs).
 #[derive(Debug, Clone)]
@@ -30,6 +31,8 @@ pub struct RecordWriter {
     /// `"name":` of each preset, escaped once.
     keys: Vec<Vec<u8>>,
     tails: Vec<Option<Tail>>,
+    /// The last `t` written and its text (the vehicles of one step share it).
+    time: (u64, Vec<u8>),
     /// Operations and energy of the updates whose tail has left the cache.
     stats: UpdateStats,
 }
@@ -61,6 +64,7 @@ impl RecordWriter {
             presets,
             keys,
             tails: vec![None; TAIL_SLOTS],
+            time: (f64::NAN.to_bits(), Vec::new()),
             stats,
         }
     }
@@ -89,7 +93,12 @@ impl RecordWriter {
         out.extend_from_slice(b",\"frame\":");
         out.extend_from_slice(int.format(u.frame).as_bytes());
         out.extend_from_slice(b",\"t\":");
-        write_fixed(out, &mut int, u.time_s, 6);
+        if self.time.0 != u.time_s.to_bits() {
+            self.time.1.clear();
+            write_fixed(&mut self.time.1, &mut int, u.time_s, 6);
+            self.time.0 = u.time_s.to_bits();
+        }
+        out.extend_from_slice(&self.time.1);
         out.extend_from_slice(b",\"p\":[");
         for (i, p) in u.probs.iter().enumerate() {
             if i > 0 {
@@ -110,7 +119,7 @@ impl RecordWriter {
     fn tail(&mut self, c: &UpdateCounts) -> &mut Tail {
         let mix = c.macs ^ c.acs.rotate_left(16) ^ c.membrane_updates.rotate_left(32);
         let h = (mix ^ c.events.rotate_left(48)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        let slot = (h >> 56) as usize % TAIL_SLOTS;
+        let slot = (h >> (64 - TAIL_BITS)) as usize;
         if self.tails[slot].as_ref().is_none_or(|t| t.counts != *c) {
             let new = self.format_tail(c);
             if let Some(old) = self.tails[slot].replace(new) {
