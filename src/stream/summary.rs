@@ -544,7 +544,8 @@ pub struct StreamSummary {
     pub energy_pj_per_update: std::collections::BTreeMap<String, MeanP99>,
     /// Worker threads the vehicles were sharded over.
     pub threads: usize,
-    /// Peak resident memory of the process (`VmHWM`, Linux), bytes.
+    /// Peak resident memory of the process (`VmHWM`, Linux; in `run`, since the last model's
+    /// training reset it), bytes.
     pub peak_rss_bytes: Option<u64>,
     /// The signal that stopped the stream (`SIGINT`, `SIGTERM`), if one did.
     pub interrupted_by: Option<String>,
@@ -561,13 +562,14 @@ impl StreamSummary {
         let mut s = String::new();
         let _ = write!(
             s,
-            "stream ({} mode, {} thread{}): {} updates of {} vehicles from {} states in {:.2} s \
+            "stream ({} mode, {} thread{}): {} updates of {} vehicle{} from {} states in {:.2} s \
              ({:.0} updates/s)",
             self.mode,
             self.threads,
             if self.threads == 1 { "" } else { "s" },
             c.updates,
             c.vehicles,
+            if c.vehicles == 1 { "" } else { "s" },
             c.states,
             self.seconds,
             self.updates_per_second
