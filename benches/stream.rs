@@ -41,7 +41,7 @@ fn setup(mode: Mode, frames: i64) -> (Streamer<u32>, Vec<FrameState>) {
         mode,
         ..StreamConfig::new(10.0, 0.1)
     };
-    let mut s = Streamer::new(&snn, norm, &cfg).unwrap();
+    let mut s = Streamer::new(&snn.to_network().unwrap(), norm, &cfg).unwrap();
     for f in 0..12 {
         for id in 0..VEHICLES {
             s.push_state(&id, &state(f, id), |_| {});

@@ -21,9 +21,10 @@ fn main() -> anyhow::Result<()> {
     let cfg = ExtractConfig::default();
     let (snn, norm, step_s) = match std::env::args().nth(1) {
         Some(path) => {
-            let (snn, file) = spikelane::pipeline::stream::load_snn(path.as_ref())?;
+            let path: &std::path::Path = path.as_ref();
+            let file = spikelane_models::ModelFile::load(path)?;
             let step: f64 = file.step_seconds.to_string().parse()?;
-            (snn, file.normalisation, step)
+            (file.snn(path)?, file.normalisation, step)
         }
         None => {
             let windows = extract_ngsim(std::slice::from_ref(&data), &cfg)?.windows;
@@ -37,7 +38,8 @@ fn main() -> anyhow::Result<()> {
         let e = lanechange::detect(t, &LaneChangeParams::default());
         e.changes.first().map(|c| (t.vehicle.clone(), c.clone()))
     });
-    let mut stream: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, step_s))?;
+    let mut stream: Streamer<String> =
+        Streamer::new(&snn.to_network()?, norm, &StreamConfig::new(10.0, step_s))?;
     let preset = EnergyPreset::builtin("cmos45-fp32")?;
     let mut stats = UpdateStats::new([preset.name.as_str()]);
     for f in FrameOrder::new(&trajectories) {

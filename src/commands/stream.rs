@@ -19,15 +19,18 @@
 //! ([`crate::pipeline::stream`]).
 
 use crate::cli::values::{FormatArg, StreamEncoderArg};
+use crate::interchange::{self, Loaded};
 use crate::pipeline::Recordings;
 use crate::pipeline::extract::ExtractRecord;
-use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource, load_snn};
+use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource};
 use crate::stream::lines::Input;
 use crate::stream::signal::Stop;
 use crate::stream::sink::{self, LiveOut};
 use crate::stream::{Encoding, Mode};
 use anyhow::Context;
 use spikelane_datasets::ExtractConfig;
+use spikelane_engine::Network;
+use spikelane_models::Normalisation;
 use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,7 +38,7 @@ use std::path::{Path, PathBuf};
 /// Flags of `spikelane stream`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Model file (RON, an SNN).
+    /// Model file (RON, an SNN), a network file (`spikelane import`) or a NIR graph (`.nir`).
     #[arg(long)]
     pub model: PathBuf,
     /// Recording format.
@@ -177,6 +180,72 @@ fn recorded_extraction(
     ))
 }
 
+/// What `stream` runs: the network, the normalisation before it, the model step and the
+/// extraction parameters recordings are read and scored with.
+struct LoadedModel {
+    network: Network,
+    norm: Normalisation,
+    step_s: f64,
+    extract: ExtractConfig,
+}
+
+/// Reads an SNN model file, a network file or a `.nir` graph ([`interchange::load`]). An SNN
+/// brings its normalisation and the extraction its provenance records (else the defaults); an
+/// imported network takes raw features (identity normalisation) on the default extraction's
+/// step and parameters.
+fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
+    match interchange::load(path)? {
+        Loaded::Model(file) => {
+            let network = file
+                .snn(path)?
+                .to_network()
+                .with_context(|| format!("{}: cannot run on the engine", path.display()))?;
+            let (extract, step_s) = match recorded_extraction(&file, path)? {
+                Some(cfg) => {
+                    let step = cfg.window.step_s;
+                    (cfg, step)
+                }
+                None => {
+                    tracing::info!(
+                        "{} records no extraction: recordings are read and scored with the \
+                         default extraction parameters",
+                        path.display()
+                    );
+                    // The step as written (the f32's shortest decimal, e.g. 0.1, not
+                    // 0.10000000149), so that the step grid is the one the windows were
+                    // extracted on.
+                    (
+                        ExtractConfig::default(),
+                        file.step_seconds.to_string().parse()?,
+                    )
+                }
+            };
+            Ok(LoadedModel {
+                network,
+                norm: file.normalisation.clone(),
+                step_s,
+                extract,
+            })
+        }
+        Loaded::Network(file) => {
+            file.check_fits_windows(path)?;
+            let extract = ExtractConfig::default();
+            tracing::info!(
+                "{}: an imported network, run on raw features with the default extraction (step {} s, horizon {} s)",
+                path.display(),
+                extract.window.step_s,
+                extract.window.horizon_s
+            );
+            Ok(LoadedModel {
+                network: file.network,
+                norm: Normalisation::identity(),
+                step_s: extract.window.step_s,
+                extract,
+            })
+        }
+    }
+}
+
 /// Runs `spikelane stream`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let job = args.job();
@@ -189,31 +258,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             crate::output::check_out(flag, path, &inputs)?;
         }
     }
-    let (snn, file) = load_snn(&args.model)?;
-    let (extract, step_s) = match recorded_extraction(&file, &args.model)? {
-        Some(cfg) => {
-            let step = cfg.window.step_s;
-            (cfg, step)
-        }
-        None => {
-            tracing::info!(
-                "{} records no extraction: recordings are read and scored with the default \
-                 extraction parameters",
-                args.model.display()
-            );
-            // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149),
-            // so that the step grid is the one the windows were extracted on.
-            (
-                ExtractConfig::default(),
-                file.step_seconds.to_string().parse()?,
-            )
-        }
-    };
+    let loaded = load_model(&args.model)?;
     let model = StreamModel {
-        snn: &snn,
-        norm: &file.normalisation,
-        step_s,
+        network: &loaded.network,
+        norm: &loaded.norm,
+        step_s: loaded.step_s,
     };
+    let extract = loaded.extract;
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;
     let dest = match &args.out {
         Some(path) => sink::open_out(path)?,

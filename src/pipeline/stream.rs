@@ -24,8 +24,8 @@ use spikelane_datasets::lanechange::{self, LaneChange};
 use spikelane_datasets::replay::{self, FrameOrder};
 use spikelane_datasets::track::Trajectory;
 use spikelane_datasets::{ExtractConfig, Label};
-use spikelane_engine::EnergyPreset;
-use spikelane_models::{ModelFile, Normalisation, Snn};
+use spikelane_engine::{EnergyPreset, Network};
+use spikelane_models::Normalisation;
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -72,7 +72,9 @@ impl Default for StreamJob {
 /// The model as the stream runs it.
 #[derive(Debug, Clone, Copy)]
 pub struct StreamModel<'a> {
-    pub snn: &'a Snn,
+    /// The network on the engine (an SNN's, or an imported one).
+    pub network: &'a Network,
+    /// Applied to each step before the network (the identity for raw-feature networks).
     pub norm: &'a Normalisation,
     /// The model's step (s): the step of its windows.
     pub step_s: f64,
@@ -114,13 +116,6 @@ pub struct Streamed {
     pub plot: Option<VehiclePlot>,
 }
 
-/// The SNN and normalisation of a model file.
-pub fn load_snn(path: &Path) -> anyhow::Result<(Snn, ModelFile)> {
-    let file = ModelFile::load(path)?;
-    let snn = file.snn(path)?;
-    Ok((snn, file))
-}
-
 /// What a stream counted.
 struct Tally {
     counts: StreamCounts,
@@ -157,9 +152,10 @@ pub fn stream(
             }
             let cfg = config(job, frame_rate, model.step_s);
             // Checked once here, so that the workers' streamers build.
-            Streamer::<String>::new(model.snn, model.norm.clone(), &cfg)?;
-            let make =
-                || Streamer::new(model.snn, model.norm.clone(), &cfg).expect("built once already");
+            Streamer::<String>::new(model.network, model.norm.clone(), &cfg)?;
+            let make = || {
+                Streamer::new(model.network, model.norm.clone(), &cfg).expect("built once already")
+            };
             let lines_cfg = LinesConfig {
                 threads,
                 frame_rate,
@@ -258,7 +254,7 @@ impl Replay<'_> {
                 continue;
             };
             let cfg = config(job, rate, model.step_s);
-            let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg)?;
+            let mut s: Streamer<usize> = Streamer::new(model.network, model.norm.clone(), &cfg)?;
             let mut scorer = Scorer::new(params, rate);
             let index: HashMap<*const Trajectory, usize> = trajectories
                 .iter()

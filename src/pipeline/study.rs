@@ -257,7 +257,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
             .map(|name| format!("profile/{name}")),
     );
     let model = StreamModel {
-        snn,
+        network: &network,
         norm: &splits.norm,
         step_s,
     };

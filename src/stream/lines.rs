@@ -653,7 +653,8 @@ mod tests {
     ) -> (String, anyhow::Result<LinesOutcome>) {
         let snn = Snn::new(SnnConfig::default(), 1);
         let cfg = StreamConfig::new(10.0, 0.1);
-        let make = || Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
+        let make =
+            || Streamer::new(&snn.to_network().unwrap(), Normalisation::identity(), &cfg).unwrap();
         let rec = RecordWriter::new(EnergyPreset::builtins());
         let shared = Shared::default();
         let mut out = LiveOut::new(Box::new(shared.clone()));

@@ -37,8 +37,9 @@ use serde::Serialize;
 use spikelane_datasets::features::{FeatureTracker, FrameState, Observation, slope_samples};
 use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{Label, N_CLASSES};
+use spikelane_engine::Network;
+use spikelane_models::Normalisation;
 use spikelane_models::metrics::argmax;
-use spikelane_models::{Normalisation, Snn};
 use std::borrow::Borrow;
 use std::hash::Hash;
 use std::time::Instant;
@@ -152,12 +153,17 @@ pub struct Streamer<K> {
 }
 
 impl<K: Hash + Eq + Clone> Streamer<K> {
-    /// A stream running `snn` on the engine with the normalisation of its model file; an error
-    /// when the SNN cannot run on the engine.
-    pub fn new(snn: &Snn, norm: Normalisation, cfg: &StreamConfig) -> anyhow::Result<Streamer<K>> {
+    /// A stream running `network` on the engine, each step z-scored by `norm` first (a model
+    /// file's normalisation; the identity for imported networks, which take raw features); an
+    /// error when the network cannot be streamed ([`Predictor::new`]).
+    pub fn new(
+        network: &Network,
+        norm: Normalisation,
+        cfg: &StreamConfig,
+    ) -> anyhow::Result<Streamer<K>> {
         Ok(Streamer {
             stepper: Stepper {
-                predictor: Predictor::new(snn, cfg.mode, cfg.encoding)?,
+                predictor: Predictor::new(network, cfg.mode, cfg.encoding)?,
                 norm,
                 grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
                 step_s: cfg.step_s,

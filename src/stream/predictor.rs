@@ -17,8 +17,10 @@
 
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{EncoderState, SendOnDelta, StepEncoder};
-use spikelane_engine::{Float, InputId, StepEvent, StreamMode, StreamNet, VehicleNet};
-use spikelane_models::Snn;
+use spikelane_engine::{
+    BuildError, EventExecutor, Float, FrameEvents, InputId, Network, StepEvent, Stimulus,
+    StreamMode, StreamNet, VehicleNet,
+};
 use spikelane_models::numeric::softmax;
 
 pub use spikelane_engine::UpdateCounts;
@@ -44,16 +46,54 @@ pub enum Encoding {
 /// The network state of one vehicle: allocated once, on first sight.
 #[derive(Debug, Clone)]
 pub struct NetState {
-    net: VehicleNet<Float>,
+    net: VehicleRun,
     encoder: EncoderState,
+}
+
+/// A vehicle's part of its [`Runner`].
+#[derive(Debug, Clone)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "the large variant is the common one: boxing it adds a pointer chase to every update"
+)]
+enum VehicleRun {
+    /// Neuron state on the streaming network.
+    Stream(VehicleNet<Float>),
+    /// The vehicle's last steps, `steps[(k mod 12) * 5 + j]`, and how many are held.
+    Window { steps: Vec<f32>, held: usize },
 }
 
 impl NetState {
     /// Back to rest with no step held (a new trajectory).
     pub fn reset(&mut self) {
-        self.net.reset();
+        match &mut self.net {
+            VehicleRun::Stream(net) => net.reset(),
+            VehicleRun::Window { held, .. } => *held = 0,
+        }
         self.encoder.reset();
     }
+}
+
+/// How the engine runs a vehicle's steps.
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per predictor, and the large variant is the common one"
+)]
+enum Runner {
+    /// [`StreamNet`]: per-vehicle neuron state, one step of work per update (feed-forward
+    /// LIF networks read out from one population).
+    Stream(StreamNet<Float>),
+    /// Every update re-runs the vehicle's last 12 steps from rest on the event-driven
+    /// executor, as `eval` and `profile` run a window: networks [`StreamNet`] does not take
+    /// (recurrent projections, current-based synapses, several readout populations, a
+    /// membrane-mean readout). Windowed mode and direct encoding only; the update's counts
+    /// are the whole window's (its input MACs included), `membrane_updates` counting
+    /// synaptic-current updates too.
+    Window {
+        exec: Box<EventExecutor<Float>>,
+        stimulus: Stimulus,
+        frames: Vec<f32>,
+    },
 }
 
 /// One model step of a vehicle: its probabilities once 12 steps are held, and what it did.
@@ -63,9 +103,9 @@ pub struct StepOutcome {
     pub counts: UpdateCounts,
 }
 
-/// A trained SNN on the engine, prepared for per-vehicle updates.
+/// A network on the engine, prepared for per-vehicle updates.
 pub struct Predictor {
-    net: StreamNet<Float>,
+    runner: Runner,
     encoder: StepEncoder,
     mode: Mode,
     /// The events of the step being run.
@@ -82,14 +122,42 @@ impl std::fmt::Debug for Predictor {
 }
 
 impl Predictor {
-    /// `snn` on the engine in `mode`, its steps encoded by `encoding`.
-    pub fn new(snn: &Snn, mode: Mode, encoding: Encoding) -> anyhow::Result<Predictor> {
-        let network = snn.to_network()?;
+    /// `network` (one input group of the 5 features, 3 class scores: a trained SNN's
+    /// [`Snn::to_network`](spikelane_models::Snn::to_network), or an imported one) in `mode`,
+    /// its steps encoded by `encoding`.
+    pub fn new(network: &Network, mode: Mode, encoding: Encoding) -> anyhow::Result<Predictor> {
+        let fits = matches!(network.inputs(), [g] if g.size == N_FEATURES)
+            && network.readout().outputs == N_CLASSES;
+        if !fits {
+            anyhow::bail!(
+                "the network takes {} inputs and gives {} scores; streaming needs one input group of {N_FEATURES} and {N_CLASSES} scores",
+                network.input_width(),
+                network.readout().outputs
+            );
+        }
         let stream_mode = match mode {
             Mode::Windowed => StreamMode::Windowed,
             Mode::Continuous => StreamMode::Continuous,
         };
-        let net = StreamNet::new(&network, Float, stream_mode, WINDOW_STEPS)?;
+        let runner = match StreamNet::new(network, Float, stream_mode, WINDOW_STEPS) {
+            Ok(net) => Runner::Stream(net),
+            Err(BuildError::Stream(why)) => {
+                if mode != Mode::Windowed || encoding != Encoding::Direct {
+                    anyhow::bail!(
+                        "{why}; such a network streams only windowed with direct encoding (each update re-runs the window)"
+                    );
+                }
+                tracing::info!(
+                    "{why}: each update re-runs the vehicle's last {WINDOW_STEPS} steps on the event-driven executor"
+                );
+                Runner::Window {
+                    exec: Box::new(EventExecutor::new(network, Float)?),
+                    stimulus: Stimulus::new(WINDOW_STEPS as u32),
+                    frames: vec![0.0; WINDOW_STEPS * N_FEATURES],
+                }
+            }
+            Err(e) => return Err(e.into()),
+        };
         let encoder = match encoding {
             Encoding::Direct => StepEncoder::direct(InputId(0), N_FEATURES),
             Encoding::Delta(d) => {
@@ -97,7 +165,7 @@ impl Predictor {
             }
         };
         Ok(Predictor {
-            net,
+            runner,
             encoder,
             mode,
             events: Vec::with_capacity(N_FEATURES),
@@ -110,8 +178,15 @@ impl Predictor {
 
     /// A new vehicle's state, at rest.
     pub fn state(&self) -> NetState {
+        let net = match &self.runner {
+            Runner::Stream(net) => VehicleRun::Stream(net.state()),
+            Runner::Window { .. } => VehicleRun::Window {
+                steps: vec![0.0; WINDOW_STEPS * N_FEATURES],
+                held: 0,
+            },
+        };
         NetState {
-            net: self.net.state(),
+            net,
             encoder: self.encoder.state(),
         }
     }
@@ -119,20 +194,65 @@ impl Predictor {
     /// Consumes the vehicle's next normalised step (finite: the streamer's features are).
     #[inline]
     pub fn step(&mut self, state: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
-        self.encoder
-            .encode(&mut state.encoder, x, &mut self.events)
-            .expect("a step of N_FEATURES finite values encodes");
-        let out = self
-            .net
-            .step(&mut state.net, &self.events)
-            .expect("the encoder's events fit the network");
-        let probs = out.logits.map(|z| {
+        let probs_of = |z: &[f32]| {
             let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
             softmax(z)
-        });
-        StepOutcome {
-            probs,
-            counts: out.counts,
+        };
+        match (&mut self.runner, &mut state.net) {
+            (Runner::Stream(net), VehicleRun::Stream(vehicle)) => {
+                self.encoder
+                    .encode(&mut state.encoder, x, &mut self.events)
+                    .expect("a step of N_FEATURES finite values encodes");
+                let out = net
+                    .step(vehicle, &self.events)
+                    .expect("the encoder's events fit the network");
+                StepOutcome {
+                    probs: out.logits.map(probs_of),
+                    counts: out.counts,
+                }
+            }
+            (
+                Runner::Window {
+                    exec,
+                    stimulus,
+                    frames,
+                },
+                VehicleRun::Window { steps, held },
+            ) => {
+                let slot = *held % WINDOW_STEPS;
+                steps[slot * N_FEATURES..(slot + 1) * N_FEATURES].copy_from_slice(x);
+                *held += 1;
+                if *held < WINDOW_STEPS {
+                    return StepOutcome {
+                        probs: None,
+                        counts: UpdateCounts::default(),
+                    };
+                }
+                // Oldest step first: the window ending at this step.
+                let first = *held % WINDOW_STEPS;
+                for k in 0..WINDOW_STEPS {
+                    let from = (first + k) % WINDOW_STEPS * N_FEATURES;
+                    frames[k * N_FEATURES..(k + 1) * N_FEATURES]
+                        .copy_from_slice(&steps[from..from + N_FEATURES]);
+                }
+                stimulus.clear(WINDOW_STEPS as u32);
+                stimulus
+                    .push_frames(InputId(0), N_FEATURES, frames, FrameEvents::EveryStep)
+                    .expect("a window of N_FEATURES per step");
+                let record = exec.run(stimulus).expect("a window the network takes");
+                let c = &record.counts;
+                let (_, macs, acs) = c.synaptic_totals();
+                StepOutcome {
+                    probs: Some(probs_of(&record.logits)),
+                    counts: UpdateCounts {
+                        macs,
+                        acs,
+                        membrane_updates: c.membrane_updates() + c.synapse_updates(),
+                        events: c.events(),
+                    },
+                }
+            }
+            _ => unreachable!("a vehicle's state comes from this predictor"),
         }
     }
 }
@@ -140,7 +260,7 @@ impl Predictor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use spikelane_models::{Classifier, SnnConfig};
+    use spikelane_models::{Classifier, Snn, SnnConfig};
 
     fn steps(n: usize) -> Vec<[f32; N_FEATURES]> {
         (0..n)
@@ -151,7 +271,8 @@ mod tests {
     #[test]
     fn windowed_updates_equal_predict_proba_of_the_last_twelve_steps() {
         let mut snn = Snn::new(SnnConfig::default(), 7);
-        let mut p = Predictor::new(&snn, Mode::Windowed, Encoding::Direct).unwrap();
+        let mut p =
+            Predictor::new(&snn.to_network().unwrap(), Mode::Windowed, Encoding::Direct).unwrap();
         let xs = steps(40);
         let mut net = p.state();
         for (i, x) in xs.iter().enumerate() {
@@ -174,7 +295,12 @@ mod tests {
     fn continuous_mode_keeps_membrane_history_and_matches_a_hand_run() {
         let snn = Snn::new(SnnConfig::default(), 3);
         let fwd = snn.forward();
-        let mut p = Predictor::new(&snn, Mode::Continuous, Encoding::Direct).unwrap();
+        let mut p = Predictor::new(
+            &snn.to_network().unwrap(),
+            Mode::Continuous,
+            Encoding::Direct,
+        )
+        .unwrap();
         let xs: Vec<[f32; N_FEATURES]> = (0..30)
             .map(|i| std::array::from_fn(|f| (i as f32 * 0.37 + f as f32).sin() * 2.5))
             .collect();
@@ -206,7 +332,8 @@ mod tests {
     fn send_on_delta_sends_fewer_events_than_direct() {
         let snn = Snn::new(SnnConfig::default(), 5);
         let run = |encoding| {
-            let mut p = Predictor::new(&snn, Mode::Windowed, encoding).unwrap();
+            let mut p =
+                Predictor::new(&snn.to_network().unwrap(), Mode::Windowed, encoding).unwrap();
             let mut net = p.state();
             let x = [0.5f32; N_FEATURES];
             (0..30)

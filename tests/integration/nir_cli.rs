@@ -135,6 +135,69 @@ fn export_import_eval_and_profile() {
     assert!(!p["verdict"].as_array().unwrap().is_empty());
     assert_eq!(p["energy"].as_array().unwrap().len(), 3);
 
+    // stream takes the graph: the US-101 slice replayed through it gives the updates of the
+    // model it was exported from (normalisation folded into fc1: equal within f32 rounding).
+    let slice =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let streamed = |model: &str| {
+        let out = spikelane(&[
+            "stream",
+            "--model",
+            model,
+            "--format",
+            "ngsim",
+            "--input",
+            slice.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).unwrap())
+            .map(|u| {
+                let key = (u["vehicle"].to_string(), u["frame"].as_i64().unwrap());
+                let p: Vec<f64> = u["p"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
+                (key, p, u["ops"].clone())
+            })
+            .collect::<Vec<_>>()
+    };
+    let (own, graph) = (streamed(&zero), streamed(n));
+    assert!(own.len() > 100, "{} updates", own.len());
+    assert_eq!(own.len(), graph.len());
+    let mut tied = 0;
+    for ((ka, pa, ops_a), (kb, pb, ops_b)) in own.iter().zip(&graph) {
+        assert_eq!(ka, kb);
+        // The counts may differ: a raw feature that is exactly 0 sends no event, its
+        // normalised value does.
+        assert!(ops_b["macs"].as_u64().unwrap() <= ops_a["macs"].as_u64().unwrap());
+        let worst = pa
+            .iter()
+            .zip(pb)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        tied += usize::from(worst >= 1e-4);
+    }
+    // A spike can differ where a membrane lands within rounding of θ (the folded fc1 rounds
+    // differently from normalising first): rare (docs/nir.md).
+    eprintln!(
+        "{tied} of {} streamed updates differ by 1e-4 or more",
+        own.len()
+    );
+    assert!(
+        tied * 100 <= own.len(),
+        "{tied} of {} updates differ",
+        own.len()
+    );
+
     // The subtractive reset is refused with the reason, or changed when asked.
     let other = dir.path().join("sub.nir");
     let o = other.to_str().unwrap();
@@ -217,6 +280,16 @@ fn unsupported_and_unfit_graphs_are_refused() {
         let msg = fails(&[cmd, "--model", s, "--windows", w]);
         assert!(msg.contains("input has 2 values"), "{cmd}: {msg}");
     }
+    let msg = fails(&["stream", "--model", s, "--stdin"]);
+    assert!(msg.contains("input has 2 values"), "stream: {msg}");
+    // A recurrent graph streams windowed (each update re-runs the window), not continuously.
+    let recurrent = fixtures.join("recurrent.nir");
+    let r = recurrent.to_str().unwrap();
+    let msg = fails(&["stream", "--model", r, "--stdin", "--continuous"]);
+    assert!(
+        msg.contains("is recurrent") && msg.contains("only windowed"),
+        "{msg}"
+    );
 }
 
 /// `import` and `export` never overwrite what they read.

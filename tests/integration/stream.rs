@@ -26,7 +26,12 @@ fn windowed_stream_equals_eval_on_every_us101_window() {
     snn.predict_proba(&ds.x, &mut offline);
 
     let trajectories = ngsim_trajectories(&fixture(), &cfg).unwrap();
-    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(10.0, 0.1)).unwrap();
+    let mut s: Streamer<String> = Streamer::new(
+        &snn.to_network().unwrap(),
+        norm,
+        &StreamConfig::new(10.0, 0.1),
+    )
+    .unwrap();
     let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
     for f in FrameOrder::new(&trajectories) {
         s.push_state(&f.trajectory.vehicle, &f.state, |u| {
@@ -66,8 +71,10 @@ fn raw_observations_give_the_features_the_reader_computes() {
     let t = trajectories.iter().max_by_key(|t| t.frames.len()).unwrap();
     let snn = Snn::new(SnnConfig::default(), 5);
     let sc = StreamConfig::new(10.0, 0.1);
-    let mut a: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc).unwrap();
-    let mut b: Streamer<u8> = Streamer::new(&snn, Normalisation::identity(), &sc).unwrap();
+    let mut a: Streamer<u8> =
+        Streamer::new(&snn.to_network().unwrap(), Normalisation::identity(), &sc).unwrap();
+    let mut b: Streamer<u8> =
+        Streamer::new(&snn.to_network().unwrap(), Normalisation::identity(), &sc).unwrap();
     let (mut ua, mut ub) = (Vec::new(), Vec::new());
     for st in &t.frames {
         a.push_state(&0, st, |u| ua.push((u.frame, u.probs)));
@@ -110,7 +117,8 @@ fn hundred_thousand_vehicles_stay_in_bounded_memory() {
         evict_after_s: 1.0,
         ..StreamConfig::new(10.0, 0.1)
     };
-    let mut s: Streamer<u32> = Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
+    let mut s: Streamer<u32> =
+        Streamer::new(&snn.to_network().unwrap(), Normalisation::identity(), &cfg).unwrap();
     let n = 100_000u32;
     let life = 20i64;
     let per_frame = 10u32;
@@ -141,7 +149,8 @@ fn duplicates_out_of_order_and_gaps_are_counted_and_skipped() {
             mode,
             ..StreamConfig::new(10.0, 0.1)
         };
-        let mut s: Streamer<&str> = Streamer::new(&snn, Normalisation::identity(), &cfg).unwrap();
+        let mut s: Streamer<&str> =
+            Streamer::new(&snn.to_network().unwrap(), Normalisation::identity(), &cfg).unwrap();
         let mut updates = Vec::new();
         for f in [0, 1, 2, 2, 1, 3, 4, 5, 6, 7, 8, 9, 10, 11, 11, 12, 20, 21] {
             s.push_state(&"a", &state(f, 1.0), |u| updates.push(u.frame));
@@ -179,7 +188,12 @@ fn windowed_stream_equals_eval_on_synthetic_highd_at_25_hz() {
     let trajectories = highd_trajectories(&inputs).unwrap().remove(0);
     let rate = trajectories[0].frame_rate;
     assert_eq!(rate, 25.0);
-    let mut s: Streamer<String> = Streamer::new(&snn, norm, &StreamConfig::new(rate, 0.1)).unwrap();
+    let mut s: Streamer<String> = Streamer::new(
+        &snn.to_network().unwrap(),
+        norm,
+        &StreamConfig::new(rate, 0.1),
+    )
+    .unwrap();
     let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
     for f in FrameOrder::new(&trajectories) {
         s.push_state(&f.trajectory.vehicle, &f.state, |u| {
@@ -195,5 +209,57 @@ fn windowed_stream_equals_eval_on_synthetic_highd_at_25_hz() {
             w.vehicle,
             w.end_frame
         );
+    }
+}
+
+/// NIR graphs (the committed snnTorch fixtures), streamed windowed on raw features, give on
+/// every US-101 window the dense executor's probabilities over that window (the way `eval` runs
+/// imported networks: another executor, from rest, 12 steps): bit for bit for the two-layer
+/// feed-forward graph (per-vehicle state on the streaming network); for the recurrent and the
+/// current-based graphs, which each update re-runs on the event-driven executor, within the
+/// f32 tolerance of event against dense.
+#[test]
+fn nir_graphs_stream_as_the_dense_executor_runs_their_windows() {
+    use spikelane_engine::{DenseExecutor, Float, softmax};
+    let cfg = ExtractConfig::default();
+    let x = extract_ngsim(&[fixture()], &cfg).unwrap();
+    let raw = Dataset::select(&x.windows, &Normalisation::identity(), |_| true);
+    let trajectories = ngsim_trajectories(&fixture(), &cfg).unwrap();
+    for (name, tolerance) in [("two_hidden", 0.0), ("recurrent", 1e-5), ("cubalif", 1e-5)] {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("tests/fixtures/nir/{name}.nir"));
+        let graph = spikelane_nir::NirFile::read(&path).unwrap().graph;
+        let network = spikelane_nir::to_network(&graph).unwrap().network;
+        let mut dense = DenseExecutor::new(&network, Float).unwrap();
+        let mut s: Streamer<String> = Streamer::new(
+            &network,
+            Normalisation::identity(),
+            &StreamConfig::new(10.0, 0.1),
+        )
+        .unwrap();
+        let mut streamed: HashMap<(String, i64), [f32; 3]> = HashMap::new();
+        for f in FrameOrder::new(&trajectories) {
+            s.push_state(&f.trajectory.vehicle, &f.state, |u| {
+                streamed.insert((u.vehicle.clone(), u.frame), u.probs);
+            });
+        }
+        assert_eq!(s.counts().updates, x.stats.windows.candidates, "{name}");
+        let distinct: std::collections::HashSet<[u32; 3]> =
+            streamed.values().map(|p| p.map(f32::to_bits)).collect();
+        assert!(
+            distinct.len() > 10,
+            "{name}: {} distinct outputs",
+            distinct.len()
+        );
+        let mut worst = 0f32;
+        for (i, w) in x.windows.iter().enumerate() {
+            let record = dense.run_frames(12, &raw.x[i * 60..(i + 1) * 60]).unwrap();
+            let want = softmax(&record.logits);
+            let got = streamed[&(w.vehicle.clone(), w.end_frame)];
+            for c in 0..3 {
+                worst = worst.max((got[c] - want[c]).abs());
+            }
+        }
+        assert!(worst <= tolerance, "{name}: |Δp| up to {worst}");
     }
 }
