@@ -106,6 +106,10 @@ pub struct StreamCounts {
     /// Jumps forward in a vehicle's frames: its state restarts.
     pub gaps: u64,
     pub evicted: u64,
+    /// States too far ahead of the stream clock to move it ([`state`]).
+    pub clock_jumps: u64,
+    /// Times the clock followed a run of clock jumps.
+    pub clock_rebases: u64,
     /// Most vehicles held at once.
     pub peak_vehicles: u64,
 }
@@ -128,6 +132,8 @@ impl StreamCounts {
         self.out_of_order += b.out_of_order;
         self.gaps += b.gaps;
         self.evicted += b.evicted;
+        self.clock_jumps += b.clock_jumps;
+        self.clock_rebases += b.clock_rebases;
         self.peak_vehicles = self.peak_vehicles.max(b.peak_vehicles);
     }
 }
@@ -236,6 +242,8 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
     pub fn counts(&self) -> StreamCounts {
         let mut c = self.counts;
         c.evicted = self.table.evicted();
+        c.clock_jumps = self.table.clock_jumps();
+        c.clock_rebases = self.table.rebases();
         c.peak_vehicles = self.table.peak() as u64;
         c
     }

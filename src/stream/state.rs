@@ -8,6 +8,13 @@
 //! is dropped at most `1.5 × evict_after` frames after it was last seen. The table holds at most
 //! the vehicles seen within the last `1.5 × evict_after` frames. Keys are hashed with FNV-1a
 //! (fast on short ids; the ids are the operator's own vehicles, not an adversary's).
+//!
+//! One outlier frame must not move the clock: a state more than [`JUMP_FACTOR`]` × evict_after`
+//! frames ahead of the clock is taken for its vehicle but leaves the clock where it is
+//! (counted as a *clock jump*); [`REBASE_AFTER`] such states in a row mean the stream's time
+//! base itself moved, and the clock follows (a *rebase*). A sweep also drops the vehicles whose
+//! last frame lies that far ahead of the clock. So an outlier never evicts the live vehicles,
+//! sweeps go on, and in a stream in time order nothing changes.
 
 use super::predictor::NetState;
 use spikelane_datasets::features::{FeatureTracker, FrameState};
@@ -48,6 +55,12 @@ impl Hasher for Fnv {
     }
 }
 
+/// A state more than `JUMP_FACTOR × evict_after` frames ahead of the clock is a clock jump.
+pub const JUMP_FACTOR: i64 = 10;
+
+/// Clock jumps in a row after which the clock follows them.
+pub const REBASE_AFTER: u32 = 64;
+
 /// Everything the stream keeps about one vehicle.
 #[derive(Debug, Clone)]
 pub struct VehicleState {
@@ -71,6 +84,10 @@ pub struct VehicleTable<K> {
     next_sweep: i64,
     evicted: u64,
     peak: usize,
+    /// Clock jumps so far, and in a row.
+    jumps: u64,
+    jumps_in_a_row: u32,
+    rebases: u64,
 }
 
 impl<K: Hash + Eq> VehicleTable<K> {
@@ -83,20 +100,41 @@ impl<K: Hash + Eq> VehicleTable<K> {
             next_sweep: i64::MIN,
             evicted: 0,
             peak: 0,
+            jumps: 0,
+            jumps_in_a_row: 0,
+            rebases: 0,
         }
     }
 
-    /// Advances the stream clock to `frame` (never backwards) and sweeps when due.
+    /// Frames ahead of the clock beyond which a state is a clock jump.
+    fn max_jump(&self) -> i64 {
+        self.evict_after.saturating_mul(JUMP_FACTOR)
+    }
+
+    /// Advances the stream clock to `frame` (never backwards; a clock jump only after
+    /// [`REBASE_AFTER`] in a row) and sweeps when due.
     #[inline]
     pub fn advance(&mut self, frame: i64) {
         if frame <= self.clock {
+            self.jumps_in_a_row = 0;
             return;
         }
+        if self.clock != i64::MIN && frame - self.clock > self.max_jump() {
+            self.jumps += 1;
+            self.jumps_in_a_row += 1;
+            if self.jumps_in_a_row < REBASE_AFTER {
+                return;
+            }
+            self.rebases += 1;
+        }
+        self.jumps_in_a_row = 0;
         self.clock = frame;
         if frame >= self.next_sweep {
             let horizon = frame - self.evict_after;
+            let ahead = frame.saturating_add(self.max_jump());
             let before = self.vehicles.len();
-            self.vehicles.retain(|_, v| v.last_frame >= horizon);
+            self.vehicles
+                .retain(|_, v| (horizon..=ahead).contains(&v.last_frame));
             self.evicted += (before - self.vehicles.len()) as u64;
             self.next_sweep = frame + (self.evict_after / 2).max(1);
         }
@@ -145,10 +183,21 @@ impl<K: Hash + Eq> VehicleTable<K> {
         self.evicted
     }
 
+    /// Clock jumps so far (states too far ahead of the clock to move it).
+    pub fn clock_jumps(&self) -> u64 {
+        self.jumps
+    }
+
+    /// Times the clock followed a run of clock jumps.
+    pub fn rebases(&self) -> u64 {
+        self.rebases
+    }
+
     /// Drops every vehicle (e.g. between recordings, whose frame clocks differ) and the clock.
     pub fn clear(&mut self) {
         self.vehicles.clear();
         self.clock = i64::MIN;
         self.next_sweep = i64::MIN;
+        self.jumps_in_a_row = 0;
     }
 }

@@ -592,6 +592,13 @@ impl StreamSummary {
             c.gaps,
             c.evicted
         );
+        if c.clock_jumps > 0 {
+            let _ = write!(
+                s,
+                ", clock jumps {} (the clock followed {} times)",
+                c.clock_jumps, c.clock_rebases
+            );
+        }
         let o = &self.ops_per_update;
         let _ = write!(
             s,

@@ -141,6 +141,74 @@ fn hundred_thousand_vehicles_stay_in_bounded_memory() {
     assert_eq!(c.updates, u64::from(n) * 9, "20 frames give 9 updates each");
 }
 
+/// One state with an outlier frame (2^31 − 1, the largest stdin takes) in a stream of 50 live
+/// vehicles: no live vehicle loses its window, sweeps go on evicting the vehicles that leave,
+/// the outlier's vehicle is dropped, and a run of states on a new time base moves the clock.
+#[test]
+fn an_outlier_frame_neither_evicts_the_live_vehicles_nor_stops_the_sweeps() {
+    let snn = Snn::new(SnnConfig::default(), 6);
+    let network = snn.to_network().unwrap();
+    let cfg = StreamConfig::new(10.0, 0.1); // evict after 2 s = 20 frames
+    let run = |outlier: bool| {
+        let mut s: Streamer<u32> =
+            Streamer::new(&network, Normalisation::identity(), &cfg).unwrap();
+        let mut updates = Vec::new();
+        for frame in 0..200i64 {
+            // Vehicles 0..50 live throughout; 100 + k lives for frames 10k..10k + 15.
+            let mut ids: Vec<u32> = (0..50).collect();
+            ids.extend(
+                (0..20u32)
+                    .filter(|k| (i64::from(*k) * 10..i64::from(*k) * 10 + 15).contains(&frame))
+                    .map(|k| 100 + k),
+            );
+            for id in ids {
+                s.push_state(&id, &state(frame, f64::from(id % 5)), |u| {
+                    updates.push((*u.vehicle, u.frame, u.probs));
+                });
+            }
+            if outlier && frame == 60 {
+                s.push_state(&999, &state(i64::from(i32::MAX), 1.0), |_| {});
+            }
+        }
+        (updates, s.counts(), s.table().len())
+    };
+    let (clean, c0, live0) = run(false);
+    let (with_outlier, c1, live1) = run(true);
+    assert_eq!(
+        clean, with_outlier,
+        "the live vehicles' updates are untouched"
+    );
+    assert_eq!(
+        (c0.clock_jumps, c1.clock_jumps, c1.clock_rebases),
+        (0, 1, 0)
+    );
+    // Vehicles 100..=115 left by frame 170, 30 frames (1.5 × evict-after) before the end.
+    assert!(c0.evicted >= 16, "{} evicted", c0.evicted);
+    assert_eq!(
+        c1.evicted,
+        c0.evicted + 1,
+        "and dropped the outlier's vehicle"
+    );
+    assert_eq!(live1, live0);
+
+    // A new time base (every vehicle 10^6 frames on): the clock follows after a run of
+    // REBASE_AFTER states, and the vehicles of the old base are evicted.
+    let mut s: Streamer<u32> = Streamer::new(&network, Normalisation::identity(), &cfg).unwrap();
+    for frame in (0..30).chain(1_000_000..1_000_030) {
+        for id in 0..10 {
+            let id = if frame >= 1_000_000 { id + 10 } else { id };
+            s.push_state(&id, &state(frame, 1.0), |_| {});
+        }
+    }
+    let c = s.counts();
+    assert_eq!(c.clock_rebases, 1);
+    assert_eq!(
+        c.clock_jumps,
+        u64::from(spikelane::stream::state::REBASE_AFTER)
+    );
+    assert_eq!(s.table().len(), 10, "only the new base's vehicles are held");
+}
+
 #[test]
 fn duplicates_out_of_order_and_gaps_are_counted_and_skipped() {
     let snn = Snn::new(SnnConfig::default(), 2);
