@@ -5,10 +5,7 @@
 use std::io::IsTerminal;
 use tracing_subscriber::EnvFilter;
 
-/// At most this many characters of one field (a run of non-blank characters) in a message.
-pub const MAX_FIELD_CHARS: usize = 80;
-/// At most this many characters of a whole message.
-pub const MAX_MESSAGE_CHARS: usize = 2000;
+pub use spikelane_datasets::text::{MAX_FIELD_CHARS, MAX_MESSAGE_CHARS, cut_message as cut};
 
 /// Installs the stderr subscriber. Calling it twice is harmless.
 pub fn init() {
@@ -45,30 +42,6 @@ pub fn error_line(err: &anyhow::Error) -> String {
         line.push_str(&text);
     }
     cut(&line)
-}
-
-/// `text` with every field longer than [`MAX_FIELD_CHARS`] cut to that many characters and
-/// `…`, and the whole cut to [`MAX_MESSAGE_CHARS`].
-pub fn cut(text: &str) -> String {
-    let mut out = String::with_capacity(text.len().min(MAX_MESSAGE_CHARS + 8));
-    let mut run = 0;
-    let mut total = 0;
-    for c in text.chars() {
-        if total == MAX_MESSAGE_CHARS {
-            out.push('…');
-            break;
-        }
-        run = if c.is_whitespace() { 0 } else { run + 1 };
-        if run == MAX_FIELD_CHARS + 1 {
-            out.push('…');
-            total += 1;
-        }
-        if run <= MAX_FIELD_CHARS {
-            out.push(c);
-            total += 1;
-        }
-    }
-    out
 }
 
 #[cfg(test)]

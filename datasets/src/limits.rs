@@ -9,6 +9,11 @@
 //! - Times: `t` seconds is frame `round(t × rate)` ([`frame_at_time`]), so the range of times is
 //!   `±MAX_FRAME / rate` seconds.
 
+/// Largest magnitude of a kinematic value a streamed state may carry (positions in m, speeds in
+/// m/s, accelerations in m/s²): far beyond any road, and small enough that every difference,
+/// slope and feature computed from such values stays finite in f32 (whose largest is 3.4e38).
+pub const MAX_ABS_KINEMATIC: f64 = 1e6;
+
 /// Largest magnitude of a frame number.
 pub const MAX_FRAME: i64 = 1_000_000_000;
 

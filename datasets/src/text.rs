@@ -77,6 +77,35 @@ pub fn bounded(s: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
+/// At most this many characters of one field (a run of non-blank characters) in a message.
+pub const MAX_FIELD_CHARS: usize = 80;
+/// At most this many characters of a whole message.
+pub const MAX_MESSAGE_CHARS: usize = 2000;
+
+/// `text` with every field longer than [`MAX_FIELD_CHARS`] cut to that many characters and
+/// `…`, and the whole cut to [`MAX_MESSAGE_CHARS`].
+pub fn cut_message(text: &str) -> String {
+    let mut out = String::with_capacity(text.len().min(MAX_MESSAGE_CHARS + 8));
+    let mut run = 0;
+    let mut total = 0;
+    for c in text.chars() {
+        if total == MAX_MESSAGE_CHARS {
+            out.push('…');
+            break;
+        }
+        run = if c.is_whitespace() { 0 } else { run + 1 };
+        if run == MAX_FIELD_CHARS + 1 {
+            out.push('…');
+            total += 1;
+        }
+        if run <= MAX_FIELD_CHARS {
+            out.push(c);
+            total += 1;
+        }
+    }
+    out
+}
+
 /// Opens `path` and returns the reader, positioned after the header (the first non-blank
 /// line), and the header's fields.
 pub fn open(path: &Path) -> Result<(Rows, Vec<String>), DataError> {

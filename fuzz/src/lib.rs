@@ -40,7 +40,9 @@
 //! to false and checks for `line N` in its own `run` instead.
 
 pub mod alloc;
+pub mod model_file;
 pub mod mutate;
+pub mod stdin;
 pub mod targets;
 
 use rand::{Rng, SeedableRng};

@@ -14,7 +14,7 @@ usage: spikelane-fuzz [--target NAME|all] [--cases N] [--seed S] [--first-case N
                       [--timeout-ms MS] [--memory-limit-mb MB] [--save DIR] [--save-all]
                       [--kinds] [--progress N] [--list]
 
-  --target       ngsim, highd, windows or all (default all)
+  --target       ngsim, highd, windows, model, stdin or all (default all)
   --cases        cases per target (default 1000)
   --seed         seed of the run (default 18); case N of seed S is the same input everywhere
   --first-case   number of the first case (default 0): `--first-case N --cases 1` reruns case N
@@ -76,7 +76,9 @@ fn main() -> ExitCode {
         match targets::by_name(&target) {
             Some(t) => vec![t],
             None => {
-                eprintln!("error: unknown target `{target}` (ngsim, highd, windows or all)");
+                eprintln!(
+                    "error: unknown target `{target}` (ngsim, highd, windows, model, stdin or all)"
+                );
                 return ExitCode::from(2);
             }
         }

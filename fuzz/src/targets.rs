@@ -25,9 +25,15 @@ pub const US101_SLICE: &[u8] = include_bytes!("../../datasets/tests/fixtures/us1
 /// The lane centres of the US-101 file (Local_X ft).
 pub const US101_CENTRES_FT: [f64; 5] = [7.3, 18.7, 30.0, 40.9, 52.0];
 
-/// Every target of this crate.
+/// Every target of this crate (the model file's and stdin's in their own modules).
 pub fn all() -> Vec<Target> {
-    vec![NGSIM, HIGHD, WINDOWS]
+    vec![
+        NGSIM,
+        HIGHD,
+        WINDOWS,
+        crate::model_file::MODEL,
+        crate::stdin::STDIN,
+    ]
 }
 
 /// The target named `name`.

@@ -133,11 +133,16 @@ fn the_harness_catches_excess_memory() {
     let _serial = serial();
     let fig = run(
         &target(|_| {
-            let v = vec![1u8; 200 << 20];
+            // Zeroed: counted at once, without the time of writing 200 MiB.
+            let v = vec![0u8; 200 << 20];
             std::hint::black_box(&v);
             Outcome::accepted()
         }),
-        &few(),
+        // Memory, not time, is under test: a loaded machine must not make it a hang.
+        &Options {
+            timeout: Duration::from_secs(20),
+            ..few()
+        },
     );
     assert_eq!(fig.over_memory, 5, "{}", fig.summary());
 }

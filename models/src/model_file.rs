@@ -235,9 +235,10 @@ impl ModelFile {
 
     /// Parses and checks the text of a model file; `path` is only used in messages.
     pub fn parse(path: &Path, text: &str) -> Result<ModelFile, ModelError> {
+        // RON quotes what it could not parse: a long field is cut.
         let parse_err = |e: ron::error::SpannedError| ModelError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message: spikelane_datasets::text::cut_message(&e.to_string()),
         };
         let probe: VersionProbe = ron::from_str(text).map_err(|e| match looks_like_csv(text) {
             Some(first) => ModelError::Parse {

@@ -50,3 +50,20 @@ fn fixtures_load_predict_and_rewrite_identically() {
         assert_eq!(bits, want, "{kind}: probabilities");
     }
 }
+
+/// A 3 MB field that RON cannot parse is quoted in its error; the message is cut (found by the
+/// fuzzer: 6 MB messages) and still names the file and the place.
+#[test]
+fn a_huge_unparsable_field_gives_a_short_message() {
+    let path = fixture("snn.ron");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let huge = "x".repeat(3 << 20);
+    let broken = text.replacen("reset: Subtract", &format!("reset: {huge}"), 1);
+    let message = ModelFile::parse(&path, &broken).unwrap_err().to_string();
+    assert!(message.len() < 4096, "{} bytes", message.len());
+    assert!(
+        message.contains("snn.ron: not a spikelane model file"),
+        "{message}"
+    );
+    assert!(message.contains("xxxxxxxx…"), "{message}");
+}

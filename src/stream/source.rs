@@ -16,12 +16,15 @@
 //!   (m along the road), `vx`, `ax`, `vy`, `ay`; missing derivatives are estimated causally as
 //!   in extraction (`vx` needs `vx` or `lon`).
 //!
-//! Unknown keys are errors (they are usually misspellings). Every error names its line.
+//! Every number is a finite value of magnitude at most 10^6 (SI units,
+//! [`MAX_ABS_KINEMATIC`]); unknown keys are errors (they are usually misspellings). Every error
+//! names its line.
 
 use serde::Deserialize;
 use serde::de::{self, SeqAccess, Visitor};
 use spikelane_datasets::N_FEATURES;
 use spikelane_datasets::features::{FrameState, Observation};
+use spikelane_datasets::limits::MAX_ABS_KINEMATIC;
 use std::borrow::Cow;
 use std::fmt;
 
@@ -445,8 +448,10 @@ pub fn parse_bytes(
         (None, None) => return Err(err("missing field `frame` (or `t`)".into())),
     };
     let vehicle = l.vehicle;
-    let finite = |name: &str, v: Option<f64>| match v {
-        Some(x) if !x.is_finite() => Err(err(format!("field `{name}` is {x}, not finite"))),
+    let bounded = |name: &str, v: Option<f64>| match v {
+        Some(x) if !(-MAX_ABS_KINEMATIC..=MAX_ABS_KINEMATIC).contains(&x) => Err(err(format!(
+            "field `{name}` is {x:e}, expected a number of magnitude at most {MAX_ABS_KINEMATIC:e} (SI units)"
+        ))),
         _ => Ok(v),
     };
     let raw = [
@@ -459,7 +464,7 @@ pub fn parse_bytes(
         ("ay", l.ay),
     ];
     for (name, v) in raw {
-        finite(name, v)?;
+        bounded(name, v)?;
     }
     let input = if let Some(f) = l.features {
         if let Some((name, _)) = raw.iter().find(|(_, v)| v.is_some()) {
@@ -472,8 +477,14 @@ pub fn parse_bytes(
             )));
         }
         let f = f.values;
-        if let Some(i) = f.iter().position(|v| !v.is_finite()) {
-            return Err(err(format!("features[{i}] is not finite")));
+        if let Some(i) = f
+            .iter()
+            .position(|v| !(-MAX_ABS_KINEMATIC..=MAX_ABS_KINEMATIC).contains(v))
+        {
+            return Err(err(format!(
+                "features[{i}] is {:e}, expected a number of magnitude at most {MAX_ABS_KINEMATIC:e} (SI units)",
+                f[i]
+            )));
         }
         StateInput::Features(FrameState {
             frame,
@@ -627,6 +638,15 @@ mod tests {
                 "mixed",
             ),
             ("{not json", "line 7"),
+            // Finite in f64 but infinite in f32 (the engine's precision): found by the fuzzer.
+            (
+                r#"{"frame": 1, "vehicle": "a", "features": [0, 30, 1e39, 0, 0]}"#,
+                "features[2] is 1e39, expected a number of magnitude at most 1e6",
+            ),
+            (
+                r#"{"frame": 1, "vehicle": "a", "lat": 1e300, "lane": 0, "lane_centre": 0, "vx": 3}"#,
+                "field `lat` is 1e300, expected a number of magnitude at most 1e6",
+            ),
         ];
         for (text, want) in cases {
             let e = parse_line(text, 7, 10.0).unwrap_err();
