@@ -16,7 +16,7 @@ differ where two class scores (or a membrane and the threshold) are within float
 the report gives the number of differing windows and the largest probability difference.
 CI does not run this (it needs scripts/requirements-nir.txt):
 
-    /work/venv-nir/bin/python scripts/check_nir_export.py --model zero.ron --windows w.csv
+    .venv-nir/bin/python scripts/check_nir_export.py --model zero.ron --windows w.csv
 
 (`--allow-reset-change` for a model trained with another reset.)
 """

@@ -11,7 +11,7 @@ Rewrites every fixture of tests/fixtures/nir with the Rust writer (`cargo run -p
   the spikes and outputs recorded in NAME.json, bit for bit.
 CI does not run this (it needs the Python packages of scripts/requirements-nir.txt):
 
-    /work/venv-nir/bin/python scripts/check_nir_roundtrip.py
+    .venv-nir/bin/python scripts/check_nir_roundtrip.py
 """
 
 import argparse

@@ -14,9 +14,9 @@ NAME.json beside it with:
   |v - threshold| the equations met per spiking node, i.e. how close the run came to a tie.
 `zoo` has no run: it is every supported node type (and metadata) for the reader.
 
-    python3 -m venv /work/venv-nir
-    /work/venv-nir/bin/pip install -r scripts/requirements-nir.txt
-    /work/venv-nir/bin/python scripts/make_nir_fixtures.py
+    python3 -m venv .venv-nir
+    .venv-nir/bin/pip install -r scripts/requirements-nir.txt
+    .venv-nir/bin/python scripts/make_nir_fixtures.py
 """
 
 import argparse
