@@ -9,13 +9,14 @@
 //! and writes its update lines before it reads again, and within a chunk whenever the oldest
 //! unwritten line is 1 ms old (looked at every 64 lines).
 //!
-//! **`N` threads**: the calling thread reads and splits each chunk into `N` batches by the
-//! vehicle's shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
+//! **`N` threads** ([`shard`]): the calling thread reads each chunk and finds each line's
+//! vehicle shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
 //! decimal digits of an integer id, found by a scan of the raw line for its `"vehicle"` key);
-//! each worker owns the vehicles of its shard and parses, updates and formats its batch; a
-//! writer thread merges the workers' lines by input line number and writes each chunk's lines in
-//! one `write`. So the output order is the input order, exactly that of one thread, whatever
-//! `N` (a vehicle's updates in its order, the vehicles interleaved as their lines were).
+//! each worker owns the vehicles of its shard and parses, updates and formats its lines of the
+//! chunk; a writer thread merges the workers' lines by input line number and writes each
+//! chunk's lines in one vectored `write`. So the output order is the input order, exactly that
+//! of one thread, whatever `N` (a vehicle's updates in its order, the vehicles interleaved as
+//! their lines were).
 //!
 //! A malformed line is counted and skipped (the first 20 are logged), or with `strict` ends the
 //! stream: lines before it are written, none after. A line longer than [`MAX_LINE_BYTES`] is
@@ -24,15 +25,15 @@
 use super::record::RecordWriter;
 use super::signal::Stop;
 use super::sink::LiveOut;
-use super::source::{LineError, StateInput, parse_bytes, parse_line};
-use super::state::fnv1a;
+use super::source::{LineError, StateInput, parse_bytes};
 use super::summary::{Latency, UpdateStats};
 use super::{StreamCounts, Streamer};
 use anyhow::{Context, bail};
 use std::io::Read;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+
+mod shard;
 
 /// Bytes read at most per chunk.
 pub const CHUNK: usize = 128 * 1024;
@@ -88,18 +89,54 @@ struct Worker {
     strict: bool,
 }
 
-/// Update lines and, for merging, `(input line, end offset)` of each.
+/// Update lines and, for merging, where the updates of each line end.
 #[derive(Default)]
 struct Out {
     bytes: Vec<u8>,
-    marks: Vec<(u64, usize)>,
+    /// The length of `bytes` after each line run (when marking).
+    ends: Vec<usize>,
     error: Option<LineError>,
 }
 
+impl Out {
+    /// Emptied, its memory kept.
+    fn cleared(mut self) -> Out {
+        self.bytes.clear();
+        self.ends.clear();
+        self.error = None;
+        self
+    }
+}
+
+/// Values handed out to other threads behind an `Arc`, taken back for reuse once no other
+/// thread holds them.
+struct Pool<T>(Vec<Arc<T>>);
+
+impl<T> Default for Pool<T> {
+    fn default() -> Self {
+        Pool(Vec::new())
+    }
+}
+
+impl<T> Pool<T> {
+    /// A value no other thread holds any more, if there is one.
+    fn take(&mut self) -> Option<T> {
+        let i = self.0.iter().position(|a| Arc::strong_count(a) == 1)?;
+        Arc::try_unwrap(self.0.swap_remove(i)).ok()
+    }
+
+    /// `value`, shared; it returns to the pool when the other holders drop it.
+    fn share(&mut self, value: T) -> Arc<T> {
+        let a = Arc::new(value);
+        self.0.push(a.clone());
+        a
+    }
+}
+
 impl Worker {
-    /// Runs `lines` (each without its `\n`, with its number); their update lines go to `out`
-    /// (marked with their input line when `mark`). With `strict`, the first malformed line is
-    /// returned.
+    /// Runs `lines` (each without its `\n`, with its number); their update lines go to `out`,
+    /// and with `mark` the end of each line's updates. With `strict`, the first malformed line
+    /// is returned (and not marked).
     fn run<'b>(
         &mut self,
         lines: impl Iterator<Item = (&'b [u8], u64)>,
@@ -107,36 +144,41 @@ impl Worker {
         mark: bool,
         warned: &AtomicU64,
     ) -> Result<(), LineError> {
-        let Worker {
-            s,
-            rec,
-            malformed,
-            frame_rate,
-            strict,
-        } = self;
         for (line, n) in lines {
-            let parsed = parse_bytes(line, n, *frame_rate);
-            let state = match parsed {
-                Ok(Some(state)) => state,
-                Ok(None) => continue,
-                Err(e) if *strict => return Err(e),
-                Err(e) => {
-                    *malformed += 1;
-                    warn_malformed(&e, warned);
-                    continue;
-                }
-            };
-            let name = state.vehicle.as_str();
-            let emit = |u: super::Update<'_, str>| {
-                rec.write(&mut out.bytes, name, &u);
-                if mark {
-                    out.marks.push((n, out.bytes.len()));
-                }
-            };
-            match &state.input {
-                StateInput::Features(f) => s.push_state(name, f, emit),
-                StateInput::Raw(o) => s.push_observation(name, o, emit),
+            self.line(line, n, &mut out.bytes, warned)?;
+            if mark {
+                out.ends.push(out.bytes.len());
             }
+        }
+        Ok(())
+    }
+
+    /// Runs line `n`, its update lines to `bytes`; a malformed line is counted and skipped, or
+    /// with `strict` returned.
+    #[inline]
+    fn line(
+        &mut self,
+        line: &[u8],
+        n: u64,
+        bytes: &mut Vec<u8>,
+        warned: &AtomicU64,
+    ) -> Result<(), LineError> {
+        let state = match parse_bytes(line, n, self.frame_rate) {
+            Ok(Some(state)) => state,
+            Ok(None) => return Ok(()),
+            Err(e) if self.strict => return Err(e),
+            Err(e) => {
+                self.malformed += 1;
+                warn_malformed(&e, warned);
+                return Ok(());
+            }
+        };
+        let name = state.vehicle.as_str();
+        let rec = &mut self.rec;
+        let emit = |u: super::Update<'_, str>| rec.write(bytes, name, &u);
+        match &state.input {
+            StateInput::Features(f) => self.s.push_state(name, f, emit),
+            StateInput::Raw(o) => self.s.push_observation(name, o, emit),
         }
         Ok(())
     }
@@ -160,7 +202,7 @@ struct Reader<'i, 'a> {
     abort: &'a AtomicBool,
     buf: Vec<u8>,
     /// Buffers handed out, reused once every worker is done with them.
-    spare: Vec<Arc<Vec<u8>>>,
+    spare: Pool<Vec<u8>>,
     /// Bytes of `buf` holding an incomplete line.
     carry: usize,
     /// Number of the next line.
@@ -200,7 +242,7 @@ impl<'i, 'a> Reader<'i, 'a> {
             stop,
             abort,
             buf: vec![0; MAX_LINE_BYTES + CHUNK],
-            spare: Vec::new(),
+            spare: Pool::default(),
             carry: 0,
             line: 1,
             skipping: false,
@@ -278,10 +320,12 @@ impl<'i, 'a> Reader<'i, 'a> {
         };
         let complete = data_start + last + 1;
         let lines = memchr::memchr_iter(b'\n', &self.buf[..complete]).count() as u64;
-        let mut next = self.fresh();
+        let mut next = self
+            .spare
+            .take()
+            .unwrap_or_else(|| vec![0; MAX_LINE_BYTES + CHUNK]);
         next[..end - complete].copy_from_slice(&self.buf[complete..end]);
-        let data = Arc::new(std::mem::replace(&mut self.buf, next));
-        self.spare.push(data.clone());
+        let data = self.spare.share(std::mem::replace(&mut self.buf, next));
         f(Chunk {
             data,
             len: complete,
@@ -294,17 +338,6 @@ impl<'i, 'a> Reader<'i, 'a> {
             self.carry = 0;
         }
         Ok(true)
-    }
-
-    /// A buffer for the next read: a spare one no worker holds any more, or a new one.
-    fn fresh(&mut self) -> Vec<u8> {
-        if let Some(i) = self.spare.iter().position(|a| Arc::strong_count(a) == 1) {
-            let a = self.spare.swap_remove(i);
-            if let Ok(v) = Arc::try_unwrap(a) {
-                return v;
-            }
-        }
-        vec![0; MAX_LINE_BYTES + CHUNK]
     }
 
     /// Ends a skipped line: reports it and counts its number.
@@ -376,7 +409,7 @@ pub fn run_lines(
         vec![w]
     } else {
         let ends = (&abort, stop);
-        run_sharded(
+        shard::run_sharded(
             cfg.threads,
             &mut reader,
             ends,
@@ -404,153 +437,6 @@ pub fn run_lines(
     Ok(outcome)
 }
 
-/// A worker's batch: its lines of a chunk, as `(start, end)` in the chunk and their numbers.
-struct Batch {
-    chunk: Arc<Vec<u8>>,
-    lines: Vec<(usize, usize)>,
-    numbers: Vec<u64>,
-}
-
-/// The vehicle shard of a raw line (see the module docs): `FNV-1a-64(id) mod n`.
-struct Router {
-    key: memchr::memmem::Finder<'static>,
-    n: u64,
-}
-
-impl Router {
-    fn new(n: usize) -> Router {
-        Router {
-            key: memchr::memmem::Finder::new(b"\"vehicle\""),
-            n: n as u64,
-        }
-    }
-
-    #[inline]
-    fn shard(&self, line: &[u8]) -> usize {
-        let h = match self.id(line) {
-            Some(Ok(id)) => fnv1a(id),
-            Some(Err(())) | None => self.slow_id(line),
-        };
-        (h % self.n) as usize
-    }
-
-    /// The id's text as written (`Err` for a string with escapes), found by a scan.
-    #[inline]
-    fn id<'l>(&self, line: &'l [u8]) -> Option<Result<&'l [u8], ()>> {
-        let i = self.key.find(line)? + b"\"vehicle\"".len();
-        let rest = line[i..].trim_ascii_start().strip_prefix(b":")?;
-        let rest = rest.trim_ascii_start();
-        if let Some(s) = rest.strip_prefix(b"\"") {
-            let j = memchr::memchr2(b'"', b'\\', s)?;
-            return Some(if s[j] == b'"' { Ok(&s[..j]) } else { Err(()) });
-        }
-        let digits = rest.iter().take_while(|b| b.is_ascii_digit()).count();
-        (digits > 0).then(|| Ok(&rest[..digits]))
-    }
-
-    /// The hash of the id as the parser reads it (escapes, odd spacing); 0 for a line that
-    /// does not parse (its error is reported by whichever worker gets it).
-    #[cold]
-    fn slow_id(&self, line: &[u8]) -> u64 {
-        let parsed = std::str::from_utf8(line)
-            .ok()
-            .and_then(|t| parse_line(t, 0, 1.0).ok().flatten());
-        parsed.map_or(0, |s| fnv1a(s.vehicle.as_str().as_bytes()))
-    }
-}
-
-/// The reader on this thread, `n` workers and a writer (see the module docs).
-fn run_sharded(
-    n: usize,
-    reader: &mut Reader<'_, '_>,
-    (abort, stop): (&AtomicBool, &Stop),
-    worker: &(dyn Fn() -> Worker + Sync),
-    warned: &AtomicU64,
-    too_long: &mut dyn FnMut(TooLong),
-    out: &mut LiveOut,
-) -> anyhow::Result<Vec<Worker>> {
-    let router = Router::new(n);
-    std::thread::scope(|scope| {
-        let mut to_workers: Vec<SyncSender<Batch>> = Vec::with_capacity(n);
-        let mut from_workers: Vec<Receiver<Out>> = Vec::with_capacity(n);
-        let mut handles = Vec::with_capacity(n);
-        for _ in 0..n {
-            let (tx, rx) = sync_channel::<Batch>(4);
-            let (done_tx, done_rx) = sync_channel::<Out>(4);
-            to_workers.push(tx);
-            from_workers.push(done_rx);
-            handles.push(scope.spawn(move || {
-                let mut w = worker();
-                let mut failed = false;
-                for batch in rx {
-                    let mut o = Out {
-                        bytes: Vec::with_capacity(batch.lines.len() * 256),
-                        ..Out::default()
-                    };
-                    if !failed {
-                        let data = &batch.chunk;
-                        let lines = batch.lines.iter().map(|&(a, b)| &data[a..b]);
-                        let lines = lines.zip(batch.numbers.iter().copied());
-                        if let Err(e) = w.run(lines, &mut o, true, warned) {
-                            o.error = Some(e);
-                            failed = true;
-                        }
-                    }
-                    if done_tx.send(o).is_err() {
-                        break;
-                    }
-                }
-                w
-            }));
-        }
-        let writer = scope.spawn(move || merge(from_workers, out, abort, stop));
-        let mut read = || -> anyhow::Result<()> {
-            let mut cap = 1024;
-            while !abort.load(Ordering::Relaxed) {
-                let more = reader.next(too_long, &mut |chunk| {
-                    let mut batches: Vec<Batch> = (0..n)
-                        .map(|_| Batch {
-                            chunk: chunk.data.clone(),
-                            lines: Vec::with_capacity(cap),
-                            numbers: Vec::with_capacity(cap),
-                        })
-                        .collect();
-                    let mut start = 0;
-                    for (end, number) in
-                        memchr::memchr_iter(b'\n', chunk.bytes()).zip(chunk.first..)
-                    {
-                        let b = &mut batches[router.shard(&chunk.bytes()[start..end])];
-                        b.lines.push((start, end));
-                        b.numbers.push(number);
-                        start = end + 1;
-                    }
-                    for (b, tx) in batches.into_iter().zip(&to_workers) {
-                        cap = cap.max(b.lines.len());
-                        if tx.send(b).is_err() {
-                            abort.store(true, Ordering::Relaxed);
-                        }
-                    }
-                    Ok(())
-                })?;
-                if !more {
-                    break;
-                }
-            }
-            Ok(())
-        };
-        let read_result = read();
-        drop(to_workers);
-        let workers: Vec<Worker> = handles
-            .into_iter()
-            .map(|h| h.join().expect("a stream worker panicked"))
-            .collect();
-        let written = writer.join().expect("the stream writer panicked");
-        read_result?;
-        written?;
-        Ok(workers)
-    })
-}
-
 /// The lines of `bytes` without their `\n`.
 fn split_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
     let mut start = 0;
@@ -559,63 +445,6 @@ fn split_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
         start = end + 1;
         line
     })
-}
-
-/// The writer: each chunk's outputs of every worker, merged by input line, in one write.
-fn merge(
-    from: Vec<Receiver<Out>>,
-    out: &mut LiveOut,
-    abort: &AtomicBool,
-    stop: &Stop,
-) -> anyhow::Result<()> {
-    let n = from.len();
-    let mut parts: Vec<Out> = Vec::with_capacity(n);
-    loop {
-        parts.clear();
-        for rx in &from {
-            match rx.recv() {
-                Ok(o) => parts.push(o),
-                Err(_) => return out.flush(),
-            }
-        }
-        let error = parts
-            .iter()
-            .filter_map(|p| p.error.as_ref())
-            .min_by_key(|e| e.line)
-            .cloned();
-        let limit = error.as_ref().map_or(u64::MAX, |e| e.line);
-        let mut next = vec![0usize; n];
-        let mut from_byte = vec![0usize; n];
-        loop {
-            let mut best: Option<(usize, u64)> = None;
-            for (s, p) in parts.iter().enumerate() {
-                if let Some(&(line, _)) = p.marks.get(next[s])
-                    && line < limit
-                    && best.is_none_or(|(_, l)| line < l)
-                {
-                    best = Some((s, line));
-                }
-            }
-            let Some((s, _)) = best else { break };
-            let end = parts[s].marks[next[s]].1;
-            out.buf
-                .extend_from_slice(&parts[s].bytes[from_byte[s]..end]);
-            from_byte[s] = end;
-            next[s] += 1;
-        }
-        // On an error, returning drops the channels: the workers and the reader stop.
-        let stopping = |e: anyhow::Error| {
-            abort.store(true, Ordering::Relaxed);
-            stop.wake();
-            Err(e)
-        };
-        if let Err(e) = out.flush() {
-            return stopping(e);
-        }
-        if let Some(e) = error {
-            return stopping(anyhow::anyhow!("stdin {e}"));
-        }
-    }
 }
 
 #[cfg(test)]
@@ -705,20 +534,5 @@ mod tests {
             assert!(e.contains("line 19: longer than"), "{e}");
             assert_eq!(text, "");
         }
-    }
-
-    #[test]
-    fn the_shard_is_the_hash_of_the_id_as_text() {
-        let r = Router::new(7);
-        let shard = |line: &[u8]| r.shard(line);
-        let want = (fnv1a(b"31") % 7) as usize;
-        assert_eq!(shard(br#"{"frame":1,"vehicle":31,"features":[]}"#), want);
-        assert_eq!(shard(br#"{"vehicle" : "31","frame":1}"#), want);
-        // Escapes and odd keys go through the parser.
-        assert_eq!(
-            shard(br#"{"vehicle":"3\u0031","frame":1,"features":[0,0,0,0,0]}"#),
-            want
-        );
-        assert_eq!(shard(b"not json"), 0);
     }
 }

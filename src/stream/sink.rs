@@ -10,7 +10,7 @@
 
 use anyhow::Context;
 use std::fs::{File, OpenOptions};
-use std::io::Write;
+use std::io::{IoSlice, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -87,6 +87,23 @@ impl LiveOut {
         }
         self.since = Instant::now();
         Ok(())
+    }
+
+    /// Writes the batch, then `bufs` through at once (vectored; `bufs` is used up).
+    pub fn write_slices(&mut self, mut bufs: &mut [IoSlice<'_>]) -> anyhow::Result<()> {
+        self.flush()?;
+        while !bufs.is_empty() {
+            match self.dest.write_vectored(bufs) {
+                Ok(0) => {
+                    return Err(std::io::Error::from(std::io::ErrorKind::WriteZero))
+                        .context("writing the updates");
+                }
+                Ok(n) => IoSlice::advance_slices(&mut bufs, n),
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e).context("writing the updates"),
+            }
+        }
+        self.dest.flush().context("writing the updates")
     }
 
     /// Writes `bytes` through at once.
