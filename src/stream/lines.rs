@@ -13,8 +13,8 @@
 //! vehicle shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
 //! decimal digits of an integer id, found by a scan of the raw line for its `"vehicle"` key);
 //! each worker owns the vehicles of its shard and parses, updates and formats its lines of the
-//! chunk; a writer thread merges the workers' lines by input line number and writes each
-//! chunk's lines in one vectored `write`. So the output order is the input order, exactly that
+//! chunk; the last worker done with a chunk merges the workers' lines by input line number and
+//! writes them in one vectored `write`, after the chunks before it. So the output order is the input order, exactly that
 //! of one thread, whatever `N` (a vehicle's updates in its order, the vehicles interleaved as
 //! their lines were).
 //!

@@ -236,14 +236,13 @@ mod fast {
         /// No fraction and no exponent.
         integer: bool,
         /// `(negative, digits, exp10)` when the value is `digits × 10^exp10` exactly, with
-        /// `digits < 2^53` and `-22 ≤ exp10 ≤ 0`.
+        /// `digits < 2^53` and `-15 ≤ exp10 ≤ 0`.
         short: Option<(bool, u64, i32)>,
     }
 
-    /// `10^k`, exact in f64 for `k ≤ 22`.
-    const POW10: [f64; 23] = [
-        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    /// `10^k`, exact in f64.
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
     ];
 
     impl<'a> Scan<'a> {
@@ -286,57 +285,55 @@ mod fast {
         }
 
         /// A JSON number (the grammar checked): its text and, when it is short, its value as
-        /// `±digits × 10^exp10` with `digits < 2^53`.
+        /// `±digits × 10^exp10` with at most 15 digits (so `digits < 2^53`).
         fn token(&mut self) -> Option<Number<'a>> {
             self.ws();
+            let b = self.b;
             let start = self.i;
-            let (mut digits, mut exp10, mut short) = (0u64, 0i32, true);
-            let mut run = |s: &mut Self, fraction: bool| {
-                let from = s.i;
-                while let Some(d) = s.b.get(s.i).filter(|c| c.is_ascii_digit()) {
-                    match digits.checked_mul(10) {
-                        Some(v) if v < 1 << 53 => digits = v + u64::from(d - b'0'),
-                        _ => short = false,
-                    }
-                    exp10 -= i32::from(fraction);
-                    s.i += 1;
+            let negative = b.get(start) == Some(&b'-');
+            let mut i = start + usize::from(negative);
+            let mut digits = 0u64;
+            // The digits from `i` on, appended to `digits` (wrapping: only short ones are used).
+            let mut run = |i: &mut usize| {
+                let from = *i;
+                while let Some(d) = b.get(*i).map(|c| c.wrapping_sub(b'0')).filter(|&d| d < 10) {
+                    digits = digits.wrapping_mul(10).wrapping_add(u64::from(d));
+                    *i += 1;
                 }
-                s.i - from
+                *i - from
             };
-            let negative = self.b.get(self.i) == Some(&b'-');
-            self.i += usize::from(negative);
-            let int = self.i;
-            let n = run(self, false);
-            if n == 0 || (n > 1 && self.b[int] == b'0') {
+            let int = i;
+            let int_len = run(&mut i);
+            if int_len == 0 || (int_len > 1 && b[int] == b'0') {
                 return None;
             }
-            let mut integer = true;
-            if self.b.get(self.i) == Some(&b'.') {
-                self.i += 1;
-                integer = false;
-                if run(self, true) == 0 {
+            let fraction = b.get(i) == Some(&b'.');
+            let mut frac_len = 0;
+            if fraction {
+                i += 1;
+                frac_len = run(&mut i);
+                if frac_len == 0 {
                     return None;
                 }
             }
-            if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
-                self.i += 1;
-                integer = false;
-                short = false;
-                self.i += usize::from(matches!(self.b.get(self.i), Some(b'+' | b'-')));
-                let from = self.i;
-                while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
-                    self.i += 1;
+            let exponent = matches!(b.get(i), Some(b'e' | b'E'));
+            if exponent {
+                i += 1;
+                i += usize::from(matches!(b.get(i), Some(b'+' | b'-')));
+                let from = i;
+                while b.get(i).is_some_and(u8::is_ascii_digit) {
+                    i += 1;
                 }
-                if self.i == from {
+                if i == from {
                     return None;
                 }
             }
-            let text = &self.b[start..self.i];
-            let short = (short && exp10 >= -22).then_some((negative, digits, exp10));
+            self.i = i;
+            let short = !exponent && int_len + frac_len <= 15;
             Some(Number {
-                text,
-                integer,
-                short,
+                text: &b[start..i],
+                integer: !fraction && !exponent,
+                short: short.then_some((negative, digits, -(frac_len as i32))),
             })
         }
 
@@ -344,7 +341,7 @@ mod fast {
         fn number(&mut self) -> Option<f64> {
             let n = self.token()?;
             if let Some((negative, digits, exp10)) = n.short {
-                // Both exact in f64 (digits < 2^53, 10^k ≤ 10^22): one rounding, the correct one.
+                // Both exact in f64 (digits < 2^53, 10^k ≤ 10^15): one rounding, the correct one.
                 let v = digits as f64 / POW10[(-exp10) as usize];
                 return Some(if negative { -v } else { v });
             }
@@ -571,6 +568,11 @@ mod tests {
             "1e-7",
             "7",
             "-0.0",
+            "0.123456789012345",
+            "-0.000000000000001",
+            "999999999999999",
+            "1234567890.123456",
+            "9007199254740993",
         ] {
             let line = format!(r#"{{"frame": 1, "vehicle": 1, "t": {text}}}"#);
             let t = fast::line(line.as_bytes()).unwrap().t.unwrap();
