@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod fleet;
 pub mod format;
 pub mod interchange;
 pub mod logging;

@@ -24,6 +24,8 @@ use std::path::{Path, PathBuf};
 pub struct ReplayFrame<'a> {
     pub frame: i64,
     pub trajectory: &'a Trajectory,
+    /// Index of the trajectory in the replayed slice.
+    pub trajectory_index: usize,
     /// Index of the state within the trajectory (`0` = its first frame).
     pub index: usize,
     pub state: FrameState,
@@ -61,6 +63,7 @@ impl<'a> Iterator for FrameOrder<'a> {
         Some(ReplayFrame {
             frame,
             trajectory,
+            trajectory_index: t,
             index: i,
             state: trajectory.frames[i],
         })

@@ -36,4 +36,7 @@ pub enum Command {
     Export(commands::export::Args),
     /// Import a model from another format (NIR).
     Import(commands::import::Args),
+    /// Publish a recording's vehicle states to the partitioned NATS subjects of a fleet of
+    /// `stream --nats` workers.
+    FleetReplay(commands::fleet_replay::Args),
 }

@@ -25,6 +25,29 @@ impl From<FormatArg> for Format {
     }
 }
 
+/// `--worker K/N` of `stream --nats`: worker `K` of `N` (`0 <= K < N`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WorkerSlot {
+    pub k: u32,
+    pub n: u32,
+}
+
+impl std::str::FromStr for WorkerSlot {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<WorkerSlot, String> {
+        let parsed = s
+            .split_once('/')
+            .and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
+        match parsed {
+            Some((k, n)) if k < n => Ok(WorkerSlot { k, n }),
+            _ => Err(format!(
+                "expected K/N with 0 <= K < N (e.g. 0/2), got `{s}`"
+            )),
+        }
+    }
+}
+
 /// `--split` of `eval` and `profile`: one split of the windows, or all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SubsetArg {

@@ -4,6 +4,7 @@
 pub mod eval;
 pub mod export;
 pub mod extract;
+pub mod fleet_replay;
 pub mod import;
 pub mod profile;
 pub mod run;
@@ -25,6 +26,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Stream(a) => stream::run(a),
         Command::Export(a) => export::run(a),
         Command::Import(a) => import::run(a),
+        Command::FleetReplay(a) => fleet_replay::run(a),
     }
 }
 

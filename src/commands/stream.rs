@@ -18,7 +18,9 @@
 //! defaults for a model that records none. The work is the stream stage
 //! ([`crate::pipeline::stream`]).
 
-use crate::cli::values::{FormatArg, StreamEncoderArg};
+use crate::cli::values::{FormatArg, StreamEncoderArg, WorkerSlot};
+use crate::fleet::partition::{self, Share};
+use crate::fleet::worker::WorkerConfig;
 use crate::pipeline::Recordings;
 use crate::pipeline::extract::ExtractRecord;
 use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource, load_snn};
@@ -47,6 +49,31 @@ pub struct Args {
     /// Read JSON lines from stdin instead of a recording.
     #[arg(long, conflicts_with_all = ["format", "input"])]
     pub stdin: bool,
+    /// Run as a NATS worker: read states from the partitioned subjects of the server at URL
+    /// (`nats://host:port`) and publish the updates (see README, "Streaming over NATS").
+    #[arg(long, value_name = "URL", conflicts_with_all = ["format", "input", "stdin", "out", "threads", "plot"])]
+    pub nats: Option<String>,
+    /// With `--nats`: this worker's share, worker K of N (the partitions p with p mod N = K).
+    #[arg(
+        long,
+        value_name = "K/N",
+        requires = "nats",
+        conflicts_with = "partitions"
+    )]
+    pub worker: Option<WorkerSlot>,
+    /// With `--nats`: the partitions this worker owns, e.g. `0-3,9` (instead of `--worker`).
+    #[arg(long, value_name = "LIST", requires = "nats")]
+    pub partitions: Option<String>,
+    /// With `--nats`: partitions of the vehicles (producers must use the same; the default is
+    /// fleet-replay's).
+    #[arg(long, default_value_t = partition::DEFAULT_PARTITIONS, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub partition_count: u32,
+    /// With `--nats`: prefix of the input subjects (`<prefix>.<partition>`).
+    #[arg(long, default_value = partition::DEFAULT_SUBJECT_IN)]
+    pub subject_in: String,
+    /// With `--nats`: the subject the updates are published to.
+    #[arg(long, default_value = partition::DEFAULT_SUBJECT_OUT)]
+    pub subject_out: String,
     /// Pace a replayed recording in real time (frame by frame at its frame rate).
     #[arg(long)]
     pub realtime: bool,
@@ -220,7 +247,38 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => sink::stdout()?,
     };
     let mut out = LiveOut::new(dest);
-    let streamed = if args.stdin {
+    let streamed = if let Some(url) = &args.nats {
+        let share = match (&args.worker, &args.partitions) {
+            (Some(w), _) => Share::worker(w.k, w.n, args.partition_count)?,
+            (None, Some(list)) => Share::list(list, args.partition_count)?,
+            (None, None) => anyhow::bail!("--nats needs --worker K/N or --partitions LIST"),
+        };
+        let cfg = WorkerConfig {
+            url: url.clone(),
+            subject_in: args.subject_in.clone(),
+            subject_out: args.subject_out.clone(),
+            share,
+            frame_rate: args.frame_rate,
+            strict: args.strict,
+        };
+        let mut ready = |subjects: &[String]| {
+            eprintln!(
+                "stream: listening on {} subjects {}.<p> ({} of {} partitions: {}), publishing \
+                 updates to {}",
+                subjects.len(),
+                cfg.subject_in,
+                cfg.share.owned.len(),
+                cfg.share.count,
+                short_list(&cfg.share.owned),
+                cfg.subject_out
+            );
+        };
+        let source = StreamSource::Nats {
+            cfg: &cfg,
+            ready: &mut ready,
+        };
+        stream::stream(&job, model, source, &mut out, &stop)?
+    } else if args.stdin {
         let (mut stdin, fd) = raw_stdin()?;
         let source = StreamSource::Lines {
             input: Input {
@@ -275,6 +333,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::process::exit(Stop::exit_code(signal));
     }
     Ok(())
+}
+
+/// `0, 2, 4, ...` for a person: the first few partitions of a share.
+fn short_list(owned: &[u32]) -> String {
+    let mut s: Vec<String> = owned.iter().take(6).map(u32::to_string).collect();
+    if owned.len() > 6 {
+        s.push(format!("... {}", owned[owned.len() - 1]));
+    }
+    s.join(", ")
 }
 
 /// Standard input as a file read directly (no buffer in between, so that polling it is exact),

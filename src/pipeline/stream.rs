@@ -9,6 +9,7 @@
 //! extraction the model was trained on: the same lanes, differentiator, lane-change rule and
 //! horizon `H` as its windows. A replay runs on one thread.
 
+use crate::fleet::worker::{self, WorkerConfig};
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
 use crate::stream::lines::{self, Input, LinesConfig};
 use crate::stream::record::RecordWriter;
@@ -94,6 +95,12 @@ pub enum StreamSource<'a> {
         frame_rate: f64,
         strict: bool,
     },
+    /// The same JSON states on a share of the partitioned NATS subjects, the updates published
+    /// ([`crate::fleet::worker`]); runs until stopped. `ready` is called once subscribed.
+    Nats {
+        cfg: &'a WorkerConfig,
+        ready: &'a mut dyn FnMut(&[String]),
+    },
 }
 
 /// A vehicle's probabilities over time, with its lane-change moments `t_s` and `t_c`.
@@ -146,6 +153,7 @@ pub fn stream(
     });
     let started = Instant::now();
     let threads = job.threads.max(1);
+    let mut nats = None;
     let (tally, ground_truth, threads) = match source {
         StreamSource::Lines {
             input,
@@ -176,6 +184,28 @@ pub fn stream(
                 malformed: o.malformed,
             };
             (tally, None, threads)
+        }
+        StreamSource::Nats { cfg, ready } => {
+            let frame_rate = cfg.frame_rate;
+            if !(frame_rate.is_finite() && frame_rate > 0.0) {
+                bail!("--frame-rate must be positive, got {frame_rate}");
+            }
+            let cfg_s = config(job, frame_rate, model.step_s);
+            // Checked once here, so that the partitions' streamers build.
+            Streamer::<String>::new(model.snn, model.norm.clone(), &cfg_s)?;
+            let make = || {
+                Streamer::new(model.snn, model.norm.clone(), &cfg_s).expect("built once already")
+            };
+            let mut rec = rec.clone();
+            let served = worker::serve(cfg, &make, &mut rec, stop, ready)?;
+            let tally = Tally {
+                counts: served.counts,
+                latency: served.latency,
+                stats: rec.stats(),
+                malformed: served.malformed,
+            };
+            nats = Some(served.nats);
+            (tally, None, 1)
         }
         StreamSource::Recordings {
             recordings,
@@ -209,6 +239,7 @@ pub fn stream(
             peak_rss_bytes: spikelane_models::trainer::peak_rss_bytes(),
             interrupted_by: stop.signal().map(Stop::name),
             ground_truth,
+            nats,
         },
         plot,
     })

@@ -551,6 +551,9 @@ pub struct StreamSummary {
     pub interrupted_by: Option<String>,
     /// Present for recordings (which carry lane changes).
     pub ground_truth: Option<GroundTruthSummary>,
+    /// Present for a NATS worker: its subjects, partitions and message counts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nats: Option<crate::fleet::worker::NatsCounts>,
 }
 
 impl StreamSummary {
@@ -614,6 +617,22 @@ impl StreamSummary {
                 g.false_alarms,
                 g.false_alarms_per_vehicle_hour
                     .map_or("-".to_string(), |v| format!("{v:.1}"))
+            );
+        }
+        if let Some(n) = &self.nats {
+            let _ = write!(
+                s,
+                "\n  NATS: {} partitions of {} on {}.*, {} messages in, {} out to {}; misrouted {}, \
+                 slow-consumer drops {}, disconnects {}",
+                n.partitions.len(),
+                n.partition_count,
+                n.subject_in,
+                n.messages_in,
+                n.messages_out,
+                n.subject_out,
+                n.misrouted,
+                n.slow_consumer_events,
+                n.disconnects
             );
         }
         s
