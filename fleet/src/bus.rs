@@ -7,7 +7,8 @@
 //!   order of one publisher's publishes).
 //! - Core NATS is at most once: a message published while nobody subscribes is dropped by the
 //!   server, and a message the client cannot queue (its subscription holds
-//!   [`SUBSCRIPTION_CAPACITY`] messages not yet received) is dropped by the client, which
+//!   [`SUBSCRIPTION_CAPACITY`] messages not yet received, or the capacity given to
+//!   [`Bus::connect_with_capacity`]) is dropped by the client, which
 //!   reports it as a *slow consumer* event: [`Bus::slow_consumer_events`] counts them.
 
 use bytes::Bytes;
@@ -74,6 +75,11 @@ impl Message {
 impl Bus {
     /// Connects to the server at `url` (`nats://host:port`, or `host:port`).
     pub fn connect(url: &str) -> Result<Bus, BusError> {
+        Bus::connect_with_capacity(url, SUBSCRIPTION_CAPACITY)
+    }
+
+    /// [`Bus::connect`] whose subscriptions each hold up to `capacity` messages not yet received.
+    pub fn connect_with_capacity(url: &str, capacity: usize) -> Result<Bus, BusError> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .thread_name("nats-io")
@@ -83,7 +89,7 @@ impl Bus {
         let events = Arc::new(Events::default());
         let seen = events.clone();
         let options = async_nats::ConnectOptions::new()
-            .subscription_capacity(SUBSCRIPTION_CAPACITY)
+            .subscription_capacity(capacity)
             .event_callback(move |event| {
                 let seen = seen.clone();
                 async move {

@@ -3,6 +3,7 @@
 //! `tests/stream_live.rs`, which measures latency, has a binary of its own.
 
 mod extract_cli;
+mod fleet_nats;
 mod nir_cli;
 mod profile_cli;
 mod profile_counts;
