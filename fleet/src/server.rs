@@ -93,6 +93,11 @@ impl NatsServer {
         Err(fail(last))
     }
 
+    /// The server's process id (to read its CPU time, say).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// `nats://127.0.0.1:PORT`.
     pub fn url(&self) -> String {
         format!("nats://127.0.0.1:{}", self.port)

@@ -99,7 +99,9 @@ impl Worker {
     /// Starts worker `slot` (`K/N`) and waits until it has subscribed.
     fn start(model: &Path, url: &str, slot: &str) -> Worker {
         let mut child = spikelane()
-            .args(["stream", "--json", "--nats", url, "--worker", slot, "--model"])
+            .args([
+                "stream", "--json", "--nats", url, "--worker", slot, "--model",
+            ])
             .arg(model)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -128,7 +130,7 @@ impl Worker {
     }
 
     /// Stops it with SIGTERM; its summary (`--json`, stdout's last line).
-    fn stop(mut self) -> serde_json::Value {
+    fn stop(self) -> serde_json::Value {
         // SAFETY: kill(2) on the pid of a child this test started and has not reaped.
         unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
         let out = self.child.wait_with_output().unwrap();
@@ -181,7 +183,10 @@ impl Collector {
             }
             let next = match self.bus.try_recv(&mut self.inbox).unwrap() {
                 Some(m) => Some(m),
-                None => self.bus.recv(&mut self.inbox, Duration::from_millis(20)).unwrap(),
+                None => self
+                    .bus
+                    .recv(&mut self.inbox, Duration::from_millis(20))
+                    .unwrap(),
             };
             let Some(m) = next else { continue };
             let text = std::str::from_utf8(m.payload()).unwrap();
@@ -193,7 +198,11 @@ impl Collector {
                     .push((m.subject().to_string(), m.payload().to_vec()));
             }
         }
-        assert_eq!(self.bus.slow_consumer_events(), 0, "the collector fell behind");
+        assert_eq!(
+            self.bus.slow_consumer_events(),
+            0,
+            "the collector fell behind"
+        );
     }
 
     /// `(subject, vehicle)` of every state received.
@@ -286,7 +295,14 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
         .collect();
     let mut collector = Collector::new(&url, true);
     let replay = spikelane()
-        .args(["fleet-replay", "--speed", "0", "--json", "--format", "ngsim"])
+        .args([
+            "fleet-replay",
+            "--speed",
+            "0",
+            "--json",
+            "--format",
+            "ngsim",
+        ])
         .args(["--nats", &url, "--input"])
         .arg(&recording)
         .output()
@@ -300,7 +316,7 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
     assert_eq!(sent["messages"], sent["states"]);
     collector.until(
         expected.len(),
-        Duration::from_secs(120),
+        Duration::from_secs(60),
         Duration::from_millis(500),
     );
     let summaries: Vec<serde_json::Value> = workers.into_iter().map(Worker::stop).collect();
@@ -421,7 +437,7 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
     publish(15..16);
     let w0b = Worker::start(&model, &url, "0/2");
     publish(16..30);
-    let of_w0 = |v: &str| partition(v) % 2 == 0;
+    let of_w0 = |v: &str| partition(v).is_multiple_of(2);
     // What arrives: every update of worker 1's vehicles; worker 0's up to frame 14 and from
     // frame 16 + 11 = 27 on (the 12th state the new worker saw).
     let keep = |v: &str, f: i64| !of_w0(v) || f <= 14 || f >= 27;
@@ -439,7 +455,16 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
     }
     assert!(taken_over > 400 && taken_over < 600, "{taken_over}");
     // The new worker saw frames 16-29 of worker 0's vehicles, all of them new to it.
-    assert_eq!(s0b["counts"]["vehicles"].as_u64().unwrap() as usize, taken_over);
-    assert_eq!(s0b["counts"]["states"].as_u64().unwrap() as usize, taken_over * 14);
-    assert_eq!(s1["counts"]["states"].as_u64().unwrap() as usize, (1000 - taken_over) * 30);
+    assert_eq!(
+        s0b["counts"]["vehicles"].as_u64().unwrap() as usize,
+        taken_over
+    );
+    assert_eq!(
+        s0b["counts"]["states"].as_u64().unwrap() as usize,
+        taken_over * 14
+    );
+    assert_eq!(
+        s1["counts"]["states"].as_u64().unwrap() as usize,
+        (1000 - taken_over) * 30
+    );
 }
