@@ -31,7 +31,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// Most states per message (of one partition and one frame); 1: a message per state.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    /// Batches are the faster (README, "Streaming over NATS", *Speed*).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
     pub batch: u32,
     /// Partitions of the vehicles (the workers must use the same).
     #[arg(long, default_value_t = partition::DEFAULT_PARTITIONS, value_parser = clap::value_parser!(u32).range(1..=65536))]

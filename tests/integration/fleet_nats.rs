@@ -96,12 +96,12 @@ struct Worker {
 }
 
 impl Worker {
-    /// Starts worker `slot` (`K/N`) and waits until it has subscribed.
-    fn start(model: &Path, url: &str, slot: &str) -> Worker {
+    /// Starts worker `slot` (`K/N`) with the `extra` flags and waits until it has subscribed.
+    fn start(model: &Path, url: &str, slot: &str, extra: &[&str]) -> Worker {
         let mut child = spikelane()
-            .args([
-                "stream", "--json", "--nats", url, "--worker", slot, "--model",
-            ])
+            .args(["stream", "--json", "--nats", url, "--worker", slot])
+            .args(extra)
+            .arg("--model")
             .arg(model)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -291,7 +291,7 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
     let nats = server();
     let url = nats.url();
     let workers: Vec<Worker> = (0..3)
-        .map(|k| Worker::start(&model, &url, &format!("{k}/3")))
+        .map(|k| Worker::start(&model, &url, &format!("{k}/3"), &[]))
         .collect();
     let mut collector = Collector::new(&url, true);
     let replay = spikelane()
@@ -299,6 +299,8 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
             "fleet-replay",
             "--speed",
             "0",
+            "--batch",
+            "1",
             "--json",
             "--format",
             "ngsim",
@@ -407,8 +409,8 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
         }
         producer.flush().unwrap();
     };
-    let w0 = Worker::start(&model, &url, "0/2");
-    let w1 = Worker::start(&model, &url, "1/2");
+    let w0 = Worker::start(&model, &url, "0/2", &[]);
+    let w1 = Worker::start(&model, &url, "1/2", &[]);
     // A bad line and a state of another partition, both on worker 0's partition 0.
     let stranger = (0..)
         .map(|i| format!("stranger-{i}"))
@@ -435,7 +437,7 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
     assert_eq!(s0["malformed_lines"], 1);
     assert_eq!(s0["nats"]["misrouted"], 1);
     publish(15..16);
-    let w0b = Worker::start(&model, &url, "0/2");
+    let w0b = Worker::start(&model, &url, "0/2", &[]);
     publish(16..30);
     let of_w0 = |v: &str| partition(v).is_multiple_of(2);
     // What arrives: every update of worker 1's vehicles; worker 0's up to frame 14 and from
@@ -467,4 +469,62 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
         s1["counts"]["states"].as_u64().unwrap() as usize,
         (1000 - taken_over) * 30
     );
+}
+
+/// `fleet-replay` with its default batches, one worker (`--worker 0/1`) and one partition
+/// (so that a frame's states share messages): the updates of the US-101 fixture are those of
+/// `stream --format ngsim --input` on it, vehicle by vehicle, byte for byte.
+#[test]
+fn batched_fleet_replay_gives_the_local_replays_updates() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let local = spikelane()
+        .args(["stream", "--format", "ngsim", "--model"])
+        .arg(&model)
+        .arg("--input")
+        .arg(&fixture)
+        .output()
+        .unwrap();
+    assert!(local.status.success());
+    let expected: Vec<String> = String::from_utf8(local.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let nats = server();
+    let url = nats.url();
+    let one = ["--partition-count", "1"];
+    let w = Worker::start(&model, &url, "0/1", &one);
+    let mut collector = Collector::new(&url, false);
+    let replay = spikelane()
+        .args([
+            "fleet-replay",
+            "--speed",
+            "0",
+            "--json",
+            "--format",
+            "ngsim",
+        ])
+        .args(one)
+        .args(["--nats", &url, "--input"])
+        .arg(&fixture)
+        .output()
+        .unwrap();
+    assert!(replay.status.success());
+    let sent: serde_json::Value =
+        serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
+    let (states, messages) = (&sent["summary"]["states"], &sent["summary"]["messages"]);
+    assert!(messages.as_u64() < states.as_u64(), "{sent}");
+    collector.until(
+        expected.len(),
+        Duration::from_secs(60),
+        Duration::from_millis(300),
+    );
+    let s = w.stop();
+    assert_eq!(&s["counts"]["states"], states);
+    assert_eq!(collector.updates.len(), expected.len());
+    assert_eq!(by_vehicle(&collector.updates), by_vehicle(&expected));
 }
