@@ -34,6 +34,10 @@ use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// The sources a NATS-only flag conflicts with (clap drops `requires = "nats"` when a flag
+/// that conflicts with `--nats` is given, so they are named as conflicts too).
+const NOT_NATS: [&str; 2] = ["stdin", "format"];
+
 /// Flags of `spikelane stream`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -58,22 +62,24 @@ pub struct Args {
         long,
         value_name = "K/N",
         requires = "nats",
-        conflicts_with = "partitions"
+        conflicts_with = "partitions",
+        conflicts_with_all = NOT_NATS
     )]
     pub worker: Option<WorkerSlot>,
     /// With `--nats`: the partitions this worker owns, e.g. `0-3,9` (instead of `--worker`).
-    #[arg(long, value_name = "LIST", requires = "nats")]
+    #[arg(long, value_name = "LIST", requires = "nats", conflicts_with_all = NOT_NATS)]
     pub partitions: Option<String>,
-    /// With `--nats`: partitions of the vehicles (producers must use the same; the default is
-    /// fleet-replay's).
-    #[arg(long, default_value_t = partition::DEFAULT_PARTITIONS, value_parser = clap::value_parser!(u32).range(1..=65536))]
-    pub partition_count: u32,
-    /// With `--nats`: prefix of the input subjects (`<prefix>.<partition>`).
-    #[arg(long, default_value = partition::DEFAULT_SUBJECT_IN)]
-    pub subject_in: String,
-    /// With `--nats`: the subject the updates are published to.
-    #[arg(long, default_value = partition::DEFAULT_SUBJECT_OUT)]
-    pub subject_out: String,
+    /// With `--nats`: partitions of the vehicles (producers must use the same) [default: 256,
+    /// fleet-replay's].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub partition_count: Option<u32>,
+    /// With `--nats`: prefix of the input subjects (`<prefix>.<partition>`) [default:
+    /// spikelane.states].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS)]
+    pub subject_in: Option<String>,
+    /// With `--nats`: the subject the updates are published to [default: spikelane.updates].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS)]
+    pub subject_out: Option<String>,
     /// Pace a replayed recording in real time (frame by frame at its frame rate).
     #[arg(long)]
     pub realtime: bool,
@@ -248,15 +254,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut out = LiveOut::new(dest);
     let streamed = if let Some(url) = &args.nats {
+        let count = args
+            .partition_count
+            .unwrap_or(partition::DEFAULT_PARTITIONS);
         let share = match (&args.worker, &args.partitions) {
-            (Some(w), _) => Share::worker(w.k, w.n, args.partition_count)?,
-            (None, Some(list)) => Share::list(list, args.partition_count)?,
+            (Some(w), _) => Share::worker(w.k, w.n, count)?,
+            (None, Some(list)) => Share::list(list, count)?,
             (None, None) => anyhow::bail!("--nats needs --worker K/N or --partitions LIST"),
         };
         let cfg = WorkerConfig {
             url: url.clone(),
-            subject_in: args.subject_in.clone(),
-            subject_out: args.subject_out.clone(),
+            subject_in: (args.subject_in.as_deref())
+                .unwrap_or(partition::DEFAULT_SUBJECT_IN)
+                .to_string(),
+            subject_out: (args.subject_out.as_deref())
+                .unwrap_or(partition::DEFAULT_SUBJECT_OUT)
+                .to_string(),
             share,
             frame_rate: args.frame_rate,
             strict: args.strict,

@@ -528,3 +528,46 @@ fn batched_fleet_replay_gives_the_local_replays_updates() {
     assert_eq!(collector.updates.len(), expected.len());
     assert_eq!(by_vehicle(&collector.updates), by_vehicle(&expected));
 }
+
+/// The NATS flags need `--nats` (and it needs a share); a bad share or an absent server is a
+/// clear error. No server needed.
+#[test]
+fn nats_flags_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let cases: [(&[&str], &str); 6] = [
+        (&["--stdin", "--worker", "0/2"], "cannot be used with"),
+        (
+            &["--stdin", "--partition-count", "8"],
+            "cannot be used with",
+        ),
+        (
+            &["--nats", "nats://127.0.0.1:1"],
+            "--worker K/N or --partitions",
+        ),
+        (
+            &["--nats", "nats://127.0.0.1:1", "--worker", "2/2"],
+            "0 <= K < N",
+        ),
+        (
+            &["--nats", "nats://127.0.0.1:1", "--partitions", "0-300"],
+            "not a range within 0-255",
+        ),
+        (
+            &["--nats", "nats://127.0.0.1:1", "--worker", "0/1"],
+            "cannot connect to NATS at nats://127.0.0.1:1",
+        ),
+    ];
+    for (flags, want) in cases {
+        let out = spikelane()
+            .args(["stream", "--model"])
+            .arg(&model)
+            .args(flags)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{flags:?}");
+        assert!(stderr.contains(want), "{flags:?}: {stderr}");
+    }
+}
