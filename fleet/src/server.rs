@@ -21,10 +21,11 @@ const READY_WITHIN: Duration = Duration::from_secs(10);
 #[derive(Debug, thiserror::Error)]
 pub enum ServerError {
     #[error(
-        "nats-server not found: install it (`apt-get update && apt-get install -y nats-server` \
-         on Debian or Ubuntu, binary /usr/sbin/nats-server) or set {SERVER_ENV} to its path"
+        "nats-server not found ({looked}): install it (`apt-get update && apt-get install -y \
+         nats-server` on Debian or Ubuntu, binary /usr/sbin/nats-server) or set {SERVER_ENV} to \
+         its path"
     )]
-    Missing,
+    Missing { looked: String },
     #[error("cannot start {binary}: {message}")]
     Start { binary: String, message: String },
 }
@@ -39,14 +40,22 @@ impl NatsServer {
     /// The server binary (see the module docs).
     pub fn binary() -> Result<PathBuf, ServerError> {
         if let Some(path) = std::env::var_os(SERVER_ENV) {
-            return Ok(PathBuf::from(path));
+            let path = PathBuf::from(path);
+            if path.is_file() {
+                return Ok(path);
+            }
+            return Err(ServerError::Missing {
+                looked: format!("{SERVER_ENV}={} is not a file", path.display()),
+            });
         }
         let path = std::env::var_os("PATH").unwrap_or_default();
         std::env::split_paths(&path)
             .chain([PathBuf::from("/usr/sbin"), PathBuf::from("/usr/local/sbin")])
             .map(|dir| dir.join("nats-server"))
             .find(|p| p.is_file())
-            .ok_or(ServerError::Missing)
+            .ok_or_else(|| ServerError::Missing {
+                looked: "not on PATH, nor in /usr/sbin or /usr/local/sbin".into(),
+            })
     }
 
     /// Starts a server on 127.0.0.1 at a free port and waits until it accepts connections.

@@ -268,6 +268,8 @@ fn write_ngsim(path: &Path, vehicles: u32, frames: u32) {
 #[test]
 fn three_workers_give_the_stdin_runs_updates_exactly_once() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // First, so that a missing server fails the test at once.
+    let nats = server();
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
     let recording = dir.path().join("fleet.csv");
@@ -288,7 +290,6 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
     let expected = stdin_run(&model, &states);
     assert!(expected.len() >= 70_000, "{} updates", expected.len());
 
-    let nats = server();
     let url = nats.url();
     let workers: Vec<Worker> = (0..3)
         .map(|k| Worker::start(&model, &url, &format!("{k}/3"), &[]))
@@ -364,6 +365,8 @@ fn three_workers_give_the_stdin_runs_updates_exactly_once() {
 #[test]
 fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // First, so that a missing server fails the test at once.
+    let nats = server();
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
     let line = |v: u32, f: i64| {
@@ -386,7 +389,6 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
     }
     let expected = by_vehicle(&stdin_run(&model, all.as_bytes()));
 
-    let nats = server();
     let url = nats.url();
     let mut collector = Collector::new(&url, false);
     let producer = Bus::connect(&url).unwrap();
@@ -477,6 +479,8 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
 #[test]
 fn batched_fleet_replay_gives_the_local_replays_updates() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // First, so that a missing server fails the test at once.
+    let nats = server();
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
     let fixture =
@@ -494,7 +498,6 @@ fn batched_fleet_replay_gives_the_local_replays_updates() {
         .lines()
         .map(str::to_string)
         .collect();
-    let nats = server();
     let url = nats.url();
     let one = ["--partition-count", "1"];
     let w = Worker::start(&model, &url, "0/1", &one);
