@@ -31,8 +31,9 @@
 //! differentiator is warm), exactly as in a stream that began there. See `README.md`,
 //! "Streaming over NATS", for what is lost.
 //!
-//! A stop request ([`Stop`]) ends the loop within [`POLL`]; what was received is computed and
-//! published first.
+//! A stop request ([`Stop`]) ends the loop within [`POLL`]: the message in hand is run and its
+//! updates published and flushed; messages the client had queued but not yet handed over are
+//! dropped with the connection, as they would be on any stop (the takeover above).
 
 use super::partition::{Share, partition_of, partition_of_subject};
 use crate::stream::record::RecordWriter;
@@ -63,7 +64,8 @@ pub struct WorkerConfig {
 /// What a worker's transport counted (the `nats` part of the summary).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct NatsCounts {
-    /// `<prefix>.<p>` of the input, and the partitions owned out of how many.
+    /// The input subjects' prefix (`<prefix>.<p>`), the output subject, and the partitions
+    /// owned out of how many.
     pub subject_in: String,
     pub subject_out: String,
     pub partitions: Vec<u32>,
@@ -125,10 +127,15 @@ pub fn serve(
             },
         };
         w.nats.messages_in += 1;
-        w.run(&msg, &mut out)?;
+        let ran = w.run(&msg, &mut out);
+        // With `strict`, the updates of the lines before the bad one are still published.
         if !out.is_empty() {
             bus.publish(&cfg.subject_out, std::mem::take(&mut out))?;
             w.nats.messages_out += 1;
+        }
+        if let Err(e) = ran {
+            bus.flush()?;
+            return Err(e);
         }
     }
     bus.flush()?;
