@@ -18,7 +18,9 @@
 //! defaults for a model that records none. The work is the stream stage
 //! ([`crate::pipeline::stream`]).
 
-use crate::cli::values::{FormatArg, StreamEncoderArg};
+use crate::cli::values::{FormatArg, StreamEncoderArg, WorkerSlot};
+use crate::fleet::partition::{self, Share};
+use crate::fleet::worker::WorkerConfig;
 use crate::interchange::{self, Loaded};
 use crate::pipeline::Recordings;
 use crate::pipeline::extract::ExtractRecord;
@@ -35,6 +37,10 @@ use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// The sources a NATS-only flag conflicts with (clap drops `requires = "nats"` when a flag
+/// that conflicts with `--nats` is given, so they are named as conflicts too).
+const NOT_NATS: [&str; 2] = ["stdin", "format"];
+
 /// Flags of `spikelane stream`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -50,6 +56,33 @@ pub struct Args {
     /// Read JSON lines from stdin instead of a recording.
     #[arg(long, conflicts_with_all = ["format", "input"])]
     pub stdin: bool,
+    /// Run as a NATS worker: read states from the partitioned subjects of the server at URL
+    /// (`nats://host:port`) and publish the updates (see README, "Streaming over NATS").
+    #[arg(long, value_name = "URL", conflicts_with_all = ["format", "input", "stdin", "out", "threads", "plot"])]
+    pub nats: Option<String>,
+    /// With `--nats`: this worker's share, worker K of N (the partitions p with p mod N = K).
+    #[arg(
+        long,
+        value_name = "K/N",
+        requires = "nats",
+        conflicts_with = "partitions",
+        conflicts_with_all = NOT_NATS
+    )]
+    pub worker: Option<WorkerSlot>,
+    /// With `--nats`: the partitions this worker owns, e.g. `0-3,9` (instead of `--worker`).
+    #[arg(long, value_name = "LIST", requires = "nats", conflicts_with_all = NOT_NATS)]
+    pub partitions: Option<String>,
+    /// With `--nats`: partitions of the vehicles (producers must use the same) [default: 256,
+    /// fleet-replay's].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub partition_count: Option<u32>,
+    /// With `--nats`: prefix of the input subjects (`<prefix>.<partition>`) [default:
+    /// spikelane.states].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS)]
+    pub subject_in: Option<String>,
+    /// With `--nats`: the subject the updates are published to [default: spikelane.updates].
+    #[arg(long, requires = "nats", conflicts_with_all = NOT_NATS)]
+    pub subject_out: Option<String>,
     /// Pace a replayed recording in real time (frame by frame at its frame rate).
     #[arg(long)]
     pub realtime: bool,
@@ -271,7 +304,45 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => sink::stdout()?,
     };
     let mut out = LiveOut::new(dest);
-    let streamed = if args.stdin {
+    let streamed = if let Some(url) = &args.nats {
+        let count = args
+            .partition_count
+            .unwrap_or(partition::DEFAULT_PARTITIONS);
+        let share = match (&args.worker, &args.partitions) {
+            (Some(w), _) => Share::worker(w.k, w.n, count)?,
+            (None, Some(list)) => Share::list(list, count)?,
+            (None, None) => anyhow::bail!("--nats needs --worker K/N or --partitions LIST"),
+        };
+        let cfg = WorkerConfig {
+            url: url.clone(),
+            subject_in: (args.subject_in.as_deref())
+                .unwrap_or(partition::DEFAULT_SUBJECT_IN)
+                .to_string(),
+            subject_out: (args.subject_out.as_deref())
+                .unwrap_or(partition::DEFAULT_SUBJECT_OUT)
+                .to_string(),
+            share,
+            frame_rate: args.frame_rate,
+            strict: args.strict,
+        };
+        let mut ready = |subjects: &[String]| {
+            eprintln!(
+                "stream: listening on {} subjects {}.<p> ({} of {} partitions: {}), publishing \
+                 updates to {}",
+                subjects.len(),
+                cfg.subject_in,
+                cfg.share.owned.len(),
+                cfg.share.count,
+                short_list(&cfg.share.owned),
+                cfg.subject_out
+            );
+        };
+        let source = StreamSource::Nats {
+            cfg: &cfg,
+            ready: &mut ready,
+        };
+        stream::stream(&job, model, source, &mut out, &stop)?
+    } else if args.stdin {
         let (mut stdin, fd) = raw_stdin()?;
         let source = StreamSource::Lines {
             input: Input {
@@ -326,6 +397,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::process::exit(Stop::exit_code(signal));
     }
     Ok(())
+}
+
+/// `0, 2, 4, ...` for a person: the first few partitions of a share.
+fn short_list(owned: &[u32]) -> String {
+    let mut s: Vec<String> = owned.iter().take(6).map(u32::to_string).collect();
+    if owned.len() > 6 {
+        s.push(format!("... {}", owned[owned.len() - 1]));
+    }
+    s.join(", ")
 }
 
 /// Standard input as a file read directly (no buffer in between, so that polling it is exact),
