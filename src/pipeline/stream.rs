@@ -190,7 +190,8 @@ pub fn stream(
             // Checked once here, so that the partitions' streamers build.
             Streamer::<String>::new(model.network, model.norm.clone(), &cfg_s)?;
             let make = || {
-                Streamer::new(model.network, model.norm.clone(), &cfg_s).expect("built once already")
+                Streamer::new(model.network, model.norm.clone(), &cfg_s)
+                    .expect("built once already")
             };
             let mut rec = rec.clone();
             let served = worker::serve(cfg, &make, &mut rec, stop, ready)?;

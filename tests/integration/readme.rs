@@ -3,7 +3,8 @@
 //! subcommand exists, every flag exists, every value is of the right kind and nothing required
 //! is missing. The synopsis notation is expanded first: `[…]` optional parts are kept, `a|b`
 //! takes its first alternative, an all-capitals placeholder (`N`, `VEHICLE`, `PATH...`) becomes
-//! `1`, a `# comment` is dropped, a line ending in `\` continues. Every `cargo bench --bench
+//! `1`, a `# comment` and the shell's part (`> file`, `&`, `&& next`) are dropped, a line
+//! ending in `\` continues. Every `cargo bench --bench
 //! NAME`, `--example NAME` and `scripts/NAME` it names exists. What the commands then do is run
 //! by the other tests of this binary.
 
@@ -56,6 +57,12 @@ fn commands(readme: &str) -> Vec<(usize, Place, String)> {
 fn invocation(text: &str) -> Option<Vec<String>> {
     let text = text.split(" # ").next()?.trim();
     let text = text.rsplit(" | ").next()?.trim();
+    // The shell's part: redirections, a following command, running in the background.
+    let text = [" > ", " >> ", " 2> ", " < ", " && ", " ; "]
+        .iter()
+        .fold(text, |t, op| t.split(op).next().unwrap_or(t))
+        .trim_end_matches('&')
+        .trim();
     let rest = text
         .strip_prefix("spikelane ")
         .or_else(|| text.strip_prefix("cargo run --release -- "))?;
