@@ -10,8 +10,11 @@
 //! everything computed written and the summary printed; the exit status is then 130 / 143.
 //! A malformed JSON line is reported with its number and skipped (counted), or stops the stream
 //! with `--strict`. `--threads N` shards stdin's vehicles over `N` workers
-//! ([`crate::stream::lines`]). `--plot VEHICLE --plot-out FILE.svg` draws the vehicle's three
-//! probabilities over time with its lane changes marked.
+//! ([`crate::stream::lines`]). `--nats URL --worker K/N` (or `--partitions LIST`) runs as one
+//! worker of a fleet instead: the same JSON states from its partitions' NATS subjects, the same
+//! update records published to `--subject-out` ([`crate::fleet::worker`]), until stopped.
+//! `--plot VEHICLE --plot-out FILE.svg` draws the vehicle's three probabilities over time with
+//! its lane changes marked.
 //!
 //! Recordings are read, and their lane changes found and scored (horizon `H` included), with
 //! the extraction parameters the model's provenance records (those of its windows), or with the

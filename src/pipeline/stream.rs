@@ -1,6 +1,7 @@
 //! The stream stage: a trained SNN run on vehicle states as they arrive ([`crate::stream`]),
-//! from replayed recordings (scored against their lane changes) or JSON lines
-//! ([`crate::stream::source`], through [`crate::stream::lines`]). Update records
+//! from replayed recordings (scored against their lane changes), JSON lines
+//! ([`crate::stream::source`], through [`crate::stream::lines`]) or the same JSON states from
+//! NATS subjects ([`crate::fleet::worker`], whose updates are published instead). Update records
 //! ([`crate::stream::record`]) are written to a [`LiveOut`] as they are computed; the stage
 //! returns the summary and, when asked, one vehicle's probabilities over time ([`VehiclePlot`]).
 //! A [`Stop`] (SIGINT, SIGTERM) ends it early with everything computed written.
