@@ -474,8 +474,11 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
 }
 
 /// `fleet-replay` with its default batches, one worker (`--worker 0/1`) and one partition
-/// (so that a frame's states share messages): the updates of the US-101 fixture are those of
-/// `stream --format ngsim --input` on it, vehicle by vehicle, byte for byte.
+/// (so that a frame's states share messages): the updates of a recording are those of
+/// `stream --format F --input` on it, vehicle by vehicle, byte for byte. The US-101 fixture
+/// (NGSIM, 10 Hz) and a minute of a synthetic highD recording (25 Hz: steps between frames, so
+/// the lateral position is interpolated against each frame's lane, which publishing `dy` alone
+/// would get wrong at a lane crossing; the worker runs at `--frame-rate 25`).
 #[test]
 fn batched_fleet_replay_gives_the_local_replays_updates() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -483,53 +486,76 @@ fn batched_fleet_replay_gives_the_local_replays_updates() {
     let nats = server();
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
+    let synth = dir.path().join("synth");
+    let made = spikelane()
+        .args(["synth", "--minutes", "1", "--out"])
+        .arg(&synth)
+        .output()
+        .unwrap();
+    assert!(made.status.success());
     let fixture =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
-    let local = spikelane()
-        .args(["stream", "--format", "ngsim", "--model"])
-        .arg(&model)
-        .arg("--input")
-        .arg(&fixture)
-        .output()
-        .unwrap();
-    assert!(local.status.success());
-    let expected: Vec<String> = String::from_utf8(local.stdout)
-        .unwrap()
-        .lines()
-        .map(str::to_string)
-        .collect();
-    let url = nats.url();
-    let one = ["--partition-count", "1"];
-    let w = Worker::start(&model, &url, "0/1", &one);
-    let mut collector = Collector::new(&url, false);
-    let replay = spikelane()
-        .args([
-            "fleet-replay",
-            "--speed",
-            "0",
-            "--json",
-            "--format",
-            "ngsim",
-        ])
-        .args(one)
-        .args(["--nats", &url, "--input"])
-        .arg(&fixture)
-        .output()
-        .unwrap();
-    assert!(replay.status.success());
-    let sent: serde_json::Value =
-        serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
-    let (states, messages) = (&sent["summary"]["states"], &sent["summary"]["messages"]);
-    assert!(messages.as_u64() < states.as_u64(), "{sent}");
-    collector.until(
-        expected.len(),
-        Duration::from_secs(60),
-        Duration::from_millis(300),
-    );
-    let s = w.stop();
-    assert_eq!(&s["counts"]["states"], states);
-    assert_eq!(collector.updates.len(), expected.len());
-    assert_eq!(by_vehicle(&collector.updates), by_vehicle(&expected));
+    for (format, input, rate) in [
+        ("ngsim", fixture, "10"),
+        ("highd", synth.join("01_tracks.csv"), "25"),
+    ] {
+        let local = spikelane()
+            .args(["stream", "--format", format, "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&input)
+            .output()
+            .unwrap();
+        assert!(local.status.success());
+        let expected: Vec<String> = String::from_utf8(local.stdout)
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect();
+        assert!(expected.len() > 1000, "{format}: {}", expected.len());
+        let url = nats.url();
+        let one = ["--partition-count", "1"];
+        let w = Worker::start(
+            &model,
+            &url,
+            "0/1",
+            &[&one[..], &["--frame-rate", rate]].concat(),
+        );
+        let mut collector = Collector::new(&url, false);
+        let replay = spikelane()
+            .args(["fleet-replay", "--speed", "0", "--json", "--format", format])
+            .args(one)
+            .args(["--nats", &url, "--input"])
+            .arg(&input)
+            .output()
+            .unwrap();
+        assert!(replay.status.success());
+        let sent: serde_json::Value =
+            serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
+        let (states, messages) = (&sent["summary"]["states"], &sent["summary"]["messages"]);
+        assert!(messages.as_u64() < states.as_u64(), "{sent}");
+        collector.until(
+            expected.len(),
+            Duration::from_secs(60),
+            Duration::from_millis(300),
+        );
+        let s = w.stop();
+        assert_eq!(&s["counts"]["states"], states);
+        assert_eq!(collector.updates.len(), expected.len(), "{format}");
+        let (got, want) = (by_vehicle(&collector.updates), by_vehicle(&expected));
+        assert_eq!(got.len(), want.len(), "{format}");
+        for (vehicle, lines) in &want {
+            let have = got.get(vehicle).map_or(&[][..], Vec::as_slice);
+            let first = lines.iter().zip(have).position(|(a, b)| a != b);
+            assert!(
+                have.len() == lines.len() && first.is_none(),
+                "{format} vehicle {vehicle}: {} updates, {} expected; first difference: {:?}",
+                have.len(),
+                lines.len(),
+                first.map(|i| (&have[i], &lines[i]))
+            );
+        }
+    }
 }
 
 /// The NATS flags need `--nats` (and it needs a share); a bad share or an absent server is a
