@@ -13,8 +13,8 @@
 use crate::stream::state::fnv1a;
 use anyhow::{Context, bail};
 
-/// Partitions of the states, by default on both sides (a power of two, far more than the
-/// workers of one fleet: see `docs/SCALING.md`).
+/// Partitions of the states, by default on both sides: up to 32 workers get within 12.5 % of
+/// an even share (`docs/SCALING.md` sizes it for larger fleets).
 pub const DEFAULT_PARTITIONS: u32 = 256;
 /// Prefix of the input subjects, by default.
 pub const DEFAULT_SUBJECT_IN: &str = "spikelane.states";
