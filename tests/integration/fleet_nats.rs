@@ -558,6 +558,40 @@ fn batched_fleet_replay_gives_the_local_replays_updates() {
     }
 }
 
+/// `--speed 100` paces the replay at 100 × real time: the fixture's 1,469 frames at 10 Hz take
+/// at least 1.468 s (the last frame is due 1,468 frames after the first).
+#[test]
+fn fleet_replay_is_paced_by_speed() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let nats = server();
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let started = Instant::now();
+    let replay = spikelane()
+        .args([
+            "fleet-replay",
+            "--speed",
+            "100",
+            "--json",
+            "--format",
+            "ngsim",
+        ])
+        .args(["--nats", &nats.url(), "--input"])
+        .arg(&fixture)
+        .output()
+        .unwrap();
+    let wall = started.elapsed().as_secs_f64();
+    assert!(replay.status.success());
+    let sent: serde_json::Value =
+        serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
+    assert_eq!(sent["summary"]["frames"], 1469);
+    let seconds = sent["summary"]["seconds"].as_f64().unwrap();
+    assert!(
+        seconds >= 1.468 && wall >= seconds,
+        "{seconds} s, {wall} s wall"
+    );
+}
+
 /// The NATS flags need `--nats` (and it needs a share); a bad share or an absent server is a
 /// clear error. No server needed.
 #[test]
