@@ -216,21 +216,31 @@ fn run(url: &str, load: Load) -> Run {
     }
 }
 
+/// Worker processes, stopped with SIGTERM when dropped (also when a run panics).
+struct Workers(Vec<Child>);
+
+impl Drop for Workers {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            // SAFETY: kill(2) on a child started here and not yet reaped.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+            let _ = c.wait();
+        }
+    }
+}
+
 /// Starts `workers` workers, runs `load` through them, stops them (each run starts afresh).
 fn with_workers(model: &Path, server: &NatsServer, workers: usize, load: Load) -> Run {
     let url = server.url();
-    let mut children: Vec<Child> = (0..workers)
-        .map(|k| worker(model, &url, k, workers))
-        .collect();
+    let children = Workers(
+        (0..workers)
+            .map(|k| worker(model, &url, k, workers))
+            .collect(),
+    );
     let server_before = cpu_seconds(server.pid());
     let mut r = run(&url, load);
     r.server_cpu = cpu_seconds(server.pid()) - server_before;
-    r.worker_cpu = children.iter().map(|c| cpu_seconds(c.id())).sum();
-    for c in &mut children {
-        // SAFETY: kill(2) on a child started above and not yet reaped.
-        unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-        let _ = c.wait();
-    }
+    r.worker_cpu = children.0.iter().map(|c| cpu_seconds(c.id())).sum();
     r
 }
 

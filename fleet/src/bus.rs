@@ -19,6 +19,8 @@ use std::time::Duration;
 
 /// Messages a subscription holds for its receiver before the client drops new ones.
 pub const SUBSCRIPTION_CAPACITY: usize = 1 << 16;
+/// Longest wait of [`Bus::flush`] for the server's answer.
+pub const FLUSH_WITHIN: Duration = Duration::from_secs(5);
 
 /// What can go wrong on the bus; each names what was being done.
 #[derive(Debug, thiserror::Error)]
@@ -170,11 +172,21 @@ impl Bus {
             })
     }
 
-    /// Waits until everything published so far has reached the server.
+    /// Waits until everything published so far has reached the server: an error at once when
+    /// the client is not connected, or after [`FLUSH_WITHIN`] without the server's answer.
     pub fn flush(&self) -> Result<(), BusError> {
-        self.rt
-            .block_on(self.client.flush())
-            .map_err(|e| BusError::Flush(e.to_string()))
+        if self.client.connection_state() != async_nats::connection::State::Connected {
+            return Err(BusError::Flush("not connected".into()));
+        }
+        let flushed = self
+            .rt
+            .block_on(async { tokio::time::timeout(FLUSH_WITHIN, self.client.flush()).await });
+        match flushed {
+            Ok(r) => r.map_err(|e| BusError::Flush(e.to_string())),
+            Err(_) => Err(BusError::Flush(format!(
+                "no answer from the server within {FLUSH_WITHIN:?}"
+            ))),
+        }
     }
 
     /// Slow-consumer events so far: each is at least one message dropped by this client.

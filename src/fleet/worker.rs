@@ -32,8 +32,10 @@
 //! "Streaming over NATS", for what is lost.
 //!
 //! A stop request ([`Stop`]) ends the loop within [`POLL`]: the message in hand is run and its
-//! updates published and flushed; messages the client had queued but not yet handed over are
-//! dropped with the connection, as they would be on any stop (the takeover above).
+//! updates published and flushed (at most [`spikelane_fleet::bus::FLUSH_WITHIN`]; with the
+//! server out of reach the worker says so and stops all the same); messages the client had
+//! queued but not yet handed over are dropped with the connection, as they would be on any stop
+//! (the takeover above).
 
 use super::partition::{Share, partition_of, partition_of_subject};
 use crate::stream::record::RecordWriter;
@@ -134,11 +136,11 @@ pub fn serve(
             w.nats.messages_out += 1;
         }
         if let Err(e) = ran {
-            bus.flush()?;
+            flush_at_stop(&bus);
             return Err(e);
         }
     }
-    bus.flush()?;
+    flush_at_stop(&bus);
     w.nats.slow_consumer_events = bus.slow_consumer_events();
     w.nats.disconnects = bus.disconnects();
     let mut counts = StreamCounts::default();
@@ -153,6 +155,14 @@ pub fn serve(
         malformed: w.malformed,
         nats: w.nats,
     })
+}
+
+/// Flushes what was published before the worker stops; a server out of reach is logged, not
+/// fatal (the summary still follows).
+fn flush_at_stop(bus: &Bus) {
+    if let Err(e) = bus.flush() {
+        tracing::warn!("{e}: updates published since the server was last reached may be lost");
+    }
 }
 
 /// The partitions' streamers and the counting of the states received.

@@ -89,10 +89,20 @@ fn stdin_run(model: &Path, states: &[u8]) -> Vec<String> {
         .collect()
 }
 
-/// A running `stream --nats` worker, its stderr collected.
+/// A running `stream --nats` worker, its stderr collected; killed if dropped unstopped (a
+/// failing test leaves no worker behind).
 struct Worker {
-    child: Child,
-    stderr: std::thread::JoinHandle<String>,
+    child: Option<Child>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 impl Worker {
@@ -126,15 +136,19 @@ impl Worker {
             let _ = child.wait();
             panic!("worker {slot} did not start:\n{}", stderr.join().unwrap());
         }
-        Worker { child, stderr }
+        Worker {
+            child: Some(child),
+            stderr: Some(stderr),
+        }
     }
 
     /// Stops it with SIGTERM; its summary (`--json`, stdout's last line).
-    fn stop(self) -> serde_json::Value {
+    fn stop(mut self) -> serde_json::Value {
+        let child = self.child.take().expect("running");
         // SAFETY: kill(2) on the pid of a child this test started and has not reaped.
-        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
-        let out = self.child.wait_with_output().unwrap();
-        let stderr = self.stderr.join().unwrap();
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let out = child.wait_with_output().unwrap();
+        let stderr = self.stderr.take().expect("running").join().unwrap();
         assert_eq!(out.status.code(), Some(143), "{stderr}");
         let stdout = String::from_utf8(out.stdout).unwrap();
         let last = stdout.lines().last().unwrap_or_else(|| panic!("{stderr}"));
@@ -589,6 +603,26 @@ fn fleet_replay_is_paced_by_speed() {
     assert!(
         seconds >= 1.468 && wall >= seconds,
         "{seconds} s, {wall} s wall"
+    );
+}
+
+/// A worker whose server has gone stops on SIGTERM all the same, with its summary.
+#[test]
+fn a_worker_stops_when_its_server_is_gone() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let nats = server();
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let w = Worker::start(&model, &nats.url(), "0/1", &[]);
+    drop(nats);
+    std::thread::sleep(Duration::from_millis(200));
+    let started = Instant::now();
+    let s = w.stop();
+    assert_eq!(s["interrupted_by"], "SIGTERM");
+    assert!(
+        started.elapsed() < Duration::from_secs(8),
+        "{:?}",
+        started.elapsed()
     );
 }
 
