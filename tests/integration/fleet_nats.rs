@@ -89,10 +89,20 @@ fn stdin_run(model: &Path, states: &[u8]) -> Vec<String> {
         .collect()
 }
 
-/// A running `stream --nats` worker, its stderr collected.
+/// A running `stream --nats` worker, its stderr collected; killed if dropped unstopped (a
+/// failing test leaves no worker behind).
 struct Worker {
-    child: Child,
-    stderr: std::thread::JoinHandle<String>,
+    child: Option<Child>,
+    stderr: Option<std::thread::JoinHandle<String>>,
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 impl Worker {
@@ -126,15 +136,19 @@ impl Worker {
             let _ = child.wait();
             panic!("worker {slot} did not start:\n{}", stderr.join().unwrap());
         }
-        Worker { child, stderr }
+        Worker {
+            child: Some(child),
+            stderr: Some(stderr),
+        }
     }
 
     /// Stops it with SIGTERM; its summary (`--json`, stdout's last line).
-    fn stop(self) -> serde_json::Value {
+    fn stop(mut self) -> serde_json::Value {
+        let child = self.child.take().expect("running");
         // SAFETY: kill(2) on the pid of a child this test started and has not reaped.
-        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
-        let out = self.child.wait_with_output().unwrap();
-        let stderr = self.stderr.join().unwrap();
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let out = child.wait_with_output().unwrap();
+        let stderr = self.stderr.take().expect("running").join().unwrap();
         assert_eq!(out.status.code(), Some(143), "{stderr}");
         let stdout = String::from_utf8(out.stdout).unwrap();
         let last = stdout.lines().last().unwrap_or_else(|| panic!("{stderr}"));
@@ -474,8 +488,11 @@ fn a_worker_taking_over_rebuilds_each_vehicle_from_its_next_12_steps() {
 }
 
 /// `fleet-replay` with its default batches, one worker (`--worker 0/1`) and one partition
-/// (so that a frame's states share messages): the updates of the US-101 fixture are those of
-/// `stream --format ngsim --input` on it, vehicle by vehicle, byte for byte.
+/// (so that a frame's states share messages): the updates of a recording are those of
+/// `stream --format F --input` on it, vehicle by vehicle, byte for byte. The US-101 fixture
+/// (NGSIM, 10 Hz) and a minute of a synthetic highD recording (25 Hz: steps between frames, so
+/// the lateral position is interpolated against each frame's lane, which publishing `dy` alone
+/// would get wrong at a lane crossing; the worker runs at `--frame-rate 25`).
 #[test]
 fn batched_fleet_replay_gives_the_local_replays_updates() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -483,53 +500,130 @@ fn batched_fleet_replay_gives_the_local_replays_updates() {
     let nats = server();
     let dir = tempfile::tempdir().unwrap();
     let model = write_model(dir.path());
-    let fixture =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
-    let local = spikelane()
-        .args(["stream", "--format", "ngsim", "--model"])
-        .arg(&model)
-        .arg("--input")
-        .arg(&fixture)
+    let synth = dir.path().join("synth");
+    let made = spikelane()
+        .args(["synth", "--minutes", "1", "--out"])
+        .arg(&synth)
         .output()
         .unwrap();
-    assert!(local.status.success());
-    let expected: Vec<String> = String::from_utf8(local.stdout)
-        .unwrap()
-        .lines()
-        .map(str::to_string)
-        .collect();
-    let url = nats.url();
-    let one = ["--partition-count", "1"];
-    let w = Worker::start(&model, &url, "0/1", &one);
-    let mut collector = Collector::new(&url, false);
+    assert!(made.status.success());
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    for (format, input, rate) in [
+        ("ngsim", fixture, "10"),
+        ("highd", synth.join("01_tracks.csv"), "25"),
+    ] {
+        let local = spikelane()
+            .args(["stream", "--format", format, "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&input)
+            .output()
+            .unwrap();
+        assert!(local.status.success());
+        let expected: Vec<String> = String::from_utf8(local.stdout)
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect();
+        assert!(expected.len() > 1000, "{format}: {}", expected.len());
+        let url = nats.url();
+        let one = ["--partition-count", "1"];
+        let w = Worker::start(
+            &model,
+            &url,
+            "0/1",
+            &[&one[..], &["--frame-rate", rate]].concat(),
+        );
+        let mut collector = Collector::new(&url, false);
+        let replay = spikelane()
+            .args(["fleet-replay", "--speed", "0", "--json", "--format", format])
+            .args(one)
+            .args(["--nats", &url, "--input"])
+            .arg(&input)
+            .output()
+            .unwrap();
+        assert!(replay.status.success());
+        let sent: serde_json::Value =
+            serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
+        let (states, messages) = (&sent["summary"]["states"], &sent["summary"]["messages"]);
+        assert!(messages.as_u64() < states.as_u64(), "{sent}");
+        collector.until(
+            expected.len(),
+            Duration::from_secs(60),
+            Duration::from_millis(300),
+        );
+        let s = w.stop();
+        assert_eq!(&s["counts"]["states"], states);
+        assert_eq!(collector.updates.len(), expected.len(), "{format}");
+        let (got, want) = (by_vehicle(&collector.updates), by_vehicle(&expected));
+        assert_eq!(got.len(), want.len(), "{format}");
+        for (vehicle, lines) in &want {
+            let have = got.get(vehicle).map_or(&[][..], Vec::as_slice);
+            let first = lines.iter().zip(have).position(|(a, b)| a != b);
+            assert!(
+                have.len() == lines.len() && first.is_none(),
+                "{format} vehicle {vehicle}: {} updates, {} expected; first difference: {:?}",
+                have.len(),
+                lines.len(),
+                first.map(|i| (&have[i], &lines[i]))
+            );
+        }
+    }
+}
+
+/// `--speed 100` paces the replay at 100 × real time: the fixture's 1,469 frames at 10 Hz take
+/// at least 1.468 s (the last frame is due 1,468 frames after the first).
+#[test]
+fn fleet_replay_is_paced_by_speed() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let nats = server();
+    let fixture =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv");
+    let started = Instant::now();
     let replay = spikelane()
         .args([
             "fleet-replay",
             "--speed",
-            "0",
+            "100",
             "--json",
             "--format",
             "ngsim",
         ])
-        .args(one)
-        .args(["--nats", &url, "--input"])
+        .args(["--nats", &nats.url(), "--input"])
         .arg(&fixture)
         .output()
         .unwrap();
+    let wall = started.elapsed().as_secs_f64();
     assert!(replay.status.success());
     let sent: serde_json::Value =
         serde_json::from_str(std::str::from_utf8(&replay.stdout).unwrap().trim()).unwrap();
-    let (states, messages) = (&sent["summary"]["states"], &sent["summary"]["messages"]);
-    assert!(messages.as_u64() < states.as_u64(), "{sent}");
-    collector.until(
-        expected.len(),
-        Duration::from_secs(60),
-        Duration::from_millis(300),
+    assert_eq!(sent["summary"]["frames"], 1469);
+    let seconds = sent["summary"]["seconds"].as_f64().unwrap();
+    assert!(
+        seconds >= 1.468 && wall >= seconds,
+        "{seconds} s, {wall} s wall"
     );
+}
+
+/// A worker whose server has gone stops on SIGTERM all the same, with its summary.
+#[test]
+fn a_worker_stops_when_its_server_is_gone() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let nats = server();
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let w = Worker::start(&model, &nats.url(), "0/1", &[]);
+    drop(nats);
+    std::thread::sleep(Duration::from_millis(200));
+    let started = Instant::now();
     let s = w.stop();
-    assert_eq!(&s["counts"]["states"], states);
-    assert_eq!(collector.updates.len(), expected.len());
-    assert_eq!(by_vehicle(&collector.updates), by_vehicle(&expected));
+    assert_eq!(s["interrupted_by"], "SIGTERM");
+    assert!(
+        started.elapsed() < Duration::from_secs(8),
+        "{:?}",
+        started.elapsed()
+    );
 }
 
 /// The NATS flags need `--nats` (and it needs a share); a bad share or an absent server is a
