@@ -21,6 +21,7 @@ fn state(frame: i64, id: u32) -> FrameState {
         lat: 0.8 * phase.sin(),
         lane: 1,
         lane_centre: 0.0,
+        lon: None,
         vx: 25.0 + 3.0 * phase.cos(),
         ax: 0.3 * phase.sin(),
         vy: 0.4 * phase.cos(),

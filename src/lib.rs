@@ -9,6 +9,7 @@ pub mod cli;
 pub mod commands;
 pub mod format;
 pub mod interchange;
+pub mod live;
 pub mod logging;
 pub mod output;
 pub mod pipeline;

@@ -48,6 +48,9 @@ pub struct FrameState {
     pub lane: u16,
     /// Centre of `lane` in the `lat` coordinate (m); `dy = lat − lane_centre`.
     pub lane_centre: f64,
+    /// Longitudinal position (m) along the direction of travel, when the source gives it (not
+    /// a feature: the live demo draws the vehicle there).
+    pub lon: Option<f64>,
     /// Longitudinal speed (m/s).
     pub vx: f64,
     /// Longitudinal acceleration (m/s²).
@@ -218,6 +221,7 @@ impl FeatureTracker {
             lat: o.lat,
             lane: o.lane,
             lane_centre: o.lane_centre,
+            lon: o.lon,
             vx,
             ax,
             vy,

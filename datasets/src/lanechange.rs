@@ -127,6 +127,7 @@ mod tests {
                 lat: 0.0,
                 lane,
                 lane_centre: 0.0,
+                lon: None,
                 vx: 30.0,
                 ax: 0.0,
                 vy,

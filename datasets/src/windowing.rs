@@ -248,6 +248,7 @@ mod tests {
                     lat: 0.01 * frame as f64,
                     lane,
                     lane_centre: if lane == 0 { 3.5 } else { 0.0 },
+                    lon: None,
                     vx: frame as f64,
                     ax: 0.0,
                     vy: 0.3,

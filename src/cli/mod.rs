@@ -32,6 +32,8 @@ pub enum Command {
     Profile(commands::profile::Args),
     /// Real-time intention prediction on streamed vehicle states.
     Stream(commands::stream::Args),
+    /// A live demo in the browser: a stream's vehicles, intentions and costs, served over HTTP.
+    Serve(commands::serve::Args),
     /// Export a model to another format (NIR).
     Export(commands::export::Args),
     /// Import a model from another format (NIR).

@@ -7,6 +7,7 @@ pub mod extract;
 pub mod import;
 pub mod profile;
 pub mod run;
+pub mod serve;
 pub mod stream;
 pub mod synth;
 pub mod train;
@@ -23,6 +24,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Profile(a) => profile::run(a),
         Command::Stream(a) => stream::run(a),
+        Command::Serve(a) => serve::run(a),
         Command::Export(a) => export::run(a),
         Command::Import(a) => import::run(a),
     }

@@ -153,7 +153,7 @@ impl Args {
             evict_after_s: self.evict_after,
             stable_updates: self.stable,
             grace_s: self.grace,
-            realtime: self.realtime,
+            pace: self.realtime.then_some(1.0),
             plot: self.plot.clone(),
             threads: self.threads.map_or_else(
                 || std::thread::available_parallelism().map_or(1, usize::from),
@@ -177,6 +177,39 @@ fn recorded_extraction(
     ))
 }
 
+/// The SNN of the model file at `path`, the file, and the extraction parameters and step its
+/// windows were made with (the defaults, with the file's step, for a model that records none).
+pub(crate) fn load_model(
+    path: &Path,
+) -> anyhow::Result<(
+    spikelane_models::Snn,
+    spikelane_models::ModelFile,
+    ExtractConfig,
+    f64,
+)> {
+    let (snn, file) = load_snn(path)?;
+    let (extract, step_s) = match recorded_extraction(&file, path)? {
+        Some(cfg) => {
+            let step = cfg.window.step_s;
+            (cfg, step)
+        }
+        None => {
+            tracing::info!(
+                "{} records no extraction: recordings are read and scored with the default \
+                 extraction parameters",
+                path.display()
+            );
+            // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149),
+            // so that the step grid is the one the windows were extracted on.
+            (
+                ExtractConfig::default(),
+                file.step_seconds.to_string().parse()?,
+            )
+        }
+    };
+    Ok((snn, file, extract, step_s))
+}
+
 /// Runs `spikelane stream`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let job = args.job();
@@ -189,26 +222,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             crate::output::check_out(flag, path, &inputs)?;
         }
     }
-    let (snn, file) = load_snn(&args.model)?;
-    let (extract, step_s) = match recorded_extraction(&file, &args.model)? {
-        Some(cfg) => {
-            let step = cfg.window.step_s;
-            (cfg, step)
-        }
-        None => {
-            tracing::info!(
-                "{} records no extraction: recordings are read and scored with the default \
-                 extraction parameters",
-                args.model.display()
-            );
-            // The step as written (the f32's shortest decimal, e.g. 0.1, not 0.10000000149),
-            // so that the step grid is the one the windows were extracted on.
-            (
-                ExtractConfig::default(),
-                file.step_seconds.to_string().parse()?,
-            )
-        }
-    };
+    let (snn, file, extract, step_s) = load_model(&args.model)?;
     let model = StreamModel {
         snn: &snn,
         norm: &file.normalisation,
@@ -249,6 +263,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             recordings: &recordings,
             extract: &extract,
             scored: scored.as_ref(),
+            watch: None,
         };
         stream::stream(&job, model, source, &mut out, &stop)?
     };
@@ -280,7 +295,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Standard input as a file read directly (no buffer in between, so that polling it is exact),
 /// and its descriptor.
 #[cfg(unix)]
-fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
+pub(crate) fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
     use std::os::fd::{AsFd, AsRawFd};
     let fd = std::io::stdin()
         .as_fd()
@@ -291,6 +306,6 @@ fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
 }
 
 #[cfg(not(unix))]
-fn raw_stdin() -> anyhow::Result<(std::io::Stdin, ())> {
+pub(crate) fn raw_stdin() -> anyhow::Result<(std::io::Stdin, ())> {
     Ok((std::io::stdin(), ()))
 }

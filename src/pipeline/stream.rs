@@ -21,7 +21,7 @@ use crate::stream::{
 };
 use anyhow::bail;
 use spikelane_datasets::lanechange::{self, LaneChange};
-use spikelane_datasets::replay::{self, FrameOrder};
+use spikelane_datasets::replay::{self, FrameOrder, ReplayFrame};
 use spikelane_datasets::track::Trajectory;
 use spikelane_datasets::{ExtractConfig, Label};
 use spikelane_engine::EnergyPreset;
@@ -44,8 +44,9 @@ pub struct StreamJob {
     pub stable_updates: u32,
     /// Grace after a crossing during which a stable prediction of it is no false alarm (s).
     pub grace_s: f64,
-    /// Pace a replay in real time (frame by frame at its frame rate).
-    pub realtime: bool,
+    /// Pace a replay at this many times its frame rate (`Some(1.0)`: real time); `None`: as
+    /// fast as it computes.
+    pub pace: Option<f64>,
     /// Collect this vehicle's probabilities for [`VehiclePlot`].
     pub plot: Option<String>,
     /// Worker threads for JSON lines (vehicles sharded by id); replays use one.
@@ -53,8 +54,8 @@ pub struct StreamJob {
 }
 
 impl Default for StreamJob {
-    /// Windowed, direct encoding, eviction after 2 s, stable after 3 updates, 1 s grace, at full speed, no plot,
-    /// one thread.
+    /// Windowed, direct encoding, eviction after 2 s, stable after 3 updates, 1 s grace, unpaced,
+    /// no plot, one thread.
     fn default() -> Self {
         StreamJob {
             mode: Mode::Windowed,
@@ -62,7 +63,7 @@ impl Default for StreamJob {
             evict_after_s: crate::stream::DEFAULT_EVICT_AFTER_S,
             stable_updates: 3,
             grace_s: 1.0,
-            realtime: false,
+            pace: None,
             plot: None,
             threads: 1,
         }
@@ -86,6 +87,8 @@ pub enum StreamSource<'a> {
         recordings: &'a Recordings,
         extract: &'a ExtractConfig,
         scored: Option<&'a HashSet<(String, String)>>,
+        /// Told of every state as it is streamed (the live demo's view).
+        watch: Option<&'a mut dyn Watch>,
     },
     /// JSON lines at `frame_rate` frames per second; a malformed line is skipped and counted,
     /// or with `strict` stops the stream.
@@ -94,6 +97,32 @@ pub enum StreamSource<'a> {
         frame_rate: f64,
         strict: bool,
     },
+}
+
+/// A live view of a replay (the demo server's feed, [`crate::live`]), told of each recording
+/// and of every state once it is streamed (its update lines are then in the [`LiveOut`]'s batch
+/// or written).
+pub trait Watch {
+    /// A recording starts: its trajectories, their lane changes (in the same order) and its
+    /// frame rate.
+    fn recording(&mut self, trajectories: &[Trajectory], changes: &[Vec<LaneChange>], rate: f64);
+    /// `frame` was streamed; `progress` is the stream so far.
+    fn state(&mut self, frame: &ReplayFrame<'_>, progress: &Progress<'_>);
+}
+
+/// A replay so far, as a [`Watch`] sees it.
+pub struct Progress<'a> {
+    /// The latency of this recording's updates (earlier recordings' are not included).
+    pub latency: &'a Latency,
+    scorer: &'a Scorer<usize>,
+    earlier_false_alarms: u64,
+}
+
+impl Progress<'_> {
+    /// False alarms so far over the scored vehicles of every recording (`O(vehicles)`).
+    pub fn false_alarms(&self) -> u64 {
+        self.earlier_false_alarms + self.scorer.false_alarms()
+    }
 }
 
 /// A vehicle's probabilities over time, with its lane-change moments `t_s` and `t_c`.
@@ -181,6 +210,7 @@ pub fn stream(
             recordings,
             extract,
             scored,
+            watch,
         } => {
             let replay = Replay {
                 job,
@@ -188,7 +218,7 @@ pub fn stream(
                 rec: &rec,
                 stop,
             };
-            let (tally, gt) = replay.run(recordings, extract, scored, out, &mut plot)?;
+            let (tally, gt) = replay.run(recordings, extract, scored, out, &mut plot, watch)?;
             (tally, Some(gt), 1)
         }
     };
@@ -230,6 +260,7 @@ impl Replay<'_> {
         scored: Option<&HashSet<(String, String)>>,
         out: &mut LiveOut,
         plot: &mut Option<VehiclePlot>,
+        mut watch: Option<&mut dyn Watch>,
     ) -> anyhow::Result<(Tally, GroundTruthSummary)> {
         let (job, model) = (self.job, self.model);
         let mut rec = self.rec.clone();
@@ -265,6 +296,7 @@ impl Replay<'_> {
                 .enumerate()
                 .map(|(i, t)| (std::ptr::from_ref(t), i))
                 .collect();
+            let mut changes = Vec::with_capacity(trajectories.len());
             for (i, t) in trajectories.iter().enumerate() {
                 let events = lanechange::detect(t, &extract.lane_change);
                 if let Some(plot) = plot.as_mut().filter(|p| p.vehicle == t.vehicle) {
@@ -275,6 +307,10 @@ impl Replay<'_> {
                 if scored.is_none_or(|set| set.contains(&name)) {
                     scorer.add_vehicle(i, &events.changes);
                 }
+                changes.push(events.changes);
+            }
+            if let Some(w) = watch.as_deref_mut() {
+                w.recording(trajectories, &changes, rate);
             }
             let first = trajectories
                 .iter()
@@ -286,8 +322,8 @@ impl Replay<'_> {
                 if self.stop.signal().is_some() {
                     break;
                 }
-                if job.realtime {
-                    let due = Duration::from_secs_f64((f.frame - first) as f64 / rate);
+                if let Some(pace) = job.pace {
+                    let due = Duration::from_secs_f64((f.frame - first) as f64 / (rate * pace));
                     if due > wall.elapsed() {
                         out.flush()?;
                     }
@@ -307,6 +343,14 @@ impl Replay<'_> {
                         p.points.push((u.time_s, u.probs));
                     }
                 });
+                if let Some(w) = watch.as_deref_mut() {
+                    let progress = Progress {
+                        latency: s.latency(),
+                        scorer: &scorer,
+                        earlier_false_alarms: scores.false_alarms,
+                    };
+                    w.state(&f, &progress);
+                }
                 out.maybe_flush()?;
             }
             tally.counts.add_after(&s.counts());

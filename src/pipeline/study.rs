@@ -374,6 +374,7 @@ fn stream_snn(
             recordings,
             extract: &cfg.extract,
             scored: Some(&scored),
+            watch: None,
         },
         &mut out,
         &Stop::new(),

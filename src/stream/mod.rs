@@ -299,6 +299,7 @@ fn fresh_vehicle(frame: i64, net: NetState) -> VehicleState {
             lat: 0.0,
             lane: 0,
             lane_centre: 0.0,
+            lon: None,
             vx: 0.0,
             ax: 0.0,
             vy: 0.0,

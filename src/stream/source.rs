@@ -480,6 +480,7 @@ pub fn parse_bytes(
             lat: f[0],
             lane: 0,
             lane_centre: 0.0,
+            lon: None,
             vx: f[1],
             ax: f[2],
             vy: f[3],

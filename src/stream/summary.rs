@@ -444,6 +444,11 @@ impl<K: Hash + Eq> Scorer<K> {
         }
     }
 
+    /// False alarms so far over the declared vehicles.
+    pub fn false_alarms(&self) -> u64 {
+        self.vehicles.values().map(|v| v.false_alarms).sum()
+    }
+
     /// The scores of the declared vehicles.
     pub fn finish(self) -> Scores {
         let mut scores = Scores {

@@ -94,6 +94,7 @@ fn state(frame: i64, v: f64) -> FrameState {
         lat: 0.1 * v,
         lane: 0,
         lane_centre: 0.0,
+        lon: None,
         vx: 30.0 + v,
         ax: 0.0,
         vy: 0.05 * v,
