@@ -88,8 +88,9 @@ function layout(width, height) {
     const lo = w.markings[0], hi = w.markings[w.markings.length - 1];
     const lon = w.lon || [0, 1];
     const sx = (width - 2 * margin) / Math.max(lon[1] - lon[0], 1);
-    const strip = { w, lo, hi, top, sy, sx, x0: margin - lon[0] * sx,
-      y: (lat) => top + (hi - lat) * sy, x: (l) => margin + (l - lon[0]) * sx };
+    const y0 = top;
+    const strip = { w, lo, hi, top: y0, sy, sx,
+      y: (lat) => y0 + (hi - lat) * sy, x: (l) => margin + (l - lon[0]) * sx };
     top += (hi - lo) * sy + gap;
     return strip;
   });
@@ -116,7 +117,8 @@ function drawRoad() {
   for (const [name, lon, lat, label, alarm] of demo.vehicles) {
     const s = strips.find((st) => lat >= st.lo - 1 && lat <= st.hi + 1);
     if (!s) continue;
-    const w = Math.max(CAR.length * s.sx, 6), h = Math.max(CAR.width * s.sy, 4);
+    // Drawn enlarged: the lateral scale is exaggerated, and the length keeps a car's shape.
+    const h = Math.max(CAR.width * s.sy * 0.7, 4), w = Math.max(CAR.length * s.sx, 2.2 * h);
     const x = s.x(lon) - w / 2, y = s.y(lat) - h / 2;
     ctx.fillStyle = label ? COLOUR[label] : NO_UPDATE;
     ctx.fillRect(x, y, w, h);

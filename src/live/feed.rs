@@ -110,10 +110,13 @@ impl Feed {
         FeedWatch(self.clone())
     }
 
-    /// The stream ended with `summary`: the last frame and figures, then the `end` event.
+    /// The stream ended with `summary`: the last frame and figures (latency and false alarms
+    /// the summary's, over the whole stream), then the `end` event.
     pub fn finish(&self, summary: &StreamSummary) -> anyhow::Result<()> {
         let mut s = self.lock();
         self.publish_frame(&mut s);
+        s.panel.latency_p99_ns = Some(summary.latency.p99_ns);
+        s.panel.false_alarms = summary.ground_truth.as_ref().map(|g| g.false_alarms);
         self.publish_stats(&mut s)?;
         self.hub
             .publish_sticky(Event::named("end", serde_json::to_string(summary)?));

@@ -7,6 +7,7 @@ mod nir_cli;
 mod profile_cli;
 mod profile_counts;
 mod run_e2e;
+mod serve_cli;
 mod stream;
 mod stream_cli;
 mod train_eval_cli;

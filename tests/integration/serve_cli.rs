@@ -1,0 +1,195 @@
+//! `spikelane serve` end to end: the feed's update events are, byte for byte and in order, the
+//! records `spikelane stream` writes for the same replay (run separately, without a server);
+//! its frames place the vehicles; its last figures agree with the stream's summary; SIGINT
+//! stops the server, ending the open feed.
+
+use spikelane_datasets::{ExtractConfig, extract_ngsim};
+use spikelane_models::model_file::Provenance;
+use spikelane_models::{ModelFile, Normalisation, Snn, SnnConfig};
+use std::collections::HashSet;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn fixture() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("datasets/tests/fixtures/us101-slice.csv")
+}
+
+/// An untrained SNN with the fixture's normalisation.
+fn write_model(dir: &Path) -> PathBuf {
+    let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    let norm = Normalisation::fit(&x.windows).unwrap();
+    let path = dir.join("model.ron");
+    let snn = Snn::new(SnnConfig::default(), 5);
+    ModelFile::new(&snn, norm, 0.1, Provenance::untrained("test", 5))
+        .save(&path)
+        .unwrap();
+    path
+}
+
+/// The feed over HTTP/1.0 (no chunked encoding: the body is the event stream).
+struct Sse(BufReader<TcpStream>);
+
+impl Sse {
+    fn open(addr: &str) -> Sse {
+        let mut stream = TcpStream::connect(addr).unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_secs(60)))
+            .unwrap();
+        stream.write_all(b"GET /events HTTP/1.0\r\n\r\n").unwrap();
+        let mut reader = BufReader::new(stream);
+        let mut head = String::new();
+        loop {
+            let mut line = String::new();
+            reader.read_line(&mut line).unwrap();
+            if line.trim().is_empty() {
+                break;
+            }
+            head.push_str(&line.to_ascii_lowercase());
+        }
+        assert!(
+            head.contains(" 200 ") && head.contains("text/event-stream"),
+            "{head}"
+        );
+        Sse(reader)
+    }
+
+    /// The next event's type and data; `None` at the end of the stream.
+    fn next(&mut self) -> Option<(Option<String>, String)> {
+        let (mut kind, mut data) = (None, None);
+        loop {
+            let mut line = String::new();
+            if self.0.read_line(&mut line).unwrap() == 0 {
+                return None;
+            }
+            let line = line.trim_end();
+            if line.is_empty() {
+                if let Some(data) = data.take() {
+                    return Some((kind, data));
+                }
+            } else if let Some(k) = line.strip_prefix("event: ") {
+                kind = Some(k.to_string());
+            } else if let Some(d) = line.strip_prefix("data: ") {
+                data = Some(d.to_string());
+            }
+        }
+    }
+}
+
+#[test]
+fn the_feed_carries_the_streams_records_and_sigint_stops_the_server() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let reference = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["stream", "--json", "--model"])
+        .arg(&model)
+        .args(["--format", "ngsim", "--input"])
+        .arg(fixture())
+        .output()
+        .unwrap();
+    assert!(reference.status.success());
+    let mut lines: Vec<String> = String::from_utf8(reference.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let summary: serde_json::Value = serde_json::from_str(&lines.pop().unwrap()).unwrap();
+    let summary = &summary["summary"];
+
+    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["serve", "--port", "0", "--speed", "50", "--model"])
+        .arg(&model)
+        .args(["--format", "ngsim", "--input"])
+        .arg(fixture())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let addr = first
+        .trim()
+        .strip_prefix("spikelane serve: http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("no URL in {first:?}"))
+        .to_string();
+    let mut feed = Sse::open(&addr);
+    let (mut records, mut frames, mut placed) = (Vec::new(), 0, HashSet::new());
+    let (mut road, mut stats, mut end) = (None, None, None);
+    while end.is_none() {
+        let (kind, data) = feed.next().expect("the feed ends only after `end`");
+        match kind.as_deref() {
+            None => records.push(data),
+            Some("frame") => {
+                frames += 1;
+                let f: serde_json::Value = serde_json::from_str(&data).unwrap();
+                for v in f["vehicles"].as_array().unwrap() {
+                    assert!(v[1].as_f64().unwrap().is_finite() && v[2].as_f64().is_some());
+                    placed.insert(v[0].as_str().unwrap().to_string());
+                }
+            }
+            Some("road") => road = Some(data),
+            Some("stats") => stats = Some(data),
+            Some("end") => end = Some(data),
+            Some("truth" | "dropped") => {}
+            Some(other) => panic!("unknown event type {other}"),
+        }
+    }
+    assert_eq!(records.len(), lines.len());
+    assert!(
+        records == lines,
+        "the feed's records differ from the stream's"
+    );
+    let vehicles: HashSet<String> = records
+        .iter()
+        .map(|r| serde_json::from_str::<serde_json::Value>(r).unwrap()["vehicle"].to_string())
+        .map(|v| v.trim_matches('"').to_string())
+        .collect();
+    assert!(
+        frames > 100 && vehicles.is_subset(&placed),
+        "{vehicles:?} {placed:?}"
+    );
+    let road: serde_json::Value = serde_json::from_str(&road.unwrap()).unwrap();
+    assert_eq!(road["roadways"][0]["centres"].as_array().unwrap().len(), 5);
+    let stats: serde_json::Value = serde_json::from_str(&stats.unwrap()).unwrap();
+    let end: serde_json::Value = serde_json::from_str(&end.unwrap()).unwrap();
+    assert_eq!(stats["updates"].as_u64().unwrap() as usize, lines.len());
+    assert_eq!(end["counts"], summary["counts"]);
+    let gt = |s: &serde_json::Value| s["ground_truth"]["false_alarms"].clone();
+    assert_eq!(stats["false_alarms"], gt(summary));
+    assert_eq!(gt(&end), gt(summary));
+    let energy = &stats["energy_pj_per_update"];
+    let want = summary["energy_pj_per_update"]["cmos45-fp32"]["mean"]
+        .as_f64()
+        .unwrap();
+    let event = energy["event"].as_f64().unwrap();
+    // The records' energies are rounded to 0.001 pJ.
+    assert!((event - want).abs() < 1e-3, "{event} vs {want}");
+    assert!(energy["dense"].as_f64().unwrap() > event);
+
+    // SIGINT: the server stops, ending the open feed, with the stream's exit status.
+    let pid = i32::try_from(server.id()).unwrap();
+    // SAFETY: kill(2) on the child this test started.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = server.try_wait().unwrap() {
+            break status;
+        }
+        assert!(started.elapsed() < Duration::from_secs(30), "no exit");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    server
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(feed.next().is_none());
+}
