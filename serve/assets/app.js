@@ -178,6 +178,32 @@ function forget() {
 }
 setInterval(forget, 1000);
 
+// Without a road (JSON lines on stdin carry no position the feed draws), the vehicles being
+// updated are buttons, so that their curves can be followed too.
+function listUnplaced() {
+  const box = document.getElementById('unplaced');
+  if (demo.road) { box.replaceChildren(); return; }   // a replay: every vehicle is on the road
+  const names = [...demo.history.keys()].slice(0, 40);
+  box.replaceChildren(...names.map((name) => {
+    const b = document.createElement('button');
+    b.textContent = name;
+    b.onclick = () => follow(name);
+    return b;
+  }));
+  if (names.length) box.prepend('not on the road: ');
+}
+setInterval(listUnplaced, 1000);
+
+function follow(name) {
+  demo.selected = name;
+  const changes = (demo.truth.get(name) || [])
+    .map((c) => `${c.direction}: t_s ${c.t_s.toFixed(1)} s, t_c ${c.t_c.toFixed(1)} s`).join('; ');
+  set('chart-title', `vehicle ${name}: p(keep), p(left), p(right)` +
+    (changes ? ` · lane changes ${changes}`
+      : demo.road ? ' · no lane change in the recording' : ' · no ground truth on this stream'));
+  dirty = true;
+}
+
 roadCanvas.addEventListener('click', (e) => {
   const r = roadCanvas.getBoundingClientRect();
   const px = (e.clientX - r.left) * roadCanvas.width / r.width;
@@ -188,13 +214,7 @@ roadCanvas.addEventListener('click', (e) => {
     const d = Math.hypot(dx, dy);
     if (d < bestD) { best = v; bestD = d; }
   }
-  if (!best) return;
-  demo.selected = best.name;
-  const changes = (demo.truth.get(best.name) || [])
-    .map((c) => `${c.direction}: t_s ${c.t_s.toFixed(1)} s, t_c ${c.t_c.toFixed(1)} s`).join('; ');
-  set('chart-title', `vehicle ${best.name}: p(keep), p(left), p(right)` +
-    (changes ? ` · lane changes ${changes}` : ' · no lane change in the recording'));
-  dirty = true;
+  if (best) follow(best.name);
 });
 
 function paint() {

@@ -4,8 +4,9 @@
 // appears and grows, saves a screenshot, and stops the server with SIGINT (README, Live demo).
 //
 // Environment: SPIKELANE_BIN (default target/debug/spikelane), CHROMIUM (default
-// /usr/bin/chromium), SCREENSHOT (default target/browser/serve-demo.png), EPOCHS (of the SNN,
-// default 3), FOLLOW (updates the followed curve must grow by, default 3).
+// /usr/bin/chromium), SCREENSHOT (default target/browser/serve-demo.png), MINUTES (of the
+// synthetic highway, default 1.5), EPOCHS (of the SNN, default 3), FOLLOW (updates the followed
+// curve must grow by, default 3).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
@@ -19,7 +20,8 @@ const root = join(dirname(fileURLToPath(import.meta.url)), '..', '..');
 const BIN = process.env.SPIKELANE_BIN || join(root, 'target', 'debug', 'spikelane');
 const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const SHOT = process.env.SCREENSHOT || join(root, 'target', 'browser', 'serve-demo.png');
-// The README's screenshot: EPOCHS=60 FOLLOW=40 SCREENSHOT=docs/serve-demo.png npm test.
+// The README's screenshot: MINUTES=6 EPOCHS=100 FOLLOW=60 SCREENSHOT=../../docs/serve-demo.png npm test
+const MINUTES = process.env.MINUTES || '1.5';  // of synthetic highway
 const EPOCHS = process.env.EPOCHS || '3';
 const FOLLOW = Number(process.env.FOLLOW || '3');  // updates the curve must grow by
 // Without the background-networking flags Chromium's own connections are refused by a
@@ -52,7 +54,7 @@ test('the page draws the stream, moves its panel and follows a clicked vehicle',
   let server, context;
   try {
     // A short synthetic highway and a briefly trained SNN (seeded: the same every run).
-    spikelane(['synth', '--minutes', '1.5', '--seed', '3', '--out', join(dir, 'data')]);
+    spikelane(['synth', '--minutes', MINUTES, '--seed', '3', '--out', join(dir, 'data')]);
     spikelane(['extract', '--format', 'highd', '--input', join(dir, 'data'), '--out', join(dir, 'w.csv')]);
     spikelane(['train', '--model', 'snn', '--windows', join(dir, 'w.csv'), '--epochs', EPOCHS,
       '--balance', 'undersample', '--out', join(dir, 'snn.ron')]);

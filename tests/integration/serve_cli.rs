@@ -78,6 +78,113 @@ impl Sse {
     }
 }
 
+/// `spikelane serve ARGS` started, its stdin piped, and its feed's address.
+fn serve(args: &[&str], model: &Path) -> (std::process::Child, String) {
+    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["serve", "--port", "0", "--model"])
+        .arg(model)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let addr = first
+        .trim()
+        .strip_prefix("spikelane serve: http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("no URL in {first:?}"))
+        .to_string();
+    (server, addr)
+}
+
+/// Sends SIGINT to `server` and checks that it exits with 130 and that `feed` ends.
+fn interrupt(mut server: std::process::Child, mut feed: Sse) {
+    let pid = i32::try_from(server.id()).unwrap();
+    // SAFETY: kill(2) on the child this test started.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = server.try_wait().unwrap() {
+            break status;
+        }
+        assert!(started.elapsed() < Duration::from_secs(30), "no exit");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    server
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(feed.next().is_none());
+}
+
+/// JSON lines on stdin: the feed's records are `spikelane stream --stdin`'s for the same lines.
+#[test]
+fn stdin_lines_give_the_streams_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let mut input = String::new();
+    for f in 0..40 {
+        for v in ["a", "b", "c"] {
+            let dy = 0.01 * f as f64;
+            input.push_str(&format!(
+                "{{\"frame\": {f}, \"vehicle\": \"{v}\", \"features\": [{dy}, 30, 0, 0.1, 0]}}\n"
+            ));
+        }
+    }
+    let mut reference = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["stream", "--stdin", "--threads", "1", "--model"])
+        .arg(&model)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    reference
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = reference.wait_with_output().unwrap();
+    let lines: Vec<String> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    assert_eq!(lines.len(), 3 * (40 - 11));
+    let (mut server, addr) = serve(&["--stdin"], &model);
+    let mut feed = Sse::open(&addr);
+    let mut stdin = server.stdin.take().unwrap();
+    stdin.write_all(input.as_bytes()).unwrap();
+    drop(stdin);
+    let mut records = Vec::new();
+    loop {
+        match feed.next().expect("the feed ends only after `end`") {
+            (None, data) => records.push(data),
+            (Some(kind), data) if kind == "end" => {
+                let end: serde_json::Value = serde_json::from_str(&data).unwrap();
+                assert_eq!(end["counts"]["updates"], lines.len());
+                break;
+            }
+            (Some(kind), _) => assert!(["stats", "dropped"].contains(&kind.as_str()), "{kind}"),
+        }
+    }
+    assert!(
+        records == lines,
+        "the feed's records differ from the stream's"
+    );
+    interrupt(server, feed);
+}
+
 #[test]
 fn the_feed_carries_the_streams_records_and_sigint_stops_the_server() {
     let dir = tempfile::tempdir().unwrap();
@@ -98,25 +205,9 @@ fn the_feed_carries_the_streams_records_and_sigint_stops_the_server() {
     let summary: serde_json::Value = serde_json::from_str(&lines.pop().unwrap()).unwrap();
     let summary = &summary["summary"];
 
-    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args(["serve", "--port", "0", "--speed", "50", "--model"])
-        .arg(&model)
-        .args(["--format", "ngsim", "--input"])
-        .arg(fixture())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    let addr = first
-        .trim()
-        .strip_prefix("spikelane serve: http://")
-        .and_then(|a| a.strip_suffix('/'))
-        .unwrap_or_else(|| panic!("no URL in {first:?}"))
-        .to_string();
+    let fixture = fixture();
+    let args = ["--speed", "50", "--format", "ngsim", "--input"];
+    let (server, addr) = serve(&[&args[..], &[fixture.to_str().unwrap()]].concat(), &model);
     let mut feed = Sse::open(&addr);
     let (mut records, mut frames, mut placed) = (Vec::new(), 0, HashSet::new());
     let (mut road, mut stats, mut end) = (None, None, None);
@@ -172,24 +263,66 @@ fn the_feed_carries_the_streams_records_and_sigint_stops_the_server() {
     assert!(energy["dense"].as_f64().unwrap() > event);
 
     // SIGINT: the server stops, ending the open feed, with the stream's exit status.
+    interrupt(server, feed);
+}
+
+/// With no source and no model, the embedded synthetic highway is replayed through the SNN
+/// of `spikelane-out/snn.ron`, and the log says so: its road is two roadways of three lanes.
+#[test]
+fn with_no_arguments_the_synthetic_highway_is_replayed_through_the_run_s_snn() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("spikelane-out");
+    std::fs::create_dir(&out).unwrap();
+    let model = write_model(dir.path());
+    std::fs::rename(&model, out.join("snn.ron")).unwrap();
+    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+        .args(["serve", "--port", "0"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let addr = first
+        .trim()
+        .trim_start_matches("spikelane serve: http://")
+        .trim_end_matches('/');
+    let mut feed = Sse::open(addr);
+    let road = loop {
+        match feed.next().unwrap() {
+            (Some(kind), data) if kind == "road" => break data,
+            _ => {}
+        }
+    };
+    let road: serde_json::Value = serde_json::from_str(&road).unwrap();
+    let ways = road["roadways"].as_array().unwrap();
+    assert_eq!(ways.len(), 2, "{road}");
+    assert!(
+        ways.iter()
+            .all(|w| w["centres"].as_array().unwrap().len() == 3)
+    );
+    let frame = loop {
+        match feed.next().unwrap() {
+            (Some(kind), data) if kind == "frame" => break data,
+            _ => {}
+        }
+    };
+    assert!(frame.contains("\"vehicles\":[["), "{frame}");
     let pid = i32::try_from(server.id()).unwrap();
     // SAFETY: kill(2) on the child this test started.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = server.try_wait().unwrap() {
-            break status;
-        }
-        assert!(started.elapsed() < Duration::from_secs(30), "no exit");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut stderr = String::new();
-    server
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
-    assert_eq!(status.code(), Some(130), "{stderr}");
-    assert!(feed.next().is_none());
+    let output = server.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{log}");
+    assert!(
+        log.contains("replaying the embedded synthetic highway"),
+        "{log}"
+    );
+    assert!(
+        log.contains("streaming through the SNN of spikelane-out/snn.ron"),
+        "{log}"
+    );
 }
