@@ -10,7 +10,7 @@ use std::collections::HashSet;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn fixture() -> PathBuf {
@@ -78,19 +78,33 @@ impl Sse {
     }
 }
 
-/// `spikelane serve ARGS` started, its stdin piped, and its feed's address.
-fn serve(args: &[&str], model: &Path) -> (std::process::Child, String) {
-    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args(["serve", "--port", "0", "--model"])
-        .arg(model)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+/// A server process, killed if a failed test leaves it running.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// `spikelane serve ARGS` started in `cwd`, its stdin piped, and its feed's address.
+fn serve(args: &[&str], cwd: &Path) -> (Server, String) {
+    let mut server = Server(
+        Command::new(env!("CARGO_BIN_EXE_spikelane"))
+            .args(["serve", "--port", "0"])
+            .args(args)
+            .current_dir(cwd)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let mut first = String::new();
-    BufReader::new(server.stdout.take().unwrap())
+    BufReader::new(server.0.stdout.take().unwrap())
         .read_line(&mut first)
         .unwrap();
     let addr = first
@@ -102,14 +116,15 @@ fn serve(args: &[&str], model: &Path) -> (std::process::Child, String) {
     (server, addr)
 }
 
-/// Sends SIGINT to `server` and checks that it exits with 130 and that `feed` ends.
-fn interrupt(mut server: std::process::Child, mut feed: Sse) {
-    let pid = i32::try_from(server.id()).unwrap();
+/// Sends SIGINT to `server`, checks that it exits with 130 and that `feed` ends; its log.
+/// The feed's reads time out after 60 s.
+fn interrupt(mut server: Server, mut feed: Sse) -> String {
+    let pid = i32::try_from(server.0.id()).unwrap();
     // SAFETY: kill(2) on the child this test started.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
     let started = Instant::now();
     let status = loop {
-        if let Some(status) = server.try_wait().unwrap() {
+        if let Some(status) = server.0.try_wait().unwrap() {
             break status;
         }
         assert!(started.elapsed() < Duration::from_secs(30), "no exit");
@@ -117,13 +132,16 @@ fn interrupt(mut server: std::process::Child, mut feed: Sse) {
     };
     let mut stderr = String::new();
     server
+        .0
         .stderr
         .take()
         .unwrap()
         .read_to_string(&mut stderr)
         .unwrap();
     assert_eq!(status.code(), Some(130), "{stderr}");
-    assert!(feed.next().is_none());
+    // The feed ends once what was sent is read (a read timing out fails the test).
+    while feed.next().is_some() {}
+    stderr
 }
 
 /// JSON lines on stdin: the feed's records are `spikelane stream --stdin`'s for the same lines.
@@ -161,9 +179,10 @@ fn stdin_lines_give_the_streams_records() {
         .map(str::to_string)
         .collect();
     assert_eq!(lines.len(), 3 * (40 - 11));
-    let (mut server, addr) = serve(&["--stdin"], &model);
+    let model = model.to_str().unwrap();
+    let (mut server, addr) = serve(&["--stdin", "--model", model], dir.path());
     let mut feed = Sse::open(&addr);
-    let mut stdin = server.stdin.take().unwrap();
+    let mut stdin = server.0.stdin.take().unwrap();
     stdin.write_all(input.as_bytes()).unwrap();
     drop(stdin);
     let mut records = Vec::new();
@@ -206,8 +225,11 @@ fn the_feed_carries_the_streams_records_and_sigint_stops_the_server() {
     let summary = &summary["summary"];
 
     let fixture = fixture();
-    let args = ["--speed", "50", "--format", "ngsim", "--input"];
-    let (server, addr) = serve(&[&args[..], &[fixture.to_str().unwrap()]].concat(), &model);
+    let (model, fixture) = (model.to_str().unwrap(), fixture.to_str().unwrap());
+    let args = [
+        "--speed", "50", "--model", model, "--format", "ngsim", "--input", fixture,
+    ];
+    let (server, addr) = serve(&args, dir.path());
     let mut feed = Sse::open(&addr);
     let (mut records, mut frames, mut placed) = (Vec::new(), 0, HashSet::new());
     let (mut road, mut stats, mut end) = (None, None, None);
@@ -275,22 +297,8 @@ fn with_no_arguments_the_synthetic_highway_is_replayed_through_the_run_s_snn() {
     std::fs::create_dir(&out).unwrap();
     let model = write_model(dir.path());
     std::fs::rename(&model, out.join("snn.ron")).unwrap();
-    let mut server = Command::new(env!("CARGO_BIN_EXE_spikelane"))
-        .args(["serve", "--port", "0"])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    let addr = first
-        .trim()
-        .trim_start_matches("spikelane serve: http://")
-        .trim_end_matches('/');
-    let mut feed = Sse::open(addr);
+    let (server, addr) = serve(&[], dir.path());
+    let mut feed = Sse::open(&addr);
     let road = loop {
         match feed.next().unwrap() {
             (Some(kind), data) if kind == "road" => break data,
@@ -311,12 +319,7 @@ fn with_no_arguments_the_synthetic_highway_is_replayed_through_the_run_s_snn() {
         }
     };
     assert!(frame.contains("\"vehicles\":[["), "{frame}");
-    let pid = i32::try_from(server.id()).unwrap();
-    // SAFETY: kill(2) on the child this test started.
-    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
-    let output = server.wait_with_output().unwrap();
-    let log = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(130), "{log}");
+    let log = interrupt(server, feed);
     assert!(
         log.contains("replaying the embedded synthetic highway"),
         "{log}"
