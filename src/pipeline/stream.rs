@@ -7,7 +7,8 @@
 //!
 //! Recordings are read, and their lane changes found and scored, with the parameters of the
 //! extraction the model was trained on: the same lanes, differentiator, lane-change rule and
-//! horizon `H` as its windows. A replay runs on one thread.
+//! horizon `H` as its windows. A replay runs on one thread, as fast as it computes or paced
+//! ([`StreamJob::pace`]); a [`Watch`] (the live demo's) is told of every state it streams.
 
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
 use crate::stream::lines::{self, Input, LinesConfig};
