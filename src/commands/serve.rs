@@ -17,7 +17,7 @@ use crate::cli::values::FormatArg;
 use crate::live::Feed;
 use crate::live::panel::{self, Panel};
 use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource};
-use crate::pipeline::{Recordings, demo};
+use crate::pipeline::{Format, Recordings, demo};
 use crate::stream::lines::Input;
 use crate::stream::signal::Stop;
 use crate::stream::sink::LiveOut;
@@ -88,10 +88,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let highway_dir = tempfile::tempdir().context("creating a directory for the highway")?;
     let recordings = match (args.stdin, args.format) {
         (true, _) => None,
-        (false, Some(format)) => Some(Recordings {
-            format: format.into(),
-            inputs: args.input.clone(),
-        }),
+        (false, Some(format)) => {
+            let recordings = Recordings {
+                format: format.into(),
+                inputs: args.input.clone(),
+            };
+            check_recordings(&recordings)?;
+            Some(recordings)
+        }
         (false, None) => {
             tracing::info!("replaying the embedded synthetic highway (spikelane run's default)");
             Some(demo::highway(&defaults, highway_dir.path())?)
@@ -126,6 +130,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             while hub.stats().connections == 0 && stop.signal().is_none() {
                 stop.sleep(Duration::from_millis(10));
             }
+            if stop.signal().is_some() {
+                return Ok(());
+            }
             let result = run_stream(
                 &job,
                 &model,
@@ -135,7 +142,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 &stop,
             );
             match &result {
-                Ok(()) => tracing::info!("the stream ended; serving its last state until Ctrl-C"),
+                Ok(()) if stop.signal().is_none() => {
+                    tracing::info!("the stream ended; serving its last state until Ctrl-C");
+                }
+                Ok(()) => {}
                 Err(_) => failed.store(true, Ordering::SeqCst),
             }
             result
@@ -151,6 +161,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     streamed?;
     if let Some(signal) = stop.signal() {
         std::process::exit(Stop::exit_code(signal));
+    }
+    Ok(())
+}
+
+/// An error now, before the server starts, when a recording named cannot be found (the
+/// stream reads them once a client connects).
+fn check_recordings(recordings: &Recordings) -> anyhow::Result<()> {
+    match recordings.format {
+        Format::Highd => {
+            spikelane_datasets::highd::recordings(&recordings.inputs)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        Format::Ngsim => {
+            for path in &recordings.inputs {
+                super::check_input("recording", path)?;
+            }
+        }
     }
     Ok(())
 }

@@ -329,3 +329,55 @@ fn with_no_arguments_the_synthetic_highway_is_replayed_through_the_run_s_snn() {
         "{log}"
     );
 }
+
+/// With no model anywhere, an SNN is trained on the fly on the synthetic highway (the log
+/// says so) before the server listens; its updates then come.
+#[test]
+fn with_no_model_an_snn_is_trained_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let (server, addr) = serve(&[], dir.path());
+    let mut feed = Sse::open(&addr);
+    let update = loop {
+        if let (None, data) = feed.next().unwrap() {
+            break data;
+        }
+    };
+    let u: serde_json::Value = serde_json::from_str(&update).unwrap();
+    assert_eq!(u["p"].as_array().unwrap().len(), 3);
+    let log = interrupt(server, feed);
+    assert!(
+        log.contains("no spikelane-out/snn.ron") && log.contains("training an SNN"),
+        "{log}"
+    );
+    assert!(log.contains("training snn (219 parameters)"), "{log}");
+}
+
+/// A recording that cannot be found, or a speed that is not positive, stops `serve` before it
+/// listens, with an error naming it.
+#[test]
+fn bad_arguments_fail_before_serving() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    for (args, want) in [
+        (
+            vec!["--format", "ngsim", "--input", "/nonexistent/us101.csv"],
+            "cannot open recording /nonexistent/us101.csv",
+        ),
+        (
+            vec!["--format", "highd", "--input", "/nonexistent/01"],
+            "/nonexistent/01",
+        ),
+        (vec!["--speed", "0"], "--speed must be positive"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_spikelane"))
+            .args(["serve", "--port", "0", "--model"])
+            .arg(&model)
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?} printed a URL");
+    }
+}
