@@ -37,8 +37,6 @@ pub struct HubStats {
     pub clients: u64,
     /// Connections to the feed so far.
     pub connections: u64,
-    /// Events published.
-    pub published: u64,
     /// Events lost by clients that fell behind, summed over clients.
     pub dropped: u64,
 }
@@ -52,7 +50,6 @@ pub struct Hub {
     closed: watch::Sender<bool>,
     pub(crate) clients: AtomicU64,
     pub(crate) connections: AtomicU64,
-    published: AtomicU64,
     pub(crate) dropped: AtomicU64,
 }
 
@@ -65,14 +62,12 @@ impl Hub {
             closed: watch::Sender::new(false),
             clients: AtomicU64::new(0),
             connections: AtomicU64::new(0),
-            published: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
         }
     }
 
     /// Sends `event` to every client connected now; never waits.
     pub fn publish(&self, event: Event) {
-        self.published.fetch_add(1, Ordering::Relaxed);
         // An error only means that no client is connected.
         let _ = self.tx.send(event);
     }
@@ -95,7 +90,6 @@ impl Hub {
         HubStats {
             clients: self.clients.load(Ordering::Relaxed),
             connections: self.connections.load(Ordering::Relaxed),
-            published: self.published.load(Ordering::Relaxed),
             dropped: self.dropped.load(Ordering::Relaxed),
         }
     }

@@ -1,9 +1,10 @@
 //! The live demo's HTTP server (`spikelane serve`, README "Live demo"): one page, its assets
 //! embedded in the binary, and a Server-Sent Events feed, on axum over tokio.
 //!
-//! - `GET /`: the page ([`page`]); `GET /app.js`: its script. Nothing else is fetched.
+//! - `GET /`: the page; `GET /app.js`: its script (both `serve/assets/`, embedded at compile
+//!   time). Nothing else is fetched.
 //! - `GET /events`: `text/event-stream`, every event a [`Hub`] publishes, in order; a new
-//!   client first gets the hub's *sticky* events (the latest of each kind published so).
+//!   client first gets the hub's *sticky* events (the latest of each kind published so far).
 //!
 //! The server knows nothing of lane changes: whoever holds the [`Hub`] decides what the events
 //! say. Publishing never waits for a client: each client reads from a bounded broadcast ring
@@ -13,7 +14,7 @@
 
 mod feed;
 pub mod hub;
-pub mod page;
+mod page;
 
 pub use hub::{Event, Hub, HubStats};
 

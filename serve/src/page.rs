@@ -5,9 +5,9 @@ use axum::http::header;
 use axum::response::{Html, IntoResponse};
 
 /// The page's HTML (with its style).
-pub const INDEX_HTML: &str = include_str!("../assets/index.html");
+const INDEX_HTML: &str = include_str!("../assets/index.html");
 /// The page's script.
-pub const APP_JS: &str = include_str!("../assets/app.js");
+const APP_JS: &str = include_str!("../assets/app.js");
 
 pub(crate) async fn index() -> Html<&'static str> {
     Html(INDEX_HTML)
