@@ -8,9 +8,10 @@ const NO_UPDATE = '#60646c';
 const HISTORY = 600;        // updates kept per vehicle (60 s at the model's 0.1 s step)
 const FORGET_S = 5;         // a vehicle not updated for this long is forgotten (unless followed)
 const CAR = { length: 4.5, width: 1.8 };  // drawn size (m)
+const BASELINE_DASH = { esn: [8, 4], lstm: [2, 3] };  // the SNN's curves are solid
 
 const demo = {               // the page's state (also read by the browser test)
-  road: null, truth: new Map(), vehicles: [], t: 0, history: new Map(),
+  road: null, truth: new Map(), vehicles: [], t: 0, history: new Map(), baselines: new Map(),
   selected: null, hits: [], drawn: 0, curvePoints: 0, updates: 0, droppedHere: 0, ended: false,
 };
 window.demo = demo;
@@ -35,9 +36,22 @@ events.onmessage = (e) => {           // an update record
   if (u.t > demo.t) demo.t = u.t;
   if (u.vehicle === demo.selected) dirty = true;
 };
+events.addEventListener('baselines', (e) => {  // the ESN's / LSTM's view of an update's window
+  const b = JSON.parse(e.data);
+  let m = demo.baselines.get(b.vehicle);
+  if (!m) { m = {}; demo.baselines.set(b.vehicle, m); }
+  for (const kind of Object.keys(BASELINE_DASH)) {
+    if (!b[kind]) continue;
+    const h = (m[kind] = m[kind] || []);
+    h.push([b.t, ...b[kind]]);
+    if (h.length > HISTORY) h.splice(0, h.length - HISTORY);
+  }
+  if (b.vehicle === demo.selected) dirty = true;
+});
 events.addEventListener('road', (e) => {   // a new recording: a new road and new vehicles
   demo.road = JSON.parse(e.data);
-  demo.history.clear(); demo.vehicles = []; demo.selected = null; dirty = true;
+  demo.history.clear(); demo.baselines.clear(); demo.vehicles = []; demo.selected = null;
+  dirty = true;
 });
 events.addEventListener('truth', (e) => {
   demo.truth = new Map();
@@ -161,19 +175,34 @@ function drawChart() {
       ctx.fillStyle = COLOUR[c.direction]; ctx.fillText(name, x(t) + 3, T + 12);
     }
   }
-  ctx.setLineDash([]); ctx.lineWidth = 2;
-  ['keep', 'left', 'right'].forEach((label, k) => {
-    ctx.strokeStyle = COLOUR[label];
-    ctx.beginPath();
-    h.forEach((pt, i) => (i ? ctx.lineTo : ctx.moveTo).call(ctx, x(pt[0]), y(pt[k + 1])));
-    ctx.stroke();
-  });
+  const curves = [[h, [], 2]];
+  const other = demo.baselines.get(demo.selected) || {};
+  for (const [kind, dash] of Object.entries(BASELINE_DASH)) {
+    if (other[kind]) curves.push([other[kind].filter((pt) => pt[0] >= t0), dash, 1.5]);
+  }
+  for (const [points, dash, width] of curves) {
+    ctx.setLineDash(dash); ctx.lineWidth = width;
+    ['keep', 'left', 'right'].forEach((label, k) => {
+      ctx.strokeStyle = COLOUR[label];
+      ctx.beginPath();
+      points.forEach((pt, i) => (i ? ctx.lineTo : ctx.moveTo).call(ctx, x(pt[0]), y(pt[k + 1])));
+      ctx.stroke();
+    });
+  }
+  ctx.setLineDash([]);
+  const kinds = Object.keys(other);
+  if (kinds.length) {
+    ctx.fillStyle = '#99a';
+    ctx.fillText(`solid: SNN · ${kinds.map((k) => `${BASELINE_DASH[k][0] > 4 ? 'dashed' : 'dotted'}: ${k.toUpperCase()}`).join(' · ')}`, L + 8, H - B - 8);
+  }
 }
 
 // Forgets vehicles that no longer update (the history stays bounded on long streams).
 function forget() {
   for (const [name, h] of demo.history) {
-    if (name !== demo.selected && h[h.length - 1][0] < demo.t - FORGET_S) demo.history.delete(name);
+    if (name !== demo.selected && h[h.length - 1][0] < demo.t - FORGET_S) {
+      demo.history.delete(name); demo.baselines.delete(name);
+    }
   }
 }
 setInterval(forget, 1000);

@@ -7,7 +7,8 @@
 //! real time: by default over the embedded synthetic highway as `spikelane run` generates it,
 //! or over `--format`/`--input` recordings, or over JSON lines on `--stdin`. The SNN is
 //! `--model`, else `spikelane-out/snn.ron` when `spikelane run` made one, else one trained on
-//! the fly on the replayed recordings as `spikelane run` trains it; the log says which. The
+//! the fly on the replayed recordings as `spikelane run` trains it; the log says which;
+//! `--baseline` adds the curves of ESN or LSTM model files (replays). The
 //! stream starts when the first client connects to the feed (so that it misses nothing); when
 //! it ends the page stays up with its last state. SIGINT / SIGTERM stop the stream and
 //! the server (every feed is closed, so open clients do not hold the shutdown), print the
@@ -15,6 +16,7 @@
 
 use crate::cli::values::FormatArg;
 use crate::live::Feed;
+use crate::live::baselines::Baseline;
 use crate::live::panel::{self, Panel};
 use crate::pipeline::stream::{self, StreamJob, StreamModel, StreamSource};
 use crate::pipeline::{Format, Recordings, demo};
@@ -64,6 +66,9 @@ pub struct Args {
     /// Replay at this many times real time.
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// ESN or LSTM model files whose probabilities are drawn next to the SNN's (replays).
+    #[arg(long, num_args = 1.., conflicts_with = "stdin")]
+    pub baseline: Vec<PathBuf>,
     /// Events a client may fall behind before it loses the oldest (counted as dropped).
     #[arg(long, default_value_t = 4096)]
     pub buffer: usize,
@@ -110,8 +115,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let preset = EnergyPreset::builtin(PANEL_PRESET)?;
     let network = model.snn.to_network()?;
     let dense_pj = panel::dense_update_pj(&network, job.mode, &preset)?;
+    let baselines = args
+        .baseline
+        .iter()
+        .map(|path| Baseline::load(path, model.step_s))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let hub = Arc::new(Hub::new(args.buffer));
-    let feed = Feed::new(hub.clone(), Panel::new(&preset.name, dense_pj));
+    let panel = Panel::new(&preset.name, dense_pj);
+    let feed = Feed::new(hub.clone(), panel, baselines, model.step_s);
 
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;
     let listener = std::net::TcpListener::bind((args.bind, args.port))

@@ -4,6 +4,7 @@
 //! gets every state and publishes the road, the lane changes and each frame's positions. Both
 //! publish the panel's figures every [`super::panel::INTERVAL`].
 
+use super::baselines::{Baseline, Baselines};
 use super::decision;
 use super::panel::Panel;
 use super::road::Road;
@@ -41,6 +42,8 @@ struct State {
     vehicles: usize,
     /// The end of a line not yet complete.
     partial: Vec<u8>,
+    /// The ESN's and LSTM's windows (replays).
+    baselines: Option<Baselines>,
 }
 
 /// The `frame` event: `[name, lon, lat, label, alarm]` per vehicle (label and alarm `null`
@@ -85,8 +88,10 @@ struct TruthChange<'a> {
 }
 
 impl Feed {
-    /// A feed publishing to `hub`, with `panel`'s figures.
-    pub fn new(hub: Arc<Hub>, panel: Panel) -> Arc<Feed> {
+    /// A feed publishing to `hub`, with `panel`'s figures and the curves of `baselines` (over
+    /// steps of `step_s`).
+    pub fn new(hub: Arc<Hub>, panel: Panel, baselines: Vec<Baseline>, step_s: f64) -> Arc<Feed> {
+        let baselines = (!baselines.is_empty()).then(|| Baselines::new(baselines, step_s, 1.0));
         Arc::new(Feed {
             hub,
             state: Mutex::new(State {
@@ -96,6 +101,7 @@ impl Feed {
                 frame: None,
                 vehicles: 0,
                 partial: Vec::new(),
+                baselines,
             }),
         })
     }
@@ -202,6 +208,9 @@ impl Watch for FeedWatch {
         s.rate = Some(rate);
         s.labels.clear();
         s.frame = None;
+        if let Some(b) = s.baselines.as_mut() {
+            b.restart(rate);
+        }
         let truth = Truth {
             changes: changes
                 .iter()
@@ -245,6 +254,21 @@ impl Watch for FeedWatch {
             frame
                 .vehicles
                 .push((name.clone(), lon, f.state.lat, label, alarm));
+        }
+        if let Some(b) = s.baselines.as_mut() {
+            let last = f.index + 1 == f.trajectory.frames.len();
+            let kinds = b.kinds();
+            for w in b.state(name, &f.state, last) {
+                let mut event = serde_json::Map::new();
+                event.insert("vehicle".into(), name.as_str().into());
+                event.insert("frame".into(), w.frame.into());
+                event.insert("t".into(), w.t.into());
+                for (kind, p) in kinds.iter().zip(&w.probs) {
+                    event.insert((*kind).into(), serde_json::json!(p));
+                }
+                let json = serde_json::Value::Object(event).to_string();
+                feed.hub.publish(Event::named("baselines", json));
+            }
         }
         if s.panel.due() {
             s.panel.latency_p99_ns = Some(progress.latency.summary().p99_ns);

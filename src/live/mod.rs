@@ -10,10 +10,13 @@
 //!   ([`road`]);
 //! - `truth` (sticky): the recording's lane changes, `t_s` and `t_c` in seconds;
 //! - `frame` (replays): every vehicle seen at one frame, `[name, lon, lat, label, alarm]`;
+//! - `baselines` (replays with `--baseline`): per SNN update, the ESN's and LSTM's
+//!   probabilities on the same window ([`baselines`]);
 //! - `stats` (sticky, every 250 ms): the panel's figures ([`panel`]);
 //! - `end` (sticky): the stream's summary, once it ends (`spikelane stream --json`'s);
 //! - `dropped` (to one client only): how many events it lost by falling behind.
 
+pub mod baselines;
 pub mod decision;
 pub mod feed;
 pub mod panel;

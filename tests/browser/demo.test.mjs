@@ -1,7 +1,8 @@
 // `spikelane serve` in a real browser: headless Chromium (Debian's `chromium` package, driven
 // by playwright-core) opens the page against a server started on a free port, waits until
 // vehicles are drawn and the panel's counters move, clicks a vehicle, checks that its curve
-// appears and grows, saves a screenshot, and stops the server with SIGINT (README, Live demo).
+// appears and grows (and an ESN's next to it), saves a screenshot, and stops the server with
+// SIGINT (README, Live demo).
 //
 // Environment: SPIKELANE_BIN (default target/debug/spikelane), CHROMIUM (default
 // /usr/bin/chromium), SCREENSHOT (default target/browser/serve-demo.png), MINUTES (of the
@@ -58,8 +59,12 @@ test('the page draws the stream, moves its panel and follows a clicked vehicle',
     spikelane(['extract', '--format', 'highd', '--input', join(dir, 'data'), '--out', join(dir, 'w.csv')]);
     spikelane(['train', '--model', 'snn', '--windows', join(dir, 'w.csv'), '--epochs', EPOCHS,
       '--balance', 'undersample', '--out', join(dir, 'snn.ron')]);
-    server = spawn(BIN, ['serve', '--port', '0', '--model', join(dir, 'snn.ron'), '--format', 'highd',
-      '--input', join(dir, 'data'), '--speed', '2'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    // An ESN (its readout by ridge regression) whose curves are drawn next to the SNN's.
+    spikelane(['train', '--model', 'esn', '--windows', join(dir, 'w.csv'), '--ridge', '--epochs', '1',
+      '--out', join(dir, 'esn.ron')]);
+    server = spawn(BIN, ['serve', '--port', '0', '--model', join(dir, 'snn.ron'), '--baseline',
+      join(dir, 'esn.ron'), '--format', 'highd', '--input', join(dir, 'data'), '--speed', '2'],
+    { stdio: ['ignore', 'pipe', 'pipe'] });
     let log = '';
     server.stderr.on('data', (chunk) => { log += chunk; });
     const exited = new Promise((resolve) => server.on('exit', (code, signal) => resolve({ code, signal })));
@@ -112,6 +117,9 @@ test('the page draws the stream, moves its panel and follows a clicked vehicle',
       null, { timeout: 10_000 })).jsonValue();
     await page.waitForFunction(([n, more]) => window.demo.curvePoints > n + more, [points, FOLLOW],
       { timeout: 60_000 });
+    // The ESN's curve of the same vehicle too.
+    await page.waitForFunction((v) => (window.demo.baselines.get(v) || {}).esn?.length > 0, name,
+      { timeout: 10_000 });
 
     mkdirSync(dirname(SHOT), { recursive: true });
     await page.screenshot({ path: SHOT });

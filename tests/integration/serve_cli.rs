@@ -381,3 +381,70 @@ fn bad_arguments_fail_before_serving() {
         assert!(out.stdout.is_empty(), "{args:?} printed a URL");
     }
 }
+
+/// `--baseline`: one `baselines` event per SNN update, and on every offline window of the
+/// recording the ESN's probabilities are, bit for bit, its own on that window.
+#[test]
+fn baseline_curves_are_the_models_own_on_the_same_windows() {
+    use spikelane_models::{Classifier, Esn, EsnConfig};
+    let dir = tempfile::tempdir().unwrap();
+    let model = write_model(dir.path());
+    let x = extract_ngsim(&[fixture()], &ExtractConfig::default()).unwrap();
+    let norm = Normalisation::fit(&x.windows).unwrap();
+    let mut esn = Esn::new(&EsnConfig {
+        units: 40,
+        ..EsnConfig::default()
+    })
+    .unwrap();
+    let esn_path = dir.path().join("esn.ron");
+    ModelFile::new(&esn, norm.clone(), 0.1, Provenance::untrained("test", 0))
+        .save(&esn_path)
+        .unwrap();
+    let fixture = fixture();
+    let (model, fixture, esn_file) = (
+        model.to_str().unwrap(),
+        fixture.to_str().unwrap(),
+        esn_path.to_str().unwrap(),
+    );
+    let args = [
+        "--speed",
+        "50",
+        "--model",
+        model,
+        "--baseline",
+        esn_file,
+        "--format",
+        "ngsim",
+        "--input",
+        fixture,
+    ];
+    let (server, addr) = serve(&args, dir.path());
+    let mut feed = Sse::open(&addr);
+    let (mut updates, mut seen) = (0, std::collections::HashMap::new());
+    loop {
+        match feed.next().expect("the feed ends only after `end`") {
+            (None, _) => updates += 1,
+            (Some(kind), data) if kind == "baselines" => {
+                let b: serde_json::Value = serde_json::from_str(&data).unwrap();
+                let p: [f32; 3] = serde_json::from_value(b["esn"].clone()).unwrap();
+                let key = (
+                    b["vehicle"].as_str().unwrap().to_string(),
+                    b["frame"].as_i64().unwrap(),
+                );
+                assert!(seen.insert(key, p).is_none(), "{data}");
+            }
+            (Some(kind), _) if kind == "end" => break,
+            _ => {}
+        }
+    }
+    interrupt(server, feed);
+    assert_eq!(seen.len(), updates);
+    for w in &x.windows {
+        let mut input = vec![0.0; w.x.len() * w.x[0].len()];
+        norm.apply(w, &mut input);
+        let mut want = [0.0f32; 3];
+        esn.predict_proba(&input, &mut want);
+        let got = seen[&(w.vehicle.clone(), w.end_frame)];
+        assert_eq!(got, want, "vehicle {} frame {}", w.vehicle, w.end_frame);
+    }
+}
