@@ -271,7 +271,8 @@ impl Watch for FeedWatch {
             }
         }
         if s.panel.due() {
-            s.panel.latency_p99_ns = Some(progress.latency.summary().p99_ns);
+            // No latency before the first update.
+            s.panel.latency_p99_ns = Some(progress.latency.summary().p99_ns).filter(|&ns| ns > 0);
             s.panel.false_alarms = Some(progress.false_alarms());
             // The figures are plain numbers: serialising them cannot fail.
             let _ = feed.publish_stats(&mut s);

@@ -368,7 +368,21 @@ fn bad_arguments_fail_before_serving() {
             "/nonexistent/01",
         ),
         (vec!["--speed", "0"], "--speed must be positive"),
+        (
+            vec!["--baseline", "MODEL"],
+            "a baseline is an ESN or an LSTM, not an SNN",
+        ),
     ] {
+        let args: Vec<&str> = args
+            .into_iter()
+            .map(|a| {
+                if a == "MODEL" {
+                    model.to_str().unwrap()
+                } else {
+                    a
+                }
+            })
+            .collect();
         let out = Command::new(env!("CARGO_BIN_EXE_spikelane"))
             .args(["serve", "--port", "0", "--model"])
             .arg(&model)
