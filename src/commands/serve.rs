@@ -170,6 +170,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         streamed
     });
     streamed?;
+    // Removed before `exit`, which runs no destructor.
+    drop(highway_dir);
     if let Some(signal) = stop.signal() {
         std::process::exit(Stop::exit_code(signal));
     }
