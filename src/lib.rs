@@ -10,6 +10,7 @@ pub mod commands;
 pub mod fleet;
 pub mod format;
 pub mod interchange;
+pub mod live;
 pub mod logging;
 pub mod output;
 pub mod pipeline;

@@ -192,7 +192,7 @@ impl Args {
             evict_after_s: self.evict_after,
             stable_updates: self.stable,
             grace_s: self.grace,
-            realtime: self.realtime,
+            pace: self.realtime.then_some(1.0),
             plot: self.plot.clone(),
             threads: self.threads.map_or_else(
                 || std::thread::available_parallelism().map_or(1, usize::from),
@@ -218,18 +218,18 @@ fn recorded_extraction(
 
 /// What `stream` runs: the network, the normalisation before it, the model step and the
 /// extraction parameters recordings are read and scored with.
-struct LoadedModel {
-    network: Network,
-    norm: Normalisation,
-    step_s: f64,
-    extract: ExtractConfig,
+pub(crate) struct LoadedModel {
+    pub network: Network,
+    pub norm: Normalisation,
+    pub step_s: f64,
+    pub extract: ExtractConfig,
 }
 
 /// Reads an SNN model file, a network file or a `.nir` graph ([`interchange::load`]). An SNN
 /// brings its normalisation and the extraction its provenance records (else the defaults); an
 /// imported network takes raw features (identity normalisation) on the default extraction's
 /// step and parameters.
-fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
+pub(crate) fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
     match interchange::load(path)? {
         Loaded::Model(file) => {
             let network = file
@@ -374,6 +374,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             recordings: &recordings,
             extract: &extract,
             scored: scored.as_ref(),
+            watch: None,
         };
         stream::stream(&job, model, source, &mut out, &stop)?
     };
@@ -414,7 +415,7 @@ fn short_list(owned: &[u32]) -> String {
 /// Standard input as a file read directly (no buffer in between, so that polling it is exact),
 /// and its descriptor.
 #[cfg(unix)]
-fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
+pub(crate) fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
     use std::os::fd::{AsFd, AsRawFd};
     let fd = std::io::stdin()
         .as_fd()
@@ -425,6 +426,6 @@ fn raw_stdin() -> anyhow::Result<(std::fs::File, std::os::fd::RawFd)> {
 }
 
 #[cfg(not(unix))]
-fn raw_stdin() -> anyhow::Result<(std::io::Stdin, ())> {
+pub(crate) fn raw_stdin() -> anyhow::Result<(std::io::Stdin, ())> {
     Ok((std::io::stdin(), ()))
 }

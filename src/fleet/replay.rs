@@ -172,6 +172,7 @@ mod tests {
             ax: -0.0,
             vy: 0.1 + 0.2,
             ay: 123_456.789,
+            lon: None,
             warm: true,
         };
         let mut line = Vec::new();

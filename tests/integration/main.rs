@@ -9,6 +9,7 @@ mod profile_cli;
 mod profile_counts;
 mod readme;
 mod run_e2e;
+mod serve_cli;
 mod stream;
 mod stream_cli;
 mod train_eval_cli;
