@@ -349,6 +349,8 @@ impl<P: Precision> Compiled<P> {
                     name: spec.name.clone(),
                     target: Some(proj.target),
                     real_valued: proj.real_valued,
+                    inputs: proj.n_in as u64,
+                    outputs: proj.n_out as u64,
                     ..ProjectionCounts::default()
                 })
                 .collect(),
@@ -357,6 +359,7 @@ impl<P: Precision> Compiled<P> {
                 .iter()
                 .map(|p| PopulationCounts {
                     name: p.name.clone(),
+                    neurons: p.size as u64,
                     neuron_steps: p.size as u64 * u64::from(steps),
                     ..PopulationCounts::default()
                 })
@@ -365,6 +368,8 @@ impl<P: Precision> Compiled<P> {
                 name: net.readout().name.clone(),
                 target: None,
                 real_valued: true,
+                inputs: self.readout.n_in as u64,
+                outputs: self.readout.outputs as u64,
                 ..ProjectionCounts::default()
             },
         }

@@ -11,6 +11,11 @@
 //! | `events` | input events received (projections: source events delivered; populations: spikes emitted and predicted crossings processed) |
 //! | `queue_ops` | event executor only: scheduler insertions, in-place reschedules, removals and pops |
 //!
+//! Shapes ride along (not summed): a projection's `inputs` and `outputs`, a population's
+//! `neurons`; with them a layer's `dense_input_reads` (`Σ dense_synops / outputs`: one read of
+//! each source value per projection call) and the parameter and state footprints of
+//! [`crate::memory`] follow from the counts alone.
+//!
 //! Counts add up over runs with `+=`, so a profile over many windows is one [`OpCounts`].
 
 use serde::{Deserialize, Serialize};
@@ -29,6 +34,12 @@ pub struct ProjectionCounts {
     pub effective_acs: u64,
     /// Source events delivered through this projection (input changes or spikes).
     pub events: u64,
+    /// Source width (shape, not summed).
+    #[serde(default)]
+    pub inputs: u64,
+    /// Target width (shape, not summed).
+    #[serde(default)]
+    pub outputs: u64,
 }
 
 impl ProjectionCounts {
@@ -37,6 +48,8 @@ impl ProjectionCounts {
             self.name.clone_from(&other.name);
             self.target = other.target;
             self.real_valued = other.real_valued;
+            self.inputs = other.inputs;
+            self.outputs = other.outputs;
         }
         self.dense_synops += other.dense_synops;
         self.effective_macs += other.effective_macs;
@@ -49,6 +62,9 @@ impl ProjectionCounts {
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PopulationCounts {
     pub name: String,
+    /// Population size (shape, not summed).
+    #[serde(default)]
+    pub neurons: u64,
     /// Neurons x steps of the runs (what a clock-driven executor updates).
     pub neuron_steps: u64,
     pub membrane_updates: u64,
@@ -66,6 +82,7 @@ impl PopulationCounts {
     fn absorb(&mut self, other: &Self) {
         if self.name.is_empty() {
             self.name.clone_from(&other.name);
+            self.neurons = other.neurons;
         }
         self.neuron_steps += other.neuron_steps;
         self.membrane_updates += other.membrane_updates;
@@ -106,6 +123,9 @@ pub struct LayerCounts {
     pub dense_synops: u64,
     /// Dense synops whose source is real-valued (charged as MACs by a dense run).
     pub dense_real_synops: u64,
+    /// Source values read by a dense execution: `dense_synops / outputs` per incoming projection.
+    #[serde(default)]
+    pub dense_input_reads: u64,
     pub effective_macs: u64,
     pub effective_acs: u64,
     /// Zero for the readout.
@@ -116,6 +136,9 @@ pub struct LayerCounts {
     pub prediction_evals: u64,
     pub spikes: u64,
     pub events: u64,
+    /// Source events delivered into the layer by its projections (input changes, spikes).
+    #[serde(default)]
+    pub routed_events: u64,
     pub queue_ops: u64,
 }
 
@@ -196,6 +219,8 @@ impl OpCounts {
             layer.effective_macs += proj.effective_macs;
             layer.effective_acs += proj.effective_acs;
             layer.events += proj.events;
+            layer.routed_events += proj.events;
+            layer.dense_input_reads += proj.dense_synops.checked_div(proj.outputs).unwrap_or(0);
         }
         layers.push(readout);
         layers
@@ -254,6 +279,7 @@ impl OpCounts {
         for (p, &n) in self.populations.iter_mut().zip(sizes) {
             *p = PopulationCounts {
                 name: std::mem::take(&mut p.name),
+                neurons: p.neurons,
                 neuron_steps: n as u64 * steps64,
                 ..Default::default()
             };

@@ -10,12 +10,19 @@
 //! - **ANN-equivalent**: the same topology with real-valued activations, every synop a MAC:
 //!   `synops·E_mac` (activation functions are not charged).
 //!
+//! Each of the three also gets its data movement, `*_memory` ([`crate::memory`]: parameter and
+//! state reads and writes by memory level, routed events), from the preset's `memory` (absent:
+//! zero, the compute-only figures above). `*_pj` stay compute only; compute + memory is the
+//! deployment figure.
+//!
 //! Built-in presets (embedded with `include_str!`, loadable by name): `cmos45-fp32`,
 //! `cmos45-int8` (Horowitz, ISSCC 2014) and `loihi` (Davies et al. 2018). A user preset is the
 //! same RON structure, loaded with [`EnergyPreset::from_ron`].
 
-use crate::counts::OpCounts;
+use crate::counts::{OpCounts, PopulationCounts, ProjectionCounts};
 use crate::error::PresetError;
+use crate::memory::{Accesses, Footprint, MemoryEnergy, MemoryModel};
+use crate::network::Network;
 use serde::{Deserialize, Serialize};
 
 const BUILTIN: [&str; 3] = [
@@ -37,6 +44,9 @@ pub struct EnergyPreset {
     pub neuron_update_pj: f64,
     pub neuron_idle_pj: f64,
     pub queue_op_pj: f64,
+    /// Data-movement costs (absent in a preset: none charged).
+    #[serde(default)]
+    pub memory: MemoryModel,
 }
 
 impl EnergyPreset {
@@ -58,6 +68,13 @@ impl EnergyPreset {
                     value,
                 });
             }
+        }
+        if let Err((field, value)) = preset.memory.check() {
+            return Err(PresetError::MemoryCost {
+                name: preset.name,
+                field,
+                value,
+            });
         }
         Ok(preset)
     }
@@ -95,6 +112,10 @@ pub struct LayerEnergy {
     pub event_pj: f64,
     pub dense_pj: f64,
     pub ann_pj: f64,
+    /// Data movement of the event-driven run, the dense run and the ANN-equivalent.
+    pub event_memory: MemoryEnergy,
+    pub dense_memory: MemoryEnergy,
+    pub ann_memory: MemoryEnergy,
 }
 
 /// Per-layer and total energies of one set of counts under one preset.
@@ -105,12 +126,18 @@ pub struct EnergyReport {
     pub total_event_pj: f64,
     pub total_dense_pj: f64,
     pub total_ann_pj: f64,
+    /// Totals of the layers' `*_memory`.
+    pub total_event_memory_pj: f64,
+    pub total_dense_memory_pj: f64,
+    pub total_ann_memory_pj: f64,
 }
 
 impl EnergyReport {
     /// Energies of the runs counted in `counts` (from an [`EventExecutor`](crate::EventExecutor)).
     pub fn new(counts: &OpCounts, preset: &EnergyPreset) -> Self {
         let e = preset;
+        let footprint = Footprint::of(counts);
+        let memory = |a: Accesses| e.memory.energy(&a, &footprint);
         let layers: Vec<LayerEnergy> = counts
             .layers()
             .into_iter()
@@ -128,6 +155,9 @@ impl EnergyReport {
                     + (l.neuron_steps + l.synapse_updates) as f64 * e.neuron_update_pj;
                 let ann_pj = l.dense_synops as f64 * e.mac_pj;
                 LayerEnergy {
+                    event_memory: memory(Accesses::event(&l)),
+                    dense_memory: memory(Accesses::dense(&l)),
+                    ann_memory: memory(Accesses::ann(&l)),
                     name: l.name,
                     event_pj,
                     dense_pj,
@@ -140,7 +170,66 @@ impl EnergyReport {
             total_event_pj: layers.iter().map(|l| l.event_pj).sum(),
             total_dense_pj: layers.iter().map(|l| l.dense_pj).sum(),
             total_ann_pj: layers.iter().map(|l| l.ann_pj).sum(),
+            total_event_memory_pj: layers.iter().map(|l| l.event_memory.total()).sum(),
+            total_dense_memory_pj: layers.iter().map(|l| l.dense_memory.total()).sum(),
+            total_ann_memory_pj: layers.iter().map(|l| l.ann_memory.total()).sum(),
             layers,
         }
+    }
+}
+
+/// Counts of `runs` runs of the ANN-equivalent of `network` over `steps` steps: every synapse
+/// of every projection once per step (`steps · in · out` dense synops, recurrent ones included),
+/// every neuron once per step, the readout once per run; no spike, event or effective op.
+/// [`EnergyReport::new`] on them gives the ANN's compute (`total_ann_pj`) and data movement
+/// (`total_ann_memory_pj`) for `network`'s own topology, whatever an encoder made of its input.
+pub fn ann_counts(network: &Network, steps: u32, runs: u64) -> OpCounts {
+    let calls = runs * u64::from(steps);
+    let projections = network
+        .projections()
+        .iter()
+        .map(|p| {
+            let (inputs, outputs) = (
+                network.source_size(p.source) as u64,
+                network.populations()[p.target.0].size as u64,
+            );
+            ProjectionCounts {
+                name: p.name.clone(),
+                target: Some(p.target.0),
+                real_valued: true,
+                dense_synops: calls * inputs * outputs,
+                inputs,
+                outputs,
+                ..ProjectionCounts::default()
+            }
+        })
+        .collect();
+    let populations = network
+        .populations()
+        .iter()
+        .map(|p| PopulationCounts {
+            name: p.name.clone(),
+            neurons: p.size as u64,
+            neuron_steps: calls * p.size as u64,
+            ..PopulationCounts::default()
+        })
+        .collect();
+    let ro = network.readout();
+    let ro_inputs = (ro.synapses() / ro.outputs.max(1)) as u64;
+    OpCounts {
+        runs,
+        steps: calls,
+        input_events: 0,
+        projections,
+        populations,
+        readout: ProjectionCounts {
+            name: ro.name.clone(),
+            target: None,
+            real_valued: true,
+            dense_synops: runs * ro.synapses() as u64,
+            inputs: ro_inputs,
+            outputs: ro.outputs as u64,
+            ..ProjectionCounts::default()
+        },
     }
 }

@@ -168,4 +168,13 @@ pub enum PresetError {
         field: &'static str,
         value: f64,
     },
+    /// A data-movement cost or memory level is invalid.
+    #[error(
+        "energy preset '{name}': {field} = {value} is invalid (costs finite and >= 0, bit widths > 0, capacities growing)"
+    )]
+    MemoryCost {
+        name: String,
+        field: String,
+        value: f64,
+    },
 }

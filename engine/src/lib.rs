@@ -127,7 +127,8 @@
 //! [`EnergyPreset`] (RON, embedded: `cmos45-fp32`, `cmos45-int8` (Horowitz, ISSCC 2014),
 //! `loihi` (Davies et al. 2018); user presets via [`EnergyPreset::from_ron`]) and
 //! [`EnergyReport`]: per layer, the event-driven run, the dense run of the same SNN and the
-//! ANN-equivalent of the same topology. Formulas in [`energy`].
+//! ANN-equivalent of the same topology, each as compute and as data movement ([`memory`]:
+//! parameter and state accesses by memory level, routed events). Formulas in [`energy`].
 //!
 //! # Streaming
 //!
@@ -175,6 +176,7 @@ pub mod error;
 pub mod event;
 pub mod executor;
 pub mod lif;
+pub mod memory;
 pub mod network;
 pub mod precision;
 pub mod record;
@@ -184,11 +186,12 @@ pub mod stream;
 
 pub use counts::{LayerCounts, OpCounts, PopulationCounts, ProjectionCounts};
 pub use dense::DenseExecutor;
-pub use energy::{EnergyPreset, EnergyReport, LayerEnergy};
+pub use energy::{EnergyPreset, EnergyReport, LayerEnergy, ann_counts};
 pub use error::{BuildError, PresetError, RunError, StimulusError};
 pub use event::EventExecutor;
 pub use executor::Executor;
 pub use lif::{F32_TOLERANCE, Graded, Lif, LifMath, LifParams, ResetMode, ResetTiming};
+pub use memory::{Accesses, Footprint, MemoryEnergy, MemoryLevel, MemoryModel};
 pub use network::{
     InputId, InputKind, InputSpec, Network, NetworkBuilder, NetworkParts, PopulationId,
     PopulationSpec, ProjectionSpec, ReadoutKind, ReadoutSpec, ReadoutTerm, Source, Synapse,

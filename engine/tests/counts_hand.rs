@@ -346,3 +346,140 @@ fn synapse_and_recurrent_counts() {
     }
     assert_eq!(e.counts.populations[0].membrane_updates, 12);
 }
+
+/// Data movement of [`real_input_case`], worked by hand from the rules of `memory.rs` and the
+/// counts checked above (calendar event run: 4 MACs, 2 routed input changes, 6 membrane
+/// updates, 2 queue ops, 1 spike; readout 1 MAC of 6 synops; dense run: 24 synops over 3
+/// outputs, 12 neuron-steps, 1 spike). Footprint: (2·3 + 3) + (3·2 + 2) = 17 parameters
+/// (68 B fp32) and 3·3 = 9 state words (36 B): both in the 8 KB SRAM, 10 pJ per 64-bit access,
+/// so 5 pJ per fp32 word read or written; an event costs 20 pJ.
+#[test]
+fn memory_accesses_and_energy_by_hand() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::with_scheduler(&net, Float, SchedulerKind::Calendar).unwrap();
+    let ev = event.run(&stim).unwrap().counts.clone();
+    let mut dense = DenseExecutor::new(&net, Float).unwrap();
+    let de = dense.run(&stim).unwrap().counts.clone();
+    assert_eq!(
+        Footprint::of(&ev),
+        Footprint {
+            param_words: 17,
+            state_words: 9
+        }
+    );
+    let (el, dl) = (ev.layers(), de.layers());
+    // Event h: reads 4 weights; state reads 2·6 (u, I) + 4 (I per MAC) + 2 (queue) + 1 (counter)
+    // = 19, writes 6 + 4 + 2 + 1 = 13; 2 routed input changes.
+    let h_event = Accesses {
+        param_reads: 4,
+        input_reads: 0,
+        state_reads: 19,
+        state_writes: 13,
+        routed_events: 2,
+    };
+    assert_eq!(Accesses::event(&el[0]), h_event);
+    // Readout: 1 weight (one non-zero rate) and the 3 rates, in both runs; dense reads 6 weights.
+    let ro_event = Accesses {
+        param_reads: 1,
+        input_reads: 3,
+        ..Accesses::default()
+    };
+    assert_eq!(Accesses::event(&el[1]), ro_event);
+    // Dense h: 24 weights, 24 / 3 = 8 input values, 12 neuron-steps + 1 spike read and written.
+    let h_dense = Accesses {
+        param_reads: 24,
+        input_reads: 8,
+        state_reads: 13,
+        state_writes: 13,
+        routed_events: 0,
+    };
+    assert_eq!(Accesses::dense(&dl[0]), h_dense);
+    assert_eq!(
+        Accesses::ann(&dl[0]),
+        Accesses {
+            state_reads: 12,
+            state_writes: 12,
+            ..h_dense
+        }
+    );
+    let ro_dense = Accesses {
+        param_reads: 6,
+        input_reads: 3,
+        ..Accesses::default()
+    };
+    assert_eq!(Accesses::dense(&dl[1]), ro_dense);
+
+    let close = |a: f64, b: f64| assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    let fp32 = EnergyReport::new(&ev, &EnergyPreset::builtin("cmos45-fp32").unwrap());
+    // h: 4·5 + (19 + 13)·5 + 2·20 = 220; readout: 1·5 + 3·5 = 20.
+    let h = fp32.layers[0].event_memory;
+    close(h.param_pj, 20.0);
+    close(h.state_pj, 160.0);
+    close(h.route_pj, 40.0);
+    close(fp32.total_event_memory_pj, 240.0);
+    let fp32_dense = EnergyReport::new(&de, &EnergyPreset::builtin("cmos45-fp32").unwrap());
+    // h: 24·5 + (8 + 13)·5 + 13·5 = 290; readout 6·5 + 3·5 = 45.
+    close(fp32_dense.total_dense_memory_pj, 335.0);
+    // ANN: h 24·5 + (8 + 12)·5 + 12·5 = 280, readout 45.
+    close(fp32_dense.total_ann_memory_pj, 325.0);
+    // int8: 8-bit weights 1.25 pJ, 16-bit state 2.5 pJ, 10 pJ per event:
+    // h 4·1.25 + 32·2.5 + 2·10 = 105; readout 1.25 + 3·2.5 = 8.75.
+    let int8 = EnergyReport::new(&ev, &EnergyPreset::builtin("cmos45-int8").unwrap());
+    close(int8.total_event_memory_pj, 113.75);
+    // Loihi: memory is inside its per-op figures; 2 events at 1.7 pJ within a tile.
+    let loihi = EnergyReport::new(&ev, &EnergyPreset::builtin("loihi").unwrap());
+    close(loihi.total_event_memory_pj, 3.4);
+    close(
+        EnergyReport::new(&de, &EnergyPreset::builtin("loihi").unwrap()).total_dense_memory_pj,
+        0.0,
+    );
+    // The compute figures are unchanged by the memory model.
+    close(fp32.layers[0].event_pj, 4.0 * 4.6 + 8.0 * 5.5 + 2.0 * 0.9);
+}
+
+/// Memory levels chosen by footprint, reads and writes charged apart: 68 B of parameters fall
+/// past the 64 B level into the 128 B one (7 pJ per 32-bit read), 36 B of state into the 64 B
+/// one (3 pJ read, 4 pJ write). Event h: 4·7 + 19·3 + 13·4 + 2·0.5 = 138; readout 1·7 + 3·3 = 16.
+#[test]
+fn memory_levels_by_footprint() {
+    let (net, stim) = real_input_case();
+    let mut event = EventExecutor::with_scheduler(&net, Float, SchedulerKind::Calendar).unwrap();
+    let ev = event.run(&stim).unwrap().counts.clone();
+    let text = "(name: \"levels\", source: \"hand\", notes: \"\", mac_pj: 0.0, ac_pj: 0.0, \
+        neuron_update_pj: 0.0, neuron_idle_pj: 0.0, queue_op_pj: 0.0, memory: (param_bits: 32, \
+        state_bits: 32, route_pj: 0.5, source: \"hand\", levels: [\
+        (name: \"a\", capacity_bytes: 32, access_bits: 32, read_pj: 1.0, write_pj: 2.0), \
+        (name: \"b\", capacity_bytes: 64, access_bits: 32, read_pj: 3.0, write_pj: 4.0), \
+        (name: \"c\", capacity_bytes: 128, access_bits: 32, read_pj: 7.0, write_pj: 11.0)]))";
+    let preset = EnergyPreset::from_ron(text).unwrap();
+    let r = EnergyReport::new(&ev, &preset);
+    let close = |a: f64, b: f64| assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    close(r.layers[0].event_memory.total(), 138.0);
+    close(r.layers[1].event_memory.total(), 16.0);
+    assert_eq!(preset.memory.level(1 << 20).unwrap().name, "c");
+    // A preset without `memory` loads and charges none; a bad memory field is named.
+    let old = "(name: \"old\", source: \"s\", notes: \"\", mac_pj: 1.0, ac_pj: 0.5, neuron_update_pj: 2.0, neuron_idle_pj: 0.0, queue_op_pj: 0.1)";
+    let old = EnergyPreset::from_ron(old).unwrap();
+    assert_eq!(EnergyReport::new(&ev, &old).total_event_memory_pj, 0.0);
+    for (bad, field) in [
+        (
+            text.replace("route_pj: 0.5", "route_pj: -1.0"),
+            "memory.route_pj",
+        ),
+        (
+            text.replace("capacity_bytes: 64", "capacity_bytes: 16"),
+            "memory.levels[1].capacity_bytes",
+        ),
+        (
+            text.replace("write_pj: 4.0", "write_pj: NaN"),
+            "memory.levels[1].write_pj",
+        ),
+        (
+            text.replace("param_bits: 32", "param_bits: 0"),
+            "memory.param_bits",
+        ),
+    ] {
+        let err = EnergyPreset::from_ron(&bad).unwrap_err().to_string();
+        assert!(err.contains(field) && err.contains("levels"), "{err}");
+    }
+}

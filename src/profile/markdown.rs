@@ -140,6 +140,39 @@ pub fn render(r: &ProfileReport) -> String {
             p.event_over_ann
         );
     }
+    let _ = writeln!(
+        md,
+        "\n## Energy with data movement (pJ per window: compute + memory)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| preset | event-driven | dense | ANN-equivalent | ANN 45 nm fp32 | ANN 45 nm int8 | event / dense | event / ANN fp32 | event / ANN int8 |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let split = |s: &super::report::Split| {
+        format!(
+            "{} ({} + {})",
+            grouped(s.total_pj, 1),
+            grouped(s.compute_pj, 1),
+            grouped(s.memory_pj, 1)
+        )
+    };
+    for p in &r.energy {
+        let d = &p.deployment;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
+            p.preset,
+            split(&d.event),
+            split(&d.dense),
+            split(&d.ann),
+            split(&d.ann_fp32),
+            split(&d.ann_int8),
+            d.event_over_dense,
+            d.event_over_ann_fp32,
+            d.event_over_ann_int8
+        );
+    }
     for p in &r.energy {
         let _ = writeln!(md, "\n### {} per layer (pJ per window)\n", p.preset);
         let _ = writeln!(md, "Source: {}\n", p.costs.source);
@@ -162,6 +195,25 @@ pub fn render(r: &ProfileReport) -> String {
                 b.update_pj / n,
                 b.idle_pj / n,
                 b.queue_pj / n
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nData movement ({}):\n\n| layer | event: parameters | state | routing | dense memory | ANN memory |",
+            p.costs.memory.source
+        );
+        let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|");
+        for l in &p.layers {
+            let m = &l.event_memory;
+            let _ = writeln!(
+                md,
+                "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                l.name,
+                m.param_pj / n,
+                m.state_pj / n,
+                m.route_pj / n,
+                l.dense_memory.total() / n,
+                l.ann_memory.total() / n
             );
         }
     }

@@ -7,12 +7,20 @@
 //! summed over the windows), `per_window` ([`PerWindow`]: mean, min and max of the event run),
 //! `layers` ([`LayerReport`]), `baselines` ([`BaselineMacs`]), `energy` ([`PresetEnergy`], one
 //! per preset) and `verdict` (sentences).
+//!
+//! Per preset, `*_pj` and `layers[].{event,dense,ann}_pj` are compute only (as before data
+//! movement was modelled); `layers[].{event,dense,ann}_memory` (`param_pj`, `state_pj`,
+//! `route_pj`) and `deployment` ([`Deployment`], per window: compute, memory and their sum for
+//! the event-driven run, the dense run, the ANN-equivalent under the preset and at 45 nm fp32 and
+//! int8) add data movement (`spikelane_engine::memory`).
 
 use super::baselines::BaselineMacs;
 use super::run::{EncoderRun, WindowCounts};
 use serde::Serialize;
 use spikelane_encoders::Encoder;
-use spikelane_engine::{EnergyPreset, EnergyReport, LayerCounts, Network, OpCounts};
+use spikelane_engine::{
+    EnergyPreset, EnergyReport, LayerCounts, MemoryEnergy, Network, OpCounts, ann_counts,
+};
 
 /// Which model and data the report is about.
 #[derive(Clone, Debug, Serialize)]
@@ -178,6 +186,46 @@ pub struct LayerEnergyRow {
     /// ANN-equivalent of the trained topology (analytic MACs).
     pub ann_pj: f64,
     pub event_breakdown: Breakdown,
+    /// Data movement of each execution over the set.
+    pub event_memory: MemoryEnergy,
+    pub dense_memory: MemoryEnergy,
+    pub ann_memory: MemoryEnergy,
+}
+
+/// Compute and data movement of one execution, pJ per window.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Split {
+    pub compute_pj: f64,
+    pub memory_pj: f64,
+    /// `compute_pj + memory_pj`.
+    pub total_pj: f64,
+}
+
+impl Split {
+    fn new(compute_pj: f64, memory_pj: f64) -> Self {
+        Self {
+            compute_pj,
+            memory_pj,
+            total_pj: compute_pj + memory_pj,
+        }
+    }
+}
+
+/// The deployment figures of one preset, per window: compute plus data movement.
+#[derive(Clone, Debug, Serialize)]
+pub struct Deployment {
+    pub event: Split,
+    pub dense: Split,
+    /// The ANN-equivalent under this preset.
+    pub ann: Split,
+    /// The ANN-equivalent on 45 nm CMOS at fp32 and int8 (`cmos45-fp32`, `cmos45-int8`), the
+    /// same accounting whatever this preset is.
+    pub ann_fp32: Split,
+    pub ann_int8: Split,
+    /// Totals over totals.
+    pub event_over_dense: f64,
+    pub event_over_ann_fp32: f64,
+    pub event_over_ann_int8: f64,
 }
 
 /// Energies of the compared executions, pJ (per window or over the set).
@@ -217,6 +265,7 @@ pub struct PresetEnergy {
     pub event_over_dense: f64,
     pub event_over_ann: f64,
     pub layers: Vec<LayerEnergyRow>,
+    pub deployment: Deployment,
 }
 
 /// The whole profile.
@@ -331,7 +380,19 @@ impl ProfileReport {
         let energy = inputs
             .presets
             .iter()
-            .map(|p| preset_energy(run, p, &ann_layers, &inputs.baselines, n))
+            .map(|p| {
+                preset_energy(
+                    run,
+                    p,
+                    &AnnInputs {
+                        macs: &ann_layers,
+                        trained: inputs.trained,
+                        samples: inputs.samples,
+                    },
+                    &inputs.baselines,
+                    n,
+                )
+            })
             .collect();
         let mut report = Self {
             meta: inputs.meta,
@@ -379,15 +440,43 @@ fn layer_names(network: &Network) -> Vec<String> {
     names
 }
 
+/// What the ANN-equivalent's energies are computed from: its analytic MACs per layer and
+/// window, and the trained topology (for its data movement).
+struct AnnInputs<'a> {
+    macs: &'a [u64],
+    trained: &'a Network,
+    samples: u64,
+}
+
+/// The ANN-equivalent's compute and data movement per window under `preset`.
+fn ann_split(ann: &AnnInputs, preset: &EnergyPreset) -> Split {
+    let macs: u64 = ann.macs.iter().sum();
+    let counts = ann_counts(ann.trained, ann.samples as u32, 1);
+    let memory = EnergyReport::new(&counts, preset).total_ann_memory_pj;
+    Split::new(macs as f64 * preset.mac_pj, memory)
+}
+
+/// The ANN-equivalent under a built-in preset (`cmos45-fp32` or `cmos45-int8`).
+fn ann_builtin(ann: &AnnInputs, name: &str) -> Split {
+    EnergyPreset::builtin(name)
+        .map(|p| ann_split(ann, &p))
+        .unwrap_or_default()
+}
+
 fn preset_energy(
     run: &EncoderRun,
     preset: &EnergyPreset,
-    ann_layers: &[u64],
+    ann: &AnnInputs,
     baselines: &[BaselineMacs],
     n: usize,
 ) -> PresetEnergy {
+    let ann_layers = ann.macs;
     let event = EnergyReport::new(&run.event, preset);
     let dense = EnergyReport::new(&run.dense, preset);
+    let ann_memory = EnergyReport::new(
+        &ann_counts(ann.trained, ann.samples as u32, n as u64),
+        preset,
+    );
     let counts = run.event.layers();
     let names = layer_names(&run.network);
     let layers: Vec<LayerEnergyRow> = event
@@ -403,6 +492,13 @@ fn preset_energy(
             dense_pj: d.dense_pj,
             ann_pj: ann_layers.get(i).copied().unwrap_or(0) as f64 * n as f64 * preset.mac_pj,
             event_breakdown: Breakdown::of(c, preset),
+            event_memory: e.event_memory,
+            dense_memory: d.dense_memory,
+            ann_memory: ann_memory
+                .layers
+                .get(i)
+                .map(|l| l.ann_memory)
+                .unwrap_or_default(),
         })
         .collect();
     let windows = n as f64;
@@ -415,9 +511,27 @@ fn preset_energy(
         esn: mac_energy("esn"),
         lstm: mac_energy("lstm"),
     };
+    let split = |compute: f64, memory: f64| Split::new(compute / windows, memory / windows);
+    let event_split = split(event.total_event_pj, event.total_event_memory_pj);
+    let dense_split = split(dense.total_dense_pj, dense.total_dense_memory_pj);
+    let (ann_fp32, ann_int8) = (
+        ann_builtin(ann, "cmos45-fp32"),
+        ann_builtin(ann, "cmos45-int8"),
+    );
+    let deployment = Deployment {
+        event: event_split,
+        dense: dense_split,
+        ann: ann_split(ann, preset),
+        ann_fp32,
+        ann_int8,
+        event_over_dense: event_split.total_pj / dense_split.total_pj,
+        event_over_ann_fp32: event_split.total_pj / ann_fp32.total_pj,
+        event_over_ann_int8: event_split.total_pj / ann_int8.total_pj,
+    };
     PresetEnergy {
         preset: preset.name.clone(),
         costs: preset.clone(),
+        deployment,
         total_pj: per_window.scaled(windows),
         event_over_dense: per_window.event / per_window.dense,
         event_over_ann: per_window.event / per_window.ann,

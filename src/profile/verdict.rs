@@ -113,8 +113,43 @@ pub fn verdict(r: &ProfileReport, samples: u64) -> Vec<String> {
             )
         };
         out.push(format!("{conclusion}, {versus_ann}."));
+        out.push(deployment_sentence(p));
     }
     out
+}
+
+/// The verdict with data movement under `p`: where the event-driven energy goes and how it
+/// compares with the dense run and the ANN-equivalent at 45 nm fp32 and int8.
+fn deployment_sentence(p: &super::report::PresetEnergy) -> String {
+    let d = &p.deployment;
+    let memory: (f64, f64, f64) = p.layers.iter().fold((0.0, 0.0, 0.0), |a, l| {
+        let m = &l.event_memory;
+        (a.0 + m.param_pj, a.1 + m.state_pj, a.2 + m.route_pj)
+    });
+    let all = memory.0 + memory.1 + memory.2;
+    let compare = |ratio: f64, what: &str| {
+        if ratio < 1.0 {
+            format!("{:.1} % less than {what}", 100.0 * (1.0 - ratio))
+        } else {
+            format!("{:.1} % more than {what}", 100.0 * (ratio - 1.0))
+        }
+    };
+    format!(
+        "{} with data movement: the event-driven run costs {} pJ per window ({} compute, {} memory: {:.1} % of it parameter reads, {:.1} % state accesses, {:.1} % event routing), {} ({} pJ), {} ({} pJ) and {} ({} pJ).",
+        p.preset,
+        grouped(d.event.total_pj, 1),
+        grouped(d.event.compute_pj, 1),
+        grouped(d.event.memory_pj, 1),
+        pct(memory.0, all),
+        pct(memory.1, all),
+        pct(memory.2, all),
+        compare(d.event_over_dense, "the dense run of the same SNN"),
+        grouped(d.dense.total_pj, 1),
+        compare(d.event_over_ann_fp32, "the ANN-equivalent at 45 nm fp32"),
+        grouped(d.ann_fp32.total_pj, 1),
+        compare(d.event_over_ann_int8, "at 45 nm int8"),
+        grouped(d.ann_int8.total_pj, 1),
+    )
 }
 
 /// Energy per window of the event executor's own work under `p`: crossing predictions and

@@ -191,3 +191,71 @@ fn energies_of_the_two_windows_match_the_hand_count() {
     assert_eq!(report.totals.event.activation_sparsity, 1.0 - 5.0 / 12.0);
     assert!(report.verdict.iter().any(|v| v.contains("cmos45-fp32")));
 }
+
+/// Data movement of the two windows (rules of `spikelane_engine::memory`), by hand from the
+/// counts above. Footprint: (2·2 + 2) + (2·2 + 2) = 12 parameters, 2·3 = 6 state words, all in
+/// the 8 KB SRAM: 5 pJ per fp32 word, 20 pJ per event.
+/// - event lif: 5 weights; state reads 2·9 (u, I) + 5 (I per MAC) + 5 (spike counters) = 28,
+///   writes 9 + 5 + 5 = 19; 3 routed changes: 25 + 47·5 + 60 = 320. Readout: 5 weights and
+///   2·2 rates: 45. With compute 112: (112 + 365) / 2 = 238.5 per window.
+/// - dense lif: 24 weights, 24 / 2 = 12 input reads, 12 + 5 state reads and writes:
+///   120 + 29·5 + 17·5 = 350; readout 8 weights + 4 rates = 60. (213.2 + 410) / 2 = 311.6.
+/// - ANN, one window: fc1 12 weights, 3·2 input reads, 6 neuron-steps read and written:
+///   60 + 30 + 60 = 150, readout 4 weights + 2 inputs = 30; compute 16·4.6: 73.6 + 180 = 253.6.
+///   int8 (1.25 pJ per weight, 2.5 per state word, MAC 0.23): 15 + 15 + 30 + 5 + 5 + 16·0.23.
+#[test]
+fn data_movement_of_the_two_windows_matches_the_hand_count() {
+    let net = network();
+    let run = run_encoder(&net, &Direct, &set()).unwrap();
+    let presets = [
+        EnergyPreset::builtin("cmos45-fp32").unwrap(),
+        EnergyPreset::builtin("loihi").unwrap(),
+    ];
+    let report = ProfileReport::new(
+        &run,
+        ReportInputs {
+            meta: ReportMeta {
+                model_file: "hand".into(),
+                windows_file: "hand".into(),
+                split: "test".into(),
+            },
+            encoder: &Direct,
+            encoder_config: String::new(),
+            trained: &net,
+            samples: 3,
+            labels: &Y,
+            presets: &presets,
+            baselines: vec![ann_equivalent(&net, 3)],
+        },
+    );
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.abs().max(1.0);
+    let d = &report.energy[0].deployment;
+    assert!(close(d.event.compute_pj, 56.0), "{:?}", d.event);
+    assert!(close(d.event.memory_pj, 182.5), "{:?}", d.event);
+    assert!(close(d.event.total_pj, 238.5), "{:?}", d.event);
+    assert!(close(d.dense.total_pj, 311.6), "{:?}", d.dense);
+    assert!(close(d.ann.total_pj, 253.6), "{:?}", d.ann);
+    assert!(close(d.ann_fp32.total_pj, 253.6), "{:?}", d.ann_fp32);
+    assert!(
+        close(d.ann_int8.total_pj, 70.0 + 16.0 * 0.23),
+        "{:?}",
+        d.ann_int8
+    );
+    assert!(close(d.event_over_ann_int8, 238.5 / 73.68));
+    let lif = &report.energy[0].layers[0];
+    assert!(close(lif.event_memory.route_pj, 60.0));
+    assert!(close(lif.event_memory.state_pj, 235.0));
+    assert!(close(lif.dense_memory.total(), 350.0));
+    assert!(close(lif.ann_memory.total(), 300.0));
+    // Loihi charges routing only: 3 events · 1.7 pJ over two windows; its ANN figures at
+    // 45 nm are the same as under cmos45-fp32.
+    let l = &report.energy[1].deployment;
+    assert!(close(l.event.memory_pj, 2.55), "{:?}", l.event);
+    assert!(close(l.ann_fp32.total_pj, 253.6));
+    assert!(
+        report
+            .verdict
+            .iter()
+            .any(|v| v.starts_with("cmos45-fp32 with data movement") && v.contains("int8"))
+    );
+}
