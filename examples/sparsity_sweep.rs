@@ -70,16 +70,17 @@ fn main() -> anyhow::Result<()> {
     spikelane::logging::init();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scratch = tempfile::tempdir()?;
-    let (windows_name, model_name, (windows, norm, network)) = match args.as_slice() {
+    let (windows_name, model_name, (windows, norm, network), integer) = match args.as_slice() {
         [w, m, ..] => {
-            let (norm, network) = load_network(m.as_ref())?;
+            let (norm, network, integer) = load_network(m.as_ref())?;
             let windows = read_windows_csv(w.as_ref())?;
-            (w.clone(), m.clone(), (windows, norm, network))
+            (w.clone(), m.clone(), (windows, norm, network), integer)
         }
         [] => (
             "synthetic (10 min, seed 1, stride 5)".to_string(),
             "SNN trained in memory".to_string(),
             small_pipeline(scratch.path())?,
+            None,
         ),
         _ => anyhow::bail!("usage: sparsity_sweep [WINDOWS.csv MODEL.ron [OUT_DIR] [SPLIT]]"),
     };
@@ -109,6 +110,7 @@ fn main() -> anyhow::Result<()> {
                 windows_file: windows_name.clone(),
                 split: split.name().into(),
             },
+            integer,
         },
     )?;
     profile::write(&PathBuf::from(&out), &output)?;

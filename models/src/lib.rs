@@ -15,6 +15,7 @@ pub mod model_file;
 pub mod named;
 pub mod normalise;
 pub mod numeric;
+pub mod quantise;
 pub mod ridge;
 pub mod snn;
 pub mod softmax_readout;

@@ -23,6 +23,7 @@
 //!     step_seconds: 0.1,                // the windows' step, 0.001 to 10 s
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
+//!     // quantisation: (...),           // only in a quantised SNN: see crate::quantise
 //! )
 //! ```
 //!
@@ -47,6 +48,7 @@ use crate::esn::{Esn, EsnConfig};
 use crate::lstm::{Lstm, LstmConfig};
 use crate::named::NamedArray;
 use crate::normalise::Normalisation;
+use crate::quantise::{Quantisation, QuantisedSnn};
 use crate::snn::{Snn, SnnConfig};
 use crate::trainer::{EpochRecord, StopReason, TrainConfig};
 use serde::{Deserialize, Serialize};
@@ -159,6 +161,9 @@ pub struct ModelFile {
     pub step_seconds: f32,
     pub labels: Vec<String>,
     pub provenance: Provenance,
+    /// The integers of a quantised SNN ([`crate::quantise`]); absent for float models.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation: Option<Quantisation>,
 }
 
 /// Everything that can go wrong reading or writing a model file; each names the file.
@@ -207,6 +212,7 @@ impl ModelFile {
             step_seconds,
             labels: Label::NAMES.iter().map(|s| s.to_string()).collect(),
             provenance,
+            quantisation: None,
         }
     }
 
@@ -289,6 +295,10 @@ impl ModelFile {
             Architecture::Lstm(c) => c.validate().map_err(|e| format!("architecture.{e}")),
         }
         .map_err(invalid)?;
+        if let Some(q) = &file.quantisation {
+            let snn = file.snn(path)?;
+            q.check(&snn).map_err(|e| invalid(e.to_string()))?;
+        }
         Ok(file)
     }
 
@@ -307,6 +317,18 @@ impl ModelFile {
             Architecture::Lstm(cfg) => boxed(Lstm::from_named_arrays(cfg.clone(), w)),
         }
         .map_err(|message| invalid(path, message))
+    }
+
+    /// A quantised SNN on the engine's integer mode, when the file holds one (`None` for float
+    /// models).
+    pub fn integer_model(&self, path: &Path) -> Result<Option<QuantisedSnn>, ModelError> {
+        let Some(q) = &self.quantisation else {
+            return Ok(None);
+        };
+        let snn = self.snn(path)?;
+        QuantisedSnn::new(&snn, q.mode())
+            .map(Some)
+            .map_err(|e| invalid(path, format!("cannot run in fixed point: {e}")))
     }
 
     /// The SNN the file describes (an error when it holds another kind).

@@ -36,4 +36,6 @@ pub enum Command {
     Export(commands::export::Args),
     /// Import a model from another format (NIR).
     Import(commands::import::Args),
+    /// Quantise a trained SNN to integers for the engine's fixed-point mode.
+    Quantise(commands::quantise::Args),
 }

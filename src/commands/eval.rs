@@ -4,6 +4,8 @@
 //! on the engine's dense executor (class scores: the mean over the window's steps of the
 //! graph's Output); its `model` summary is `kind, source, n_params, weight_bytes, file_bytes,
 //! populations` (it has no training record), and `--engine-check` does not apply to it.
+//! A quantised model (`spikelane quantise`) runs on the engine's dense executor in its integer
+//! mode (inputs on its input grid, fixed-point membrane), not on the float forward pass.
 //!
 //! The metrics are those of [`spikelane_models::metrics`], on the natural distribution of the
 //! split; balanced accuracy and macro F1 / AUC are the class-balanced figures. With `--json`
@@ -19,7 +21,7 @@ use crate::pipeline::Subset;
 use crate::pipeline::evaluate::{Evaluation, evaluate};
 use anyhow::{Context, bail};
 use serde::Serialize;
-use spikelane_datasets::read_windows_csv;
+use spikelane_datasets::{N_CLASSES, read_windows_csv};
 use spikelane_models::dataset::write_predictions_csv;
 use spikelane_models::engine_check::{EngineAgreement, compare_with_engine};
 use spikelane_models::{Metrics, ModelSummary, Normalisation};
@@ -124,8 +126,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let (kind, model_info, evaluation, engine) = match &loaded {
         Loaded::Model(file) => {
-            let mut model = file.model(&args.model)?;
-            let evaluation = evaluate(&mut *model, &ds);
+            let evaluation = match file.integer_model(&args.model)? {
+                Some(mut q) => {
+                    if args.engine_check {
+                        bail!(
+                            "--engine-check compares the trainer's float forward pass with the engine; {} is quantised and runs on the engine's integer mode only",
+                            args.model.display()
+                        );
+                    }
+                    let mut probs = vec![0f32; ds.len() * N_CLASSES];
+                    q.predict_proba(&ds.x, &mut probs);
+                    Evaluation {
+                        metrics: Metrics::compute(&ds.y, &probs),
+                        probs,
+                    }
+                }
+                None => evaluate(&mut *file.model(&args.model)?, &ds),
+            };
             let engine = if args.engine_check {
                 let snn = file.snn(&args.model)?;
                 Some(compare_with_engine(&snn, &ds)?)

@@ -6,6 +6,7 @@ pub mod export;
 pub mod extract;
 pub mod import;
 pub mod profile;
+pub mod quantise;
 pub mod run;
 pub mod stream;
 pub mod synth;
@@ -25,6 +26,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Stream(a) => stream::run(a),
         Command::Export(a) => export::run(a),
         Command::Import(a) => import::run(a),
+        Command::Quantise(a) => quantise::run(a),
     }
 }
 

@@ -152,7 +152,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         inputs.extend(args.energy_file.iter().map(PathBuf::as_path));
         crate::output::check_out("--per-window", path, &inputs)?;
     }
-    let (normalisation, network) = load_network(&args.model)?;
+    let (normalisation, network, integer) = load_network(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
     let subset = Subset::from(args.split);
     let ds = super::select_split(&args.windows, &windows, &normalisation, subset)?;
@@ -166,6 +166,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 windows_file: args.windows.display().to_string(),
                 split: subset.name().to_string(),
             },
+            integer,
         },
     )?;
     if let (Some(path), Some(csv)) = (&args.per_window, &output.per_window_csv) {

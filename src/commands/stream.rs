@@ -213,6 +213,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         snn: &snn,
         norm: &file.normalisation,
         step_s,
+        integer: file.quantisation.as_ref().map(|q| q.mode()),
     };
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;
     let dest = match &args.out {

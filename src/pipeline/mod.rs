@@ -8,6 +8,7 @@
 //! | [`train`] | windows → a trained model and its provenance | [`train::TrainJob`], [`train::Splits`] | [`train::Trained`] |
 //! | [`evaluate`] | a model on a set of windows | a classifier, a `Dataset` | [`evaluate::Evaluation`] |
 //! | [`profile`] | an SNN on the engine: counts and energy | [`profile::ProfileJob`], [`profile::ProfileInputs`] | [`profile::ProfileOutput`] |
+//! | [`quantise`] | a float SNN → integer grids, compared with the float model | [`quantise::QuantiseJob`], a `ModelFile` | a `ModelFile`, [`quantise::Comparison`] |
 //! | [`stream`] | an SNN on streamed states | [`stream::StreamJob`], [`stream::StreamSource`] | [`stream::Streamed`] |
 //! | [`report`] | the study's `REPORT.md` | [`study::StudyResult`] | Markdown |
 //!
@@ -18,6 +19,7 @@
 pub mod evaluate;
 pub mod extract;
 pub mod profile;
+pub mod quantise;
 pub mod report;
 pub mod stream;
 pub mod study;

@@ -10,13 +10,15 @@
 
 use crate::interchange::Loaded;
 use crate::profile::report::{ReportInputs, ReportMeta};
+use crate::profile::run::{Arithmetic, run_encoder_in};
 use crate::profile::sweep::{self, SweepPoint};
-use crate::profile::{ProfileReport, WindowSet, baselines, figures, markdown, run_encoder};
+use crate::profile::{ProfileReport, WindowSet, baselines, figures, markdown};
 use anyhow::Context;
 use serde::Serialize;
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{Direct, Encoder, Latency, Population, Rate, SendOnDelta};
 use spikelane_engine::{EnergyPreset, Network};
+use spikelane_models::quantise::IntegerMode;
 use spikelane_models::{Dataset, Esn, EsnConfig, LstmConfig, Normalisation};
 use std::path::Path;
 
@@ -114,6 +116,9 @@ pub struct ProfileInputs<'a> {
     pub windows: &'a Dataset,
     /// The model file, windows file and split the report names.
     pub meta: &'a ReportMeta,
+    /// A quantised model's integer mode: its windows go onto its input grid and both
+    /// executors run in its fixed point. `None`: f32.
+    pub integer: Option<IntegerMode>,
 }
 
 /// The profile: the report (and sweep) that `spikelane profile` prints and writes.
@@ -133,8 +138,15 @@ pub struct ProfileOutput {
 pub fn profile(job: &ProfileJob, input: ProfileInputs<'_>) -> anyhow::Result<ProfileOutput> {
     let (encoder, encoder_config) = job.encoder.build()?;
     let ds = input.windows;
+    let (x, arithmetic) = match input.integer {
+        Some(mode) => (
+            ds.x.iter().map(|&v| mode.input(v)).collect(),
+            Arithmetic::Fixed(mode.fixed()),
+        ),
+        None => (ds.x.clone(), Arithmetic::Float),
+    };
     let set = WindowSet {
-        x: &ds.x,
+        x: &x,
         y: &ds.y,
         steps: WINDOW_STEPS,
         features: N_FEATURES,
@@ -145,11 +157,18 @@ pub fn profile(job: &ProfileJob, input: ProfileInputs<'_>) -> anyhow::Result<Pro
         set.len(),
         encoder.name()
     );
-    let run = run_encoder(input.network, encoder.as_ref(), &set)?;
+    let run = run_encoder_in(input.network, encoder.as_ref(), &set, arithmetic)?;
     let mut report = ProfileReport::new(
         &run,
         ReportInputs {
             meta: input.meta.clone(),
+            arithmetic: match input.integer {
+                Some(m) => format!(
+                    "fixed point, {} fractional bits (quantised model: {}-bit weights and inputs, inputs · 2^-{})",
+                    m.frac_bits, m.bits, m.input_shift
+                ),
+                None => "f32".into(),
+            },
             encoder: encoder.as_ref(),
             encoder_config,
             trained: input.network,
@@ -161,7 +180,7 @@ pub fn profile(job: &ProfileJob, input: ProfileInputs<'_>) -> anyhow::Result<Pro
     );
     let sweep = match &job.sweep {
         Some(thresholds) => {
-            let points = sweep::sweep(input.network, thresholds, &set, &job.presets)?;
+            let points = sweep::sweep(input.network, thresholds, &set, &job.presets, arithmetic)?;
             report
                 .verdict
                 .extend(sweep::verdict(&points, SWEEP_TOLERANCE));
@@ -178,20 +197,21 @@ pub fn profile(job: &ProfileJob, input: ProfileInputs<'_>) -> anyhow::Result<Pro
 
 /// The engine network of a model file's trained SNN, of a network file or of a `.nir` graph,
 /// with the normalisation its windows need (identity for imported networks, which take the raw
-/// features).
-pub fn load_network(path: &Path) -> anyhow::Result<(Normalisation, Network)> {
+/// features) and, for a quantised model, its integer mode.
+pub fn load_network(path: &Path) -> anyhow::Result<(Normalisation, Network, Option<IntegerMode>)> {
     let file = match crate::interchange::load(path)? {
         Loaded::Model(file) => file,
         Loaded::Network(file) => {
             file.check_fits_windows(path)?;
-            return Ok((Normalisation::identity(), file.network));
+            return Ok((Normalisation::identity(), file.network, None));
         }
     };
     let snn = file.snn(path)?;
     let network = snn
         .to_network()
         .with_context(|| format!("{}: cannot run on the engine", path.display()))?;
-    Ok((file.normalisation, network))
+    let integer = file.quantisation.as_ref().map(|q| q.mode());
+    Ok((file.normalisation, network, integer))
 }
 
 /// The analytic baselines: ANN-equivalent of `trained`, default ESN and LSTM.

@@ -25,6 +25,7 @@ use spikelane_datasets::replay::{self, FrameOrder};
 use spikelane_datasets::track::Trajectory;
 use spikelane_datasets::{ExtractConfig, Label};
 use spikelane_engine::EnergyPreset;
+use spikelane_models::quantise::IntegerMode;
 use spikelane_models::{ModelFile, Normalisation, Snn};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -76,6 +77,8 @@ pub struct StreamModel<'a> {
     pub norm: &'a Normalisation,
     /// The model's step (s): the step of its windows.
     pub step_s: f64,
+    /// A quantised model's integer mode (`None`: f32).
+    pub integer: Option<IntegerMode>,
 }
 
 /// Where the states come from.
@@ -155,7 +158,7 @@ pub fn stream(
             if !(frame_rate.is_finite() && frame_rate > 0.0) {
                 bail!("--frame-rate must be positive, got {frame_rate}");
             }
-            let cfg = config(job, frame_rate, model.step_s);
+            let cfg = config(job, frame_rate, &model);
             // Checked once here, so that the workers' streamers build.
             Streamer::<String>::new(model.snn, model.norm.clone(), &cfg)?;
             let make =
@@ -257,7 +260,7 @@ impl Replay<'_> {
             let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
                 continue;
             };
-            let cfg = config(job, rate, model.step_s);
+            let cfg = config(job, rate, &model);
             let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg)?;
             let mut scorer = Scorer::new(params, rate);
             let index: HashMap<*const Trajectory, usize> = trajectories
@@ -319,12 +322,13 @@ impl Replay<'_> {
     }
 }
 
-fn config(job: &StreamJob, frame_rate: f64, step_s: f64) -> StreamConfig {
+fn config(job: &StreamJob, frame_rate: f64, model: &StreamModel) -> StreamConfig {
     StreamConfig {
         mode: job.mode,
         encoding: job.encoding,
         evict_after_s: job.evict_after_s,
-        ..StreamConfig::new(frame_rate, step_s)
+        integer: model.integer,
+        ..StreamConfig::new(frame_rate, model.step_s)
     }
 }
 

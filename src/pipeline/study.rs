@@ -249,6 +249,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
                 windows_file: windows_file.path.display().to_string(),
                 split: Split::Test.name().into(),
             },
+            integer: None,
         },
     )?;
     figures.extend(
@@ -260,6 +261,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         snn,
         norm: &splits.norm,
         step_s,
+        integer: None,
     };
     let stream = match sample_vehicle(x) {
         Some(vehicle) => Some(stream_snn(cfg, work, &recordings, model, x, vehicle)?),

@@ -18,8 +18,8 @@ pub fn render(r: &ProfileReport) -> String {
     let _ = writeln!(md, "# spikelane profile\n");
     let _ = writeln!(
         md,
-        "Model `{}`, windows `{}` (split `{}`, {} windows).\n",
-        r.meta.model_file, r.meta.windows_file, r.meta.split, r.windows
+        "Model `{}`, windows `{}` (split `{}`, {} windows); arithmetic: {}.\n",
+        r.meta.model_file, r.meta.windows_file, r.meta.split, r.windows, r.arithmetic
     );
     let e = &r.encoder;
     let _ = writeln!(md, "## Encoder\n");

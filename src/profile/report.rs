@@ -2,7 +2,7 @@
 //! energy presets. Every figure is derived from the executors' counts (or, for the ANN / ESN /
 //! LSTM comparisons, from the analytic MAC counts of [`super::baselines`]); none is typed in.
 //!
-//! JSON keys (stable): `model_file`, `windows_file`, `split`, `windows`, `encoder`
+//! JSON keys (stable): `model_file`, `windows_file`, `split`, `arithmetic`, `windows`, `encoder`
 //! ([`EncoderInfo`]), `accuracy` ([`Accuracy`]), `totals` (`event`, `dense`: [`CountSummary`]
 //! summed over the windows), `per_window` ([`PerWindow`]: mean, min and max of the event run),
 //! `layers` ([`LayerReport`]), `baselines` ([`BaselineMacs`]), `energy` ([`PresetEnergy`], one
@@ -273,6 +273,8 @@ pub struct PresetEnergy {
 pub struct ProfileReport {
     #[serde(flatten)]
     pub meta: ReportMeta,
+    /// What both executors computed in: `f32`, or a quantised model's fixed point.
+    pub arithmetic: String,
     pub windows: usize,
     pub encoder: EncoderInfo,
     pub accuracy: Accuracy,
@@ -287,6 +289,8 @@ pub struct ProfileReport {
 /// Inputs of [`ProfileReport::new`] besides the run.
 pub struct ReportInputs<'a> {
     pub meta: ReportMeta,
+    /// The executors' arithmetic, as the report states it.
+    pub arithmetic: String,
     pub encoder: &'a dyn Encoder,
     pub encoder_config: String,
     /// The trained network (before adaptation): the topology of the ANN-equivalent.
@@ -396,6 +400,7 @@ impl ProfileReport {
             .collect();
         let mut report = Self {
             meta: inputs.meta,
+            arithmetic: inputs.arithmetic,
             windows: n,
             encoder: info,
             accuracy,

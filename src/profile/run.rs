@@ -5,8 +5,18 @@
 
 use spikelane_encoders::{Encoder, Samples, adapt_network};
 use spikelane_engine::{
-    DenseExecutor, EventExecutor, Float, InputId, Network, OpCounts, SchedulerKind, Stimulus,
+    DenseExecutor, EventExecutor, Fixed, Float, InputId, Network, OpCounts, Precision,
+    SchedulerKind, Stimulus,
 };
+
+/// The arithmetic both executors run in: f32 (trained float models) or a quantised model's
+/// fixed point.
+#[derive(Clone, Copy, Debug, Default)]
+pub enum Arithmetic {
+    #[default]
+    Float,
+    Fixed(Fixed),
+}
 
 /// Normalised windows, step-major per window (`x[(i · steps + t) · features + f]`), with labels.
 #[derive(Clone, Copy, Debug)]
@@ -180,11 +190,33 @@ pub enum RunFailure {
 }
 
 /// Encodes every window of `set` with `encoder`, runs it on both executors of `network`
-/// (adapted to the encoder) and sums what they did.
+/// (adapted to the encoder) in f32 and sums what they did.
 pub fn run_encoder(
     network: &Network,
     encoder: &dyn Encoder,
     set: &WindowSet,
+) -> Result<EncoderRun, RunFailure> {
+    run_encoder_in(network, encoder, set, Arithmetic::Float)
+}
+
+/// [`run_encoder`] in `arithmetic`.
+pub fn run_encoder_in(
+    network: &Network,
+    encoder: &dyn Encoder,
+    set: &WindowSet,
+    arithmetic: Arithmetic,
+) -> Result<EncoderRun, RunFailure> {
+    match arithmetic {
+        Arithmetic::Float => run_in(network, encoder, set, Float),
+        Arithmetic::Fixed(fixed) => run_in(network, encoder, set, fixed),
+    }
+}
+
+fn run_in<P: Precision>(
+    network: &Network,
+    encoder: &dyn Encoder,
+    set: &WindowSet,
+    precision: P,
 ) -> Result<EncoderRun, RunFailure> {
     if set.is_empty() {
         return Err(RunFailure::NoWindows);
@@ -194,8 +226,9 @@ pub fn run_encoder(
     // threshold crossings held in a queue (the calendar scheduler), so that queue operations
     // and crossing events are real counts; the engine's faster default (the active set) does
     // the same arithmetic with different bookkeeping.
-    let mut event_exec = EventExecutor::with_scheduler(&adapted, Float, SchedulerKind::Calendar)?;
-    let mut dense_exec = DenseExecutor::new(&adapted, Float)?;
+    let mut event_exec =
+        EventExecutor::with_scheduler(&adapted, precision.clone(), SchedulerKind::Calendar)?;
+    let mut dense_exec = DenseExecutor::new(&adapted, precision)?;
     let mut stimulus = Stimulus::default();
     let (mut event, mut dense) = (OpCounts::default(), OpCounts::default());
     let mut per_window = Vec::with_capacity(set.len());

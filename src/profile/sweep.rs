@@ -4,7 +4,7 @@
 //! and at least its balanced accuracy, one of them strictly (balanced, because a model that
 //! stops seeing lane changes still scores the keep share on the natural distribution).
 
-use super::run::{RunFailure, WindowSet, run_encoder};
+use super::run::{Arithmetic, RunFailure, WindowSet, run_encoder_in};
 use crate::plot::{LineChart, Series, render_line_chart};
 use serde::Serialize;
 use spikelane_encoders::SendOnDelta;
@@ -38,17 +38,18 @@ pub struct PresetValue {
     pub value: f64,
 }
 
-/// Runs send-on-delta at every threshold.
+/// Runs send-on-delta at every threshold, in `arithmetic`.
 pub fn sweep(
     network: &Network,
     thresholds: &[f32],
     set: &WindowSet,
     presets: &[EnergyPreset],
+    arithmetic: Arithmetic,
 ) -> Result<Vec<SweepPoint>, RunFailure> {
     let mut points = Vec::with_capacity(thresholds.len());
     for &threshold in thresholds {
         let encoder = SendOnDelta::uniform(threshold)?;
-        let run = run_encoder(network, &encoder, set)?;
+        let run = run_encoder_in(network, &encoder, set, arithmetic)?;
         let n = set.len() as f64;
         let mut energy_pj = Vec::new();
         let mut event_over_dense = Vec::new();

@@ -38,6 +38,7 @@ use spikelane_datasets::features::{FeatureTracker, FrameState, Observation, slop
 use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{Label, N_CLASSES};
 use spikelane_models::metrics::argmax;
+use spikelane_models::quantise::IntegerMode;
 use spikelane_models::{Normalisation, Snn};
 use std::borrow::Borrow;
 use std::hash::Hash;
@@ -60,6 +61,9 @@ pub struct StreamConfig {
     pub evict_after_s: f64,
     /// Window of the causal differentiator for raw observations (s), as in extraction. 0.6.
     pub slope_window_s: f64,
+    /// A quantised model's integer mode (`None`: f32): states go onto its input grid and the
+    /// engine runs in its fixed point.
+    pub integer: Option<IntegerMode>,
 }
 
 impl StreamConfig {
@@ -72,6 +76,7 @@ impl StreamConfig {
             step_s,
             evict_after_s: DEFAULT_EVICT_AFTER_S,
             slope_window_s: 0.6,
+            integer: None,
         }
     }
 }
@@ -157,7 +162,7 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
     pub fn new(snn: &Snn, norm: Normalisation, cfg: &StreamConfig) -> anyhow::Result<Streamer<K>> {
         Ok(Streamer {
             stepper: Stepper {
-                predictor: Predictor::new(snn, cfg.mode, cfg.encoding)?,
+                predictor: Predictor::new(snn, cfg.mode, cfg.encoding, cfg.integer)?,
                 norm,
                 grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
                 step_s: cfg.step_s,

@@ -14,12 +14,19 @@
 //!   the output reads the spike rate over the last 12 steps. One neuron step per update, but
 //!   the answers differ from the offline windows (the membrane carries history from before the
 //!   window) and the model was not trained so.
+//!
+//! A quantised model ([`IntegerMode`]) runs on the engine's fixed point: each normalised step
+//! goes onto its input grid first, so a windowed update equals `spikelane eval` of the
+//! quantised model on that window.
 
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{EncoderState, SendOnDelta, StepEncoder};
-use spikelane_engine::{Float, InputId, StepEvent, StreamMode, StreamNet, VehicleNet};
+use spikelane_engine::{
+    Fixed, Float, InputId, StepEvent, StreamMode, StreamNet, StreamPrecision, VehicleNet,
+};
 use spikelane_models::Snn;
 use spikelane_models::numeric::softmax;
+use spikelane_models::quantise::IntegerMode;
 
 pub use spikelane_engine::UpdateCounts;
 
@@ -44,14 +51,30 @@ pub enum Encoding {
 /// The network state of one vehicle: allocated once, on first sight.
 #[derive(Debug, Clone)]
 pub struct NetState {
-    net: VehicleNet<Float>,
+    net: VehicleState,
     encoder: EncoderState,
+}
+
+/// A vehicle's engine state in the predictor's arithmetic.
+#[derive(Debug, Clone)]
+enum VehicleState {
+    Float(VehicleNet<Float>),
+    Fixed(VehicleNet<Fixed>),
+}
+
+/// The prepared network in f32 or in a quantised model's fixed point.
+enum Net {
+    Float(StreamNet<Float>),
+    Fixed(StreamNet<Fixed>, IntegerMode),
 }
 
 impl NetState {
     /// Back to rest with no step held (a new trajectory).
     pub fn reset(&mut self) {
-        self.net.reset();
+        match &mut self.net {
+            VehicleState::Float(n) => n.reset(),
+            VehicleState::Fixed(n) => n.reset(),
+        }
         self.encoder.reset();
     }
 }
@@ -65,7 +88,7 @@ pub struct StepOutcome {
 
 /// A trained SNN on the engine, prepared for per-vehicle updates.
 pub struct Predictor {
-    net: StreamNet<Float>,
+    net: Net,
     encoder: StepEncoder,
     mode: Mode,
     /// The events of the step being run.
@@ -82,14 +105,26 @@ impl std::fmt::Debug for Predictor {
 }
 
 impl Predictor {
-    /// `snn` on the engine in `mode`, its steps encoded by `encoding`.
-    pub fn new(snn: &Snn, mode: Mode, encoding: Encoding) -> anyhow::Result<Predictor> {
+    /// `snn` on the engine in `mode`, its steps encoded by `encoding`, in f32 or (`integer`)
+    /// in a quantised model's fixed point.
+    pub fn new(
+        snn: &Snn,
+        mode: Mode,
+        encoding: Encoding,
+        integer: Option<IntegerMode>,
+    ) -> anyhow::Result<Predictor> {
         let network = snn.to_network()?;
         let stream_mode = match mode {
             Mode::Windowed => StreamMode::Windowed,
             Mode::Continuous => StreamMode::Continuous,
         };
-        let net = StreamNet::new(&network, Float, stream_mode, WINDOW_STEPS)?;
+        let net = match integer {
+            None => Net::Float(StreamNet::new(&network, Float, stream_mode, WINDOW_STEPS)?),
+            Some(m) => Net::Fixed(
+                StreamNet::new(&network, m.fixed(), stream_mode, WINDOW_STEPS)?,
+                m,
+            ),
+        };
         let encoder = match encoding {
             Encoding::Direct => StepEncoder::direct(InputId(0), N_FEATURES),
             Encoding::Delta(d) => {
@@ -111,7 +146,10 @@ impl Predictor {
     /// A new vehicle's state, at rest.
     pub fn state(&self) -> NetState {
         NetState {
-            net: self.net.state(),
+            net: match &self.net {
+                Net::Float(n) => VehicleState::Float(n.state()),
+                Net::Fixed(n, _) => VehicleState::Fixed(n.state()),
+            },
             encoder: self.encoder.state(),
         }
     }
@@ -119,21 +157,38 @@ impl Predictor {
     /// Consumes the vehicle's next normalised step (finite: the streamer's features are).
     #[inline]
     pub fn step(&mut self, state: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
+        let x = match &self.net {
+            Net::Fixed(_, mode) => x.map(|v| mode.input(v)),
+            Net::Float(_) => *x,
+        };
         self.encoder
-            .encode(&mut state.encoder, x, &mut self.events)
+            .encode(&mut state.encoder, &x, &mut self.events)
             .expect("a step of N_FEATURES finite values encodes");
-        let out = self
-            .net
-            .step(&mut state.net, &self.events)
-            .expect("the encoder's events fit the network");
-        let probs = out.logits.map(|z| {
-            let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
-            softmax(z)
-        });
-        StepOutcome {
-            probs,
-            counts: out.counts,
+        match (&mut self.net, &mut state.net) {
+            (Net::Float(n), VehicleState::Float(v)) => run_step(n, v, &self.events),
+            (Net::Fixed(n, _), VehicleState::Fixed(v)) => run_step(n, v, &self.events),
+            _ => unreachable!("a vehicle's state comes from this predictor's `state`"),
         }
+    }
+}
+
+/// One step of `events` through `net` on `state`.
+#[inline]
+fn run_step<P: StreamPrecision>(
+    net: &mut StreamNet<P>,
+    state: &mut VehicleNet<P>,
+    events: &[StepEvent],
+) -> StepOutcome {
+    let out = net
+        .step(state, events)
+        .expect("the encoder's events fit the network");
+    let probs = out.logits.map(|z| {
+        let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
+        softmax(z)
+    });
+    StepOutcome {
+        probs,
+        counts: out.counts,
     }
 }
 
@@ -151,7 +206,7 @@ mod tests {
     #[test]
     fn windowed_updates_equal_predict_proba_of_the_last_twelve_steps() {
         let mut snn = Snn::new(SnnConfig::default(), 7);
-        let mut p = Predictor::new(&snn, Mode::Windowed, Encoding::Direct).unwrap();
+        let mut p = Predictor::new(&snn, Mode::Windowed, Encoding::Direct, None).unwrap();
         let xs = steps(40);
         let mut net = p.state();
         for (i, x) in xs.iter().enumerate() {
@@ -174,7 +229,7 @@ mod tests {
     fn continuous_mode_keeps_membrane_history_and_matches_a_hand_run() {
         let snn = Snn::new(SnnConfig::default(), 3);
         let fwd = snn.forward();
-        let mut p = Predictor::new(&snn, Mode::Continuous, Encoding::Direct).unwrap();
+        let mut p = Predictor::new(&snn, Mode::Continuous, Encoding::Direct, None).unwrap();
         let xs: Vec<[f32; N_FEATURES]> = (0..30)
             .map(|i| std::array::from_fn(|f| (i as f32 * 0.37 + f as f32).sin() * 2.5))
             .collect();
@@ -206,7 +261,7 @@ mod tests {
     fn send_on_delta_sends_fewer_events_than_direct() {
         let snn = Snn::new(SnnConfig::default(), 5);
         let run = |encoding| {
-            let mut p = Predictor::new(&snn, Mode::Windowed, encoding).unwrap();
+            let mut p = Predictor::new(&snn, Mode::Windowed, encoding, None).unwrap();
             let mut net = p.state();
             let x = [0.5f32; N_FEATURES];
             (0..30)

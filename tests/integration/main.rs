@@ -6,6 +6,7 @@ mod extract_cli;
 mod nir_cli;
 mod profile_cli;
 mod profile_counts;
+mod quantise;
 mod run_e2e;
 mod stream;
 mod stream_cli;
