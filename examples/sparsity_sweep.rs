@@ -26,6 +26,7 @@ use spikelane_datasets::extract::ExtractConfig;
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_datasets::{Split, Window, read_windows_csv};
 use spikelane_engine::{EnergyPreset, Network};
+use spikelane_models::model_file::Sparsity;
 use spikelane_models::{Balance, Normalisation, SnnConfig, TrainConfig};
 use std::path::{Path, PathBuf};
 
@@ -59,6 +60,7 @@ fn small_pipeline(scratch: &Path) -> anyhow::Result<(Vec<Window>, Normalisation,
             balance: Balance::Weights,
             ..TrainConfig::default()
         },
+        sparsity: Sparsity::default(),
     };
     let trained = train::train(&job, &splits)?;
     let snn = trained.model.snn().context("an SNN job trains an SNN")?;

@@ -51,6 +51,26 @@ impl SendOnDelta {
         }
     }
 
+    /// The held signal `x̂_t,f` the first layer sees (step-major, `[t · F + f]`): the module's
+    /// rule, which [`Encoder::encode`] turns into an event wherever `x̂` changes. Training on it
+    /// puts the encoder in the training loop.
+    pub fn held(&self, samples: &Samples) -> Result<Vec<f32>, EncodeError> {
+        let features = samples.features();
+        let deltas = self.thresholds(features)?;
+        let mut held = vec![0.0f32; features];
+        let mut out = Vec::with_capacity(samples.steps() * features);
+        for t in 0..samples.steps() {
+            for (f, (h, &delta)) in held.iter_mut().zip(&deltas).enumerate() {
+                let x = samples.at(t, f);
+                if (x - *h).abs() > delta {
+                    *h = x;
+                }
+            }
+            out.extend_from_slice(&held);
+        }
+        Ok(out)
+    }
+
     /// The thresholds `δ_f` of `features` features (a per-feature encoder must have that many).
     pub fn thresholds(&self, features: usize) -> Result<Vec<f32>, EncodeError> {
         match &self.thresholds {
@@ -92,15 +112,15 @@ impl Encoder for SendOnDelta {
         out: &mut Stimulus,
     ) -> Result<(), EncodeError> {
         let features = samples.features();
-        let deltas = self.thresholds(features)?;
+        let held = self.held(samples)?;
         out.clear(samples.steps() as u32);
-        let mut sent = vec![0.0f32; features];
-        for t in 0..samples.steps() {
-            for (f, (held, &delta)) in sent.iter_mut().zip(&deltas).enumerate() {
-                let x = samples.at(t, f);
-                if (x - *held).abs() > delta {
+        // x̂ changes exactly when a value is sent (|x − x̂| > δ ≥ 0 implies x ≠ x̂).
+        let mut previous = vec![0.0f32; features];
+        for (t, row) in held.chunks_exact(features.max(1)).enumerate() {
+            for (f, (p, &x)) in previous.iter_mut().zip(row).enumerate() {
+                if x != *p {
                     out.set(t as u32, group, f, x)?;
-                    *held = x;
+                    *p = x;
                 }
             }
         }

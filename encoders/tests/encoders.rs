@@ -77,6 +77,8 @@ proptest! {
             prop_assert!((xv - h).abs() <= deltas[k % 5], "step {} feature {}", k / 5, k % 5);
         }
         prop_assert!(s.events().len() <= 60);
+        // The held signal training sees is exactly the one the engine holds.
+        prop_assert_eq!(enc.held(&window(&x)).unwrap(), held);
         // Every event is a real move: the value sent differs from the one held by more than δ.
         let mut prev = [0.0f32; 5];
         for e in s.events() {
@@ -293,4 +295,25 @@ fn bad_parameters_and_samples_are_named() {
             ..
         })
     ));
+}
+
+/// One feature, δ = 0.5, x = 0.2, 0.8, 1.0, 0.1, −0.3: |0.2 − 0| ≤ δ holds 0; 0.8 is sent;
+/// 1.0 stays within δ of 0.8; 0.1 is 0.7 away: sent; −0.3 is 0.4 away: held.
+#[test]
+fn delta_held_signal_by_hand() {
+    let enc = SendOnDelta::uniform(0.5).unwrap();
+    let x = [0.2, 0.8, 1.0, 0.1, -0.3];
+    let samples = Samples::new(&x, 1).unwrap();
+    assert_eq!(enc.held(&samples).unwrap(), vec![0.0, 0.8, 0.8, 0.1, 0.1]);
+    let mut s = Stimulus::default();
+    enc.encode(0, &samples, G, &mut s).unwrap();
+    let sent: Vec<(u32, f32)> = s
+        .events()
+        .iter()
+        .map(|e| match e.kind {
+            EventKind::Set(v) => (e.step, v),
+            EventKind::Spike => panic!("delta sends values"),
+        })
+        .collect();
+    assert_eq!(sent, vec![(1, 0.8), (3, 0.1)]);
 }

@@ -126,6 +126,25 @@ pub struct Provenance {
     pub training_seconds: f64,
     /// Peak resident memory of the training process (`VmHWM`, Linux), bytes.
     pub peak_rss_bytes: Option<u64>,
+    /// Sparsity by training (absent: none).
+    #[serde(default, skip_serializing_if = "Sparsity::is_off")]
+    pub sparsity: Sparsity,
+}
+
+/// How an SNN was made sparse by training (issue 17): a spike-count regulariser
+/// ([`Snn::with_spike_penalty`]) and send-on-delta inputs in the training loop (the first layer
+/// trained on the held signal of a send-on-delta encoder with this threshold, normalised units).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Sparsity {
+    pub spike_penalty: f32,
+    pub train_delta: Option<f32>,
+}
+
+impl Sparsity {
+    /// No regulariser and direct inputs.
+    pub fn is_off(&self) -> bool {
+        *self == Sparsity::default()
+    }
 }
 
 impl Provenance {
@@ -146,6 +165,7 @@ impl Provenance {
             stop: StopReason::MaxEpochs,
             training_seconds: 0.0,
             peak_rss_bytes: None,
+            sparsity: Sparsity::default(),
         }
     }
 }
@@ -468,6 +488,7 @@ mod tests {
             },
             training_seconds: 0.02,
             peak_rss_bytes: Some(1 << 20),
+            sparsity: Sparsity::default(),
         }
     }
 

@@ -176,6 +176,9 @@ pub struct ConfigError {
 pub struct Snn {
     config: SnnConfig,
     params: Vec<f32>,
+    /// Weight λ of the spike-count regulariser in the training loss (0: none); see
+    /// [`Snn::with_spike_penalty`]. A training setting, not stored in model files.
+    spike_penalty: f32,
 }
 
 /// Everything one window does inside the SNN (for inspection and engine comparisons).
@@ -203,12 +206,33 @@ impl Snn {
         if config.learn_beta {
             params[OFF_BETA] = config.beta;
         }
-        Snn { config, params }
+        Snn {
+            config,
+            params,
+            spike_penalty: 0.0,
+        }
     }
 
     /// A model with the given flat parameters; `None` when the length does not match.
     pub fn from_params(config: SnnConfig, params: Vec<f32>) -> Option<Snn> {
-        (params.len() == config.n_params()).then_some(Snn { config, params })
+        (params.len() == config.n_params()).then_some(Snn {
+            config,
+            params,
+            spike_penalty: 0.0,
+        })
+    }
+
+    /// The model trained with the loss `NLL + λ · r̄`, where `r̄ = (1/(T·H)) Σ_t Σ_h s_t[h]` is
+    /// the window's mean firing rate (weighted over the batch like the NLL): a spike-count
+    /// regulariser that trades accuracy for fewer spikes. `λ` must be finite and ≥ 0.
+    pub fn with_spike_penalty(mut self, lambda: f32) -> Snn {
+        self.spike_penalty = lambda;
+        self
+    }
+
+    /// The spike penalty λ of the training loss.
+    pub fn spike_penalty(&self) -> f32 {
+        self.spike_penalty
     }
 
     /// The hyper-parameters.
@@ -371,7 +395,13 @@ impl Classifier for Snn {
     }
 
     fn loss_grad(&mut self, batch: &Batch, grad: &mut [f32]) -> f32 {
-        loss_grad_generic(&self.params, &self.config, batch, grad)
+        loss_grad_generic(
+            &self.params,
+            &self.config,
+            lit(self.spike_penalty),
+            batch,
+            grad,
+        )
     }
 
     fn predict_proba(&mut self, x: &[f32], probs: &mut [f32]) {
@@ -399,6 +429,7 @@ fn lit<T: Real>(v: f32) -> T {
 pub(crate) fn loss_grad_generic<T: Real>(
     params: &[T],
     config: &SnnConfig,
+    spike_penalty: T,
     batch: &Batch,
     grad: &mut [T],
 ) -> T {
@@ -421,12 +452,17 @@ pub(crate) fn loss_grad_generic<T: Real>(
             let p = softmax(&z);
             let y = usize::from(batch.y[i]);
             loss = loss - scale * p[y].ln();
+            // λ · r̄ with r̄ the mean of the rates, so ∂/∂s_t[h] = λ · scale / (T · H).
+            let mean_rate = rate.iter().fold(T::zero(), |a, &r| a + r) / lit(HIDDEN as f32);
+            loss = loss + spike_penalty * scale * mean_rate;
+            let ds_penalty = spike_penalty * scale / lit((HIDDEN * WINDOW_STEPS) as f32);
             let mut dz = [T::zero(); N_CLASSES];
             for c in 0..N_CLASSES {
                 let onehot = if c == y { T::one() } else { T::zero() };
                 dz[c] = scale * (p[c] - onehot);
             }
-            k.backward(xi, &u, &s, &rate, &dz, &mut acc);
+            let upstream = Upstream { dz, ds_penalty };
+            k.backward(xi, &u, &s, &rate, &upstream, &mut acc);
         }
     }
     acc.write(config, &k, grad);
@@ -447,6 +483,13 @@ struct Kernel<T> {
     spike: SpikeFn,
     detach_reset: bool,
     learn_beta: bool,
+}
+
+/// What the loss sends into one window's backward pass: `∂L/∂z` and the spike penalty's
+/// `∂L/∂s_t[h]` (the same for every step and neuron).
+struct Upstream<T> {
+    dz: [T; N_CLASSES],
+    ds_penalty: T,
 }
 
 /// Accumulated gradients in the kernel's layouts.
@@ -687,11 +730,12 @@ impl<T: Real> Kernel<T> {
         u_hist: &[[T; HIDDEN]; WINDOW_STEPS],
         s_hist: &[[T; HIDDEN]; WINDOW_STEPS],
         rate: &[T; HIDDEN],
-        dz: &[T; N_CLASSES],
+        upstream: &Upstream<T>,
         g: &mut Grads<T>,
     ) {
+        let (dz, ds_penalty) = (&upstream.dz, upstream.ds_penalty);
         let inv_steps = lit::<T>(1.0 / WINDOW_STEPS as f32);
-        // dL/ds_t = (1/12) W2ᵀ dz, the same at every step.
+        // dL/ds_t = (1/12) W2ᵀ dz + the spike penalty's constant, the same at every step.
         let mut ds = [T::zero(); HIDDEN];
         for c in 0..N_CLASSES {
             g.b2[c] = g.b2[c] + dz[c];
@@ -701,7 +745,7 @@ impl<T: Real> Kernel<T> {
             }
         }
         for d in ds.iter_mut() {
-            *d = *d * inv_steps;
+            *d = *d * inv_steps + ds_penalty;
         }
         // carry = dL/du_{t+1} · ∂u_{t+1}/∂u_t, accumulated from the last step backwards.
         let mut carry = [T::zero(); HIDDEN];
@@ -845,13 +889,18 @@ mod tests {
             .collect()
     }
 
-    fn loss64(params: &[f64], config: &SnnConfig, batch: &Batch) -> f64 {
+    fn loss64(params: &[f64], config: &SnnConfig, penalty: f64, batch: &Batch) -> f64 {
         let mut g = vec![0f64; params.len()];
-        loss_grad_generic(params, config, batch, &mut g)
+        loss_grad_generic(params, config, penalty, batch, &mut g)
     }
 
     /// Central finite differences in f64 against the analytic gradient, for every parameter.
     fn check_gradient(config: SnnConfig) {
+        check_gradient_with(config, 0.0);
+    }
+
+    /// [`check_gradient`] of the loss with the spike penalty `penalty`.
+    fn check_gradient_with(config: SnnConfig, penalty: f64) {
         let (x, y, w) = random_batch(6, 11);
         let batch = Batch {
             x: &x,
@@ -860,7 +909,7 @@ mod tests {
         };
         let params = active_params(&config, 3);
         let mut grad = vec![0f64; params.len()];
-        loss_grad_generic(&params, &config, &batch, &mut grad);
+        loss_grad_generic(&params, &config, penalty, &batch, &mut grad);
         // Check the model actually spikes and is not saturated.
         let snn = Snn::from_params(config, params.iter().map(|&p| p as f32).collect()).unwrap();
         let tr = snn.trace(&x[..WINDOW_LEN]);
@@ -871,9 +920,9 @@ mod tests {
         for i in 0..params.len() {
             let mut p = params.clone();
             p[i] = params[i] + h;
-            let lp = loss64(&p, &config, &batch);
+            let lp = loss64(&p, &config, penalty, &batch);
             p[i] = params[i] - h;
-            let lm = loss64(&p, &config, &batch);
+            let lm = loss64(&p, &config, penalty, &batch);
             let fd = (lp - lm) / (2.0 * h);
             // Relative error, with a floor far below typical gradients (~1e-2) so that tiny
             // gradients are judged by the finite differences' own round-off (~1e-10).
@@ -919,6 +968,44 @@ mod tests {
         check_gradient(smooth(ResetMode::Subtract, false));
     }
 
+    /// The spike-count regulariser's term, for two reset modes and a large λ (so that a wrong
+    /// term would dominate the gradient).
+    #[test]
+    fn gradient_with_spike_penalty_matches_finite_differences() {
+        check_gradient_with(smooth(ResetMode::Subtract, true), 2.5);
+        check_gradient_with(smooth(ResetMode::Zero, false), 0.7);
+    }
+
+    /// The penalty adds exactly `λ · mean rate` to the loss: by hand on one window whose spike
+    /// count is read off the trace.
+    #[test]
+    fn spike_penalty_adds_lambda_times_the_mean_rate() {
+        let config = SnnConfig::default();
+        let params = active_params(&config, 3);
+        let (x, y, _) = random_batch(1, 4);
+        let batch = Batch {
+            x: &x,
+            y: &y,
+            weight: None,
+        };
+        let snn = Snn::from_params(config, params.iter().map(|&p| p as f32).collect()).unwrap();
+        let spikes = snn
+            .trace(&x)
+            .spikes
+            .iter()
+            .flatten()
+            .filter(|&&v| v > 0.5)
+            .count();
+        assert!(spikes > 0);
+        let base = loss64(&params, &config, 0.0, &batch);
+        let with = loss64(&params, &config, 0.5, &batch);
+        let mean_rate = spikes as f64 / (WINDOW_STEPS * HIDDEN) as f64;
+        assert!(
+            (with - base - 0.5 * mean_rate).abs() < 1e-12,
+            "{with} {base} {mean_rate}"
+        );
+    }
+
     #[test]
     fn detached_reset_equals_attached_without_reset() {
         // With no reset there is no reset path: detaching must not change anything.
@@ -931,10 +1018,10 @@ mod tests {
         let mut a = smooth(ResetMode::None, true);
         let params = active_params(&a, 1);
         let mut ga = vec![0f64; params.len()];
-        loss_grad_generic(&params, &a, &batch, &mut ga);
+        loss_grad_generic(&params, &a, 0.0, &batch, &mut ga);
         a.detach_reset = true;
         let mut gb = vec![0f64; params.len()];
-        loss_grad_generic(&params, &a, &batch, &mut gb);
+        loss_grad_generic(&params, &a, 0.0, &batch, &mut gb);
         assert_eq!(ga, gb);
     }
 
@@ -982,7 +1069,7 @@ mod tests {
                 weight: None,
             };
             let mut grad = vec![0f64; params.len()];
-            loss_grad_generic(&params, &config, &batch, &mut grad);
+            loss_grad_generic(&params, &config, 0.0, &batch, &mut grad);
 
             let u: Vec<f64> = (0..steps)
                 .map(|t| match (reset, t) {
@@ -1088,7 +1175,7 @@ mod tests {
         let l32 = snn.loss_grad(&batch, &mut g32);
         let p64: Vec<f64> = snn.params().iter().map(|&p| f64::from(p)).collect();
         let mut g64 = vec![0f64; N_PARAMS];
-        let l64 = loss_grad_generic(&p64, &cfg, &batch, &mut g64);
+        let l64 = loss_grad_generic(&p64, &cfg, 0.0, &batch, &mut g64);
         assert!((f64::from(l32) - l64).abs() < 1e-5);
         for (a, b) in g32.iter().zip(&g64) {
             assert!(

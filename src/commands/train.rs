@@ -5,6 +5,9 @@
 //! and its provenance ([`crate::pipeline::train`]) and the summary are shared by every kind
 //! and with `spikelane run`. The model file records the step of the windows from their
 //! sidecar `<windows>.meta.ron`, whose text it also keeps; `--step` is for a CSV without one.
+//! `--spike-penalty` and `--train-delta` make the SNN sparse by training (recorded in the
+//! provenance's `sparsity`); the `val` metrics are always on direct inputs (a `--train-delta`
+//! model runs as trained under `profile --encoder delta --delta δ`).
 //! Progress goes to stderr (a bar on a terminal, a log line every 10 s); the
 //! summary goes to stdout, as text or, with `--json`, as one JSON object with the keys:
 //! `model_file`, `kind`, `windows_file`, `train_windows`, `val_windows`, `stop`, `best_val_loss`,
@@ -19,6 +22,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::extract::meta_path;
 use spikelane_datasets::read_windows_csv;
+use spikelane_models::model_file::Sparsity;
 use spikelane_models::trainer::StopReason;
 use spikelane_models::{
     EsnConfig, LstmConfig, Metrics, ModelSummary, SnnConfig, SpikeFn, TrainConfig,
@@ -65,6 +69,13 @@ pub struct Args {
     /// SNN: learn β (220 parameters).
     #[arg(long)]
     pub learn_beta: bool,
+    /// SNN: weight λ of the spike-count regulariser, loss = NLL + λ · mean firing rate.
+    #[arg(long, default_value_t = 0.0)]
+    pub spike_penalty: f32,
+    /// SNN: train on the held signal of send-on-delta inputs with this threshold (normalised
+    /// units), the encoder in the training loop; profile it with `--encoder delta --delta δ`.
+    #[arg(long)]
+    pub train_delta: Option<f32>,
     /// SNN: firing threshold θ.
     #[arg(long, default_value_t = 1.0)]
     pub threshold: f32,
@@ -147,6 +158,10 @@ impl Args {
                 lr: self.lr,
                 seed: self.seed,
                 balance: self.balance.into(),
+            },
+            sparsity: Sparsity {
+                spike_penalty: self.spike_penalty,
+                train_delta: self.train_delta,
             },
         })
     }

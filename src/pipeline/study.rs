@@ -27,6 +27,7 @@ use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extra
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_engine::EnergyPreset;
 use spikelane_models::metrics::RocCurve;
+use spikelane_models::model_file::Sparsity;
 use spikelane_models::trainer::{EpochRecord, StopReason};
 use spikelane_models::{EsnConfig, LstmConfig, Metrics, SnnConfig, TrainConfig};
 use std::collections::HashSet;
@@ -195,6 +196,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     let snn_job = TrainJob {
         model: ModelSpec::Snn(cfg.snn),
         train: cfg.train,
+        sparsity: Sparsity::default(),
     };
     let mut snn = train::train(&snn_job, &splits)?;
     let snn_model = "snn.ron".to_string();
@@ -217,6 +219,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
                 ridge: false,
             },
             train: cfg.train,
+            sparsity: Sparsity::default(),
         },
         TrainJob {
             model: ModelSpec::Lstm(cfg.lstm.clone()),
@@ -224,6 +227,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
                 epochs: cfg.lstm_epochs,
                 ..cfg.train
             },
+            sparsity: Sparsity::default(),
         },
     ] {
         models.push(test_result(&mut train::train(&job, &splits)?, &splits));

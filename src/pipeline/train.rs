@@ -8,8 +8,10 @@
 
 use super::extract::WindowsFile;
 use anyhow::Context;
+use spikelane_datasets::{N_FEATURES, WINDOW_STEPS};
 use spikelane_datasets::{Split, Window};
-use spikelane_models::model_file::{Provenance, SplitCounts};
+use spikelane_encoders::{Samples, SendOnDelta};
+use spikelane_models::model_file::{Provenance, Sparsity, SplitCounts};
 use spikelane_models::trainer::peak_rss_bytes;
 use spikelane_models::{
     Dataset, Esn, EsnConfig, Lstm, LstmConfig, ModelFile, Normalisation, Snn, SnnConfig, Storable,
@@ -45,6 +47,8 @@ impl ModelSpec {
 pub struct TrainJob {
     pub model: ModelSpec,
     pub train: TrainConfig,
+    /// Sparsity by training (SNN only): spike penalty and send-on-delta training inputs.
+    pub sparsity: Sparsity,
 }
 
 /// Windows normalised with statistics fitted on their `train` split, per split.
@@ -75,6 +79,33 @@ impl Splits {
     }
 }
 
+impl Splits {
+    /// The splits with the training and validation windows replaced by the held signal of a
+    /// send-on-delta encoder of threshold `delta` (what the first layer sees on the engine under
+    /// `--encoder delta`); the test split is left as it is.
+    fn held(&self, delta: f32) -> anyhow::Result<Splits> {
+        let encoder =
+            SendOnDelta::uniform(delta).map_err(|e| anyhow::anyhow!("--train-delta: {e}"))?;
+        let held = |ds: &Dataset| -> anyhow::Result<Dataset> {
+            let mut x = Vec::with_capacity(ds.x.len());
+            for window in ds.x.chunks_exact(WINDOW_STEPS * N_FEATURES) {
+                x.extend(encoder.held(&Samples::new(window, N_FEATURES)?)?);
+            }
+            Ok(Dataset {
+                x,
+                y: ds.y.clone(),
+                index: ds.index.clone(),
+            })
+        };
+        Ok(Splits {
+            norm: self.norm.clone(),
+            train: held(&self.train)?,
+            val: held(&self.val)?,
+            test: self.test.clone(),
+        })
+    }
+}
+
 /// A trained model of any kind.
 #[derive(Debug)]
 pub enum TrainedModel {
@@ -86,9 +117,12 @@ pub enum TrainedModel {
 impl TrainedModel {
     /// The untrained model of `spec`. The ESN's reservoir is fixed, so its final states are
     /// computed once for the training and validation windows and reused by every epoch.
-    fn build(spec: &ModelSpec, seed: u64, splits: &Splits) -> anyhow::Result<TrainedModel> {
-        Ok(match spec {
-            ModelSpec::Snn(config) => TrainedModel::Snn(Snn::new(*config, seed)),
+    fn build(job: &TrainJob, splits: &Splits) -> anyhow::Result<TrainedModel> {
+        let seed = job.train.seed;
+        Ok(match &job.model {
+            ModelSpec::Snn(config) => TrainedModel::Snn(
+                Snn::new(*config, seed).with_spike_penalty(job.sparsity.spike_penalty),
+            ),
             ModelSpec::Esn { config, ridge } => {
                 let mut esn = Esn::new(config).context("building the ESN")?;
                 esn.cache_states(&splits.train.x);
@@ -147,7 +181,25 @@ pub struct Trained {
 /// every 10 s).
 pub fn train(job: &TrainJob, splits: &Splits) -> anyhow::Result<Trained> {
     let kind = job.model.kind();
-    let mut model = TrainedModel::build(&job.model, job.train.seed, splits)?;
+    let s = &job.sparsity;
+    anyhow::ensure!(
+        s.is_off() || matches!(job.model, ModelSpec::Snn(_)),
+        "--spike-penalty and --train-delta train an SNN, not the {kind}"
+    );
+    anyhow::ensure!(
+        s.spike_penalty.is_finite() && s.spike_penalty >= 0.0,
+        "--spike-penalty is {}, expected a finite number >= 0",
+        s.spike_penalty
+    );
+    let held;
+    let splits = match s.train_delta {
+        Some(delta) => {
+            held = splits.held(delta)?;
+            &held
+        }
+        None => splits,
+    };
+    let mut model = TrainedModel::build(job, splits)?;
     let config = &job.train;
     tracing::info!(
         "training {kind} ({} parameters) on {} windows, validating on {}, at most {} epochs",
@@ -253,6 +305,7 @@ impl Trained {
             stop: self.report.stop.clone(),
             training_seconds: self.report.seconds,
             peak_rss_bytes: self.peak_rss_bytes,
+            sparsity: job.sparsity,
         };
         ModelFile::new(
             self.model.storable(),

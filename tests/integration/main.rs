@@ -8,6 +8,7 @@ mod profile_cli;
 mod profile_counts;
 mod quantise;
 mod run_e2e;
+mod sparse_train;
 mod stream;
 mod stream_cli;
 mod train_eval_cli;
