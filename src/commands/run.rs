@@ -19,7 +19,11 @@
 //! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
 //! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`)),
 //! `figures`, `snn_model` (the trained SNN's model file), `profile` (the SNN on the engine over
-//! the test split, as `spikelane profile --json` prints it), `stream` (`vehicle`, `figure`,
+//! the test split, as `spikelane profile --json` prints it), `front` (per energy preset:
+//! `preset`, `points` {`model`, `balanced_accuracy`, `macro_auc`, `pj_per_window`, `pareto`},
+//! `cheapest_within_one_point`; the paper's SNN, the sparse-trained SNN (`--spike-penalty`,
+//! `--train-delta`; `OUT/snn-sparse.ron`), the 8-bit SNN (`OUT/snn-q8.ron`), the
+//! ANN-equivalent at 45 nm fp32 and int8, the ESN and the LSTM), `stream` (`vehicle`, `figure`,
 //! `summary`: the stream's summary as `spikelane stream --json` prints it) and `seconds`.
 
 use crate::cli::values::{BalanceArg, FormatArg};
@@ -28,6 +32,7 @@ use crate::pipeline::Recordings;
 use crate::pipeline::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;
 use spikelane_datasets::synth::SynthConfig;
+use spikelane_models::model_file::Sparsity;
 use spikelane_models::{EsnConfig, LstmConfig, SnnConfig, TrainConfig};
 use std::path::PathBuf;
 
@@ -68,6 +73,12 @@ pub struct Args {
     /// Class balancing of the training loss.
     #[arg(long, value_enum, default_value_t = BalanceArg::Undersample)]
     pub balance: BalanceArg,
+    /// The accuracy–energy front's sparse-trained SNN: its spike penalty λ (`train --spike-penalty`).
+    #[arg(long, default_value_t = 2.0)]
+    pub spike_penalty: f32,
+    /// ... and its send-on-delta threshold, in training and on the engine (`train --train-delta`).
+    #[arg(long, default_value_t = 1.0)]
+    pub train_delta: f32,
     /// Print `summary.json` on stdout as well.
     #[arg(long)]
     pub json: bool,
@@ -106,6 +117,10 @@ impl Args {
             },
             lstm_epochs: self.lstm_epochs,
             snn: SnnConfig::default(),
+            sparse: Sparsity {
+                spike_penalty: self.spike_penalty,
+                train_delta: Some(self.train_delta),
+            },
             esn: EsnConfig {
                 seed: self.seed,
                 ..EsnConfig::default()

@@ -18,6 +18,41 @@ fn mib(bytes: Option<u64>) -> String {
     bytes.map_or("-".into(), |b| format!("{:.1}", b as f64 / 1048576.0))
 }
 
+/// The accuracy–energy front: per preset, every compared model's balanced accuracy and macro
+/// AUC against pJ per window (compute + data movement), and the cheapest within 1 point of the
+/// best.
+fn front_section(md: &mut String, r: &StudyResult) {
+    let _ = writeln!(md, "## Accuracy against energy (test split)\n");
+    let _ = writeln!(
+        md,
+        "pJ per window: compute + data movement (`spikelane_engine::memory`). The SNNs are measured on the engine (the sparse-trained one under send-on-delta with its training threshold, the 8-bit one in fixed point); the ANN-equivalents' energies are analytic and their accuracy is not measured (no ANN is trained); the ESN's and LSTM's energies are their MACs plus one parameter read per MAC (their state traffic is not charged: a lower bound). ★ marks the Pareto front.\n"
+    );
+    for f in &r.front {
+        let _ = writeln!(md, "### {}\n", f.preset);
+        let _ = writeln!(
+            md,
+            "| model | balanced acc. | macro AUC | pJ per window | front |"
+        );
+        let _ = writeln!(md, "|---|---:|---:|---:|:---:|");
+        for p in &f.points {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} |",
+                p.model,
+                opt(p.balanced_accuracy, 4),
+                opt(p.macro_auc, 4),
+                human(p.pj_per_window),
+                if p.pareto { "★" } else { "" }
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nCheapest within 1 point of the best balanced accuracy: {}.\n",
+            f.cheapest_within_one_point.as_deref().unwrap_or("-")
+        );
+    }
+}
+
 /// The Markdown report of `r`.
 pub fn render(r: &StudyResult) -> String {
     let mut md = String::new();
@@ -47,6 +82,7 @@ pub fn render(r: &StudyResult) -> String {
     table_one(&mut md, &r.models);
     honest_table(&mut md, &r.models);
     energy_section(&mut md, r);
+    front_section(&mut md, r);
     stream_section(&mut md, r);
     let _ = writeln!(md, "## Figures\n");
     // The sample case is already shown in the streaming section.

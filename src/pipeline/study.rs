@@ -12,10 +12,12 @@
 use super::evaluate::evaluate;
 use super::extract::{self, ExtractJob, WindowsFile};
 use super::profile::{self, EncoderSpec, ProfileJob, ProfileOutput};
+use super::quantise;
 use super::stream::{self, StreamJob, StreamModel, StreamSource};
 use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
 use super::{Format, Recordings, synth};
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
+use crate::profile::front::{FrontPoint, PresetFront};
 use crate::profile::report::ReportMeta;
 use crate::stream::signal::Stop;
 use crate::stream::sink::LiveOut;
@@ -27,9 +29,10 @@ use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extra
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_engine::EnergyPreset;
 use spikelane_models::metrics::RocCurve;
-use spikelane_models::model_file::Sparsity;
+use spikelane_models::model_file::{Sparsity, fnv1a64_hex};
+use spikelane_models::quantise::{DEFAULT_FRAC_BITS, DEFAULT_INPUT_RANGE};
 use spikelane_models::trainer::{EpochRecord, StopReason};
-use spikelane_models::{EsnConfig, LstmConfig, Metrics, SnnConfig, TrainConfig};
+use spikelane_models::{EsnConfig, LstmConfig, Metrics, ModelFile, SnnConfig, TrainConfig};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
@@ -53,6 +56,9 @@ pub struct StudyConfig {
     /// Maximum epochs of the LSTM (the others use `train.epochs`).
     pub lstm_epochs: usize,
     pub snn: SnnConfig,
+    /// The sparse-trained SNN of the accuracy–energy front (its `train_delta` is also the
+    /// send-on-delta threshold it is profiled with).
+    pub sparse: Sparsity,
     pub esn: EsnConfig,
     pub lstm: LstmConfig,
     pub out: PathBuf,
@@ -136,6 +142,9 @@ pub struct StudyResult {
     /// The SNN run on the engine over the test split (direct encoding, every energy preset);
     /// its files are in `profile/`.
     pub profile: ProfileOutput,
+    /// Per energy preset, accuracy against pJ per window of every compared model
+    /// ([`crate::profile::front`]; figures `front-<preset>.svg`).
+    pub front: Vec<PresetFront>,
     pub seconds: f64,
 }
 
@@ -202,15 +211,15 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     let snn_model = "snn.ron".to_string();
     let snn_path = work.join(&snn_model);
     let step_s = windows_file.step_s(None)?;
-    snn.model_file(
+    let snn_file = snn.model_file(
         &snn_job,
         &splits.norm,
         step_s,
         &x.windows,
         &windows_file,
         "run",
-    )
-    .save(&snn_path)?;
+    );
+    snn_file.save(&snn_path)?;
     let mut models = vec![test_result(&mut snn, &splits)];
     for job in [
         TrainJob {
@@ -261,6 +270,25 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
             .into_iter()
             .map(|name| format!("profile/{name}")),
     );
+    let front = accuracy_energy_front(
+        cfg,
+        &Compared {
+            snn_path: &snn_path,
+            snn_file: &snn_file,
+            windows: &x.windows,
+            windows_file: &windows_file,
+            step_s,
+            models: &models,
+            profile: &profile,
+        },
+        &splits,
+        work,
+    )?;
+    for f in &front {
+        let name = format!("front-{}.svg", f.preset);
+        plot::write_svg(&work.join(&name), &f.figure()?)?;
+        figures.push(name);
+    }
     let model = StreamModel {
         snn,
         norm: &splits.norm,
@@ -287,8 +315,168 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         figures,
         snn_model,
         profile,
+        front,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// What the front compares against: the paper's SNN (trained, saved, profiled) and the
+/// baselines' results.
+struct Compared<'a> {
+    snn_path: &'a Path,
+    /// The paper's SNN's model file, as saved at `snn_path`.
+    snn_file: &'a ModelFile,
+    /// The windows the models were trained on, their file and step (the provenance).
+    windows: &'a [spikelane_datasets::Window],
+    windows_file: &'a WindowsFile,
+    step_s: f64,
+    models: &'a [ModelResult],
+    profile: &'a ProfileOutput,
+}
+
+/// The accuracy–energy front (issue 17): besides the paper's SNN, its ESN and LSTM, trains
+/// the sparse SNN of `cfg.sparse` (saved as `snn-sparse.ron`, profiled under send-on-delta
+/// with its `train_delta`) and quantises the SNN to 8 bits (`snn-q8.ron`, profiled in fixed
+/// point); energies are compute + data movement per window on the test split.
+fn accuracy_energy_front(
+    cfg: &StudyConfig,
+    c: &Compared,
+    splits: &Splits,
+    work: &Path,
+) -> anyhow::Result<Vec<PresetFront>> {
+    let presets = EnergyPreset::builtins();
+    let profile_of = |network: &spikelane_engine::Network,
+                      encoder: EncoderSpec,
+                      integer,
+                      name: &str|
+     -> anyhow::Result<ProfileOutput> {
+        profile::profile(
+            &ProfileJob {
+                encoder,
+                presets: presets.clone(),
+                sweep: None,
+                per_window: false,
+            },
+            profile::ProfileInputs {
+                network,
+                windows: &splits.test,
+                meta: &ReportMeta {
+                    model_file: name.into(),
+                    windows_file: "windows.csv".into(),
+                    split: Split::Test.name().into(),
+                },
+                integer,
+            },
+        )
+    };
+    // The sparse-trained SNN, evaluated on what it runs on: the held signal of its encoder.
+    let sparse_job = TrainJob {
+        model: ModelSpec::Snn(cfg.snn),
+        train: cfg.train,
+        sparsity: cfg.sparse,
+    };
+    let mut sparse = train::train(&sparse_job, splits)?;
+    let sparse_snn = sparse
+        .model
+        .snn()
+        .context("an SNN job trains an SNN")?
+        .clone();
+    let (encoder, test) = match cfg.sparse.train_delta {
+        Some(d) => (EncoderSpec::Delta(d), train::held_dataset(&splits.test, d)?),
+        None => (EncoderSpec::Direct, splits.test.clone()),
+    };
+    let sparse_metrics = evaluate(sparse.model.storable_mut(), &test).metrics;
+    let sparse_profile = profile_of(&sparse_snn.to_network()?, encoder, None, "snn-sparse.ron")?;
+    sparse
+        .model_file(
+            &sparse_job,
+            &splits.norm,
+            c.step_s,
+            c.windows,
+            c.windows_file,
+            "run",
+        )
+        .save(&work.join("snn-sparse.ron"))?;
+    // The 8-bit SNN (the source named by the hash of the saved file's bytes).
+    let hash = fnv1a64_hex(c.snn_file.to_ron().as_bytes());
+    let q_file = quantise::quantise_file(
+        c.snn_file,
+        c.snn_path,
+        &hash,
+        quantise::QuantiseJob {
+            bits: 8,
+            frac_bits: DEFAULT_FRAC_BITS,
+            input_range: DEFAULT_INPUT_RANGE,
+        },
+    )?;
+    q_file.save(&work.join("snn-q8.ron"))?;
+    let mut q = q_file
+        .integer_model(c.snn_path)?
+        .context("a quantised file runs in fixed point")?;
+    let mut probs = vec![0f32; splits.test.len() * spikelane_datasets::N_CLASSES];
+    q.predict_proba(&splits.test.x, &mut probs);
+    let q_metrics = Metrics::compute(&splits.test.y, &probs);
+    let q_snn = q_file.snn(c.snn_path)?;
+    let q_mode = q_file.quantisation.as_ref().map(|r| r.mode());
+    let q_profile = profile_of(
+        &q_snn.to_network()?,
+        EncoderSpec::Direct,
+        q_mode,
+        "snn-q8.ron",
+    )?;
+
+    let metrics =
+        |m: Option<&Metrics>| (m.map(|m| m.balanced_accuracy), m.and_then(|m| m.macro_auc));
+    let test_of = |kind: &str| {
+        c.models
+            .iter()
+            .find(|m| m.kind == kind)
+            .and_then(|m| m.test.as_ref())
+    };
+    let baseline = |model: &str| c.profile.report.baselines.iter().find(|b| b.model == model);
+    let sparse_name = format!(
+        "SNN sparse-trained (λ = {}, δ = {})",
+        cfg.sparse.spike_penalty,
+        cfg.sparse
+            .train_delta
+            .map_or("direct".into(), |d| d.to_string())
+    );
+    Ok(presets
+        .iter()
+        .enumerate()
+        .map(|(i, preset)| {
+            let event = |p: &ProfileOutput| p.report.energy[i].deployment.event.total_pj;
+            let d = &c.profile.report.energy[i].deployment;
+            let point = |model: &str, (acc, auc): (Option<f64>, Option<f64>), pj: f64| FrontPoint {
+                model: model.into(),
+                balanced_accuracy: acc,
+                macro_auc: auc,
+                pj_per_window: pj,
+                pareto: false,
+            };
+            let mut points = vec![
+                point(
+                    "SNN (paper, direct)",
+                    metrics(test_of("snn")),
+                    event(c.profile),
+                ),
+                point(
+                    &sparse_name,
+                    metrics(sparse_metrics.as_ref()),
+                    event(&sparse_profile),
+                ),
+                point("SNN int8", metrics(q_metrics.as_ref()), event(&q_profile)),
+                point("ANN-equivalent fp32", (None, None), d.ann_fp32.total_pj),
+                point("ANN-equivalent int8", (None, None), d.ann_int8.total_pj),
+            ];
+            for (kind, name) in [("esn", "ESN"), ("lstm", "LSTM")] {
+                if let Some(b) = baseline(kind) {
+                    points.push(point(name, metrics(test_of(kind)), b.energy_pj(preset)));
+                }
+            }
+            PresetFront::new(&preset.name, points)
+        })
+        .collect())
 }
 
 /// `trained`'s training figures and its metrics on the test split.

@@ -81,29 +81,31 @@ impl Splits {
 
 impl Splits {
     /// The splits with the training and validation windows replaced by the held signal of a
-    /// send-on-delta encoder of threshold `delta` (what the first layer sees on the engine under
-    /// `--encoder delta`); the test split is left as it is.
+    /// send-on-delta encoder of threshold `delta` ([`held_dataset`]); the test split is left as
+    /// it is.
     fn held(&self, delta: f32) -> anyhow::Result<Splits> {
-        let encoder =
-            SendOnDelta::uniform(delta).map_err(|e| anyhow::anyhow!("--train-delta: {e}"))?;
-        let held = |ds: &Dataset| -> anyhow::Result<Dataset> {
-            let mut x = Vec::with_capacity(ds.x.len());
-            for window in ds.x.chunks_exact(WINDOW_STEPS * N_FEATURES) {
-                x.extend(encoder.held(&Samples::new(window, N_FEATURES)?)?);
-            }
-            Ok(Dataset {
-                x,
-                y: ds.y.clone(),
-                index: ds.index.clone(),
-            })
-        };
         Ok(Splits {
             norm: self.norm.clone(),
-            train: held(&self.train)?,
-            val: held(&self.val)?,
+            train: held_dataset(&self.train, delta)?,
+            val: held_dataset(&self.val, delta)?,
             test: self.test.clone(),
         })
     }
+}
+
+/// `ds` with every window replaced by the held signal of a send-on-delta encoder of threshold
+/// `delta` (normalised units): what the first layer sees on the engine under `--encoder delta`.
+pub fn held_dataset(ds: &Dataset, delta: f32) -> anyhow::Result<Dataset> {
+    let encoder = SendOnDelta::uniform(delta).map_err(|e| anyhow::anyhow!("--train-delta: {e}"))?;
+    let mut x = Vec::with_capacity(ds.x.len());
+    for window in ds.x.chunks_exact(WINDOW_STEPS * N_FEATURES) {
+        x.extend(encoder.held(&Samples::new(window, N_FEATURES)?)?);
+    }
+    Ok(Dataset {
+        x,
+        y: ds.y.clone(),
+        index: ds.index.clone(),
+    })
 }
 
 /// A trained model of any kind.

@@ -27,6 +27,7 @@
 
 pub mod baselines;
 pub mod figures;
+pub mod front;
 pub mod markdown;
 pub mod report;
 pub mod run;

@@ -95,6 +95,32 @@ fn tiny_run_writes_a_consistent_report() {
         );
     }
     assert!(out.join("snn.ron").exists() && out.join("profile/profile.json").exists());
+    // The accuracy–energy front: every preset, seven models, the SNN's accuracy its test
+    // metrics, the ANN-equivalents' not measured, a cheapest model named, its models saved.
+    assert!(report.contains("## Accuracy against energy"));
+    let fronts = summary["front"].as_array().unwrap();
+    assert_eq!(
+        fronts.len(),
+        summary["profile"]["energy"].as_array().unwrap().len()
+    );
+    for f in fronts {
+        let points = f["points"].as_array().unwrap();
+        assert_eq!(points.len(), 7);
+        assert_eq!(
+            points[0]["balanced_accuracy"],
+            models[0]["test"]["balanced_accuracy"]
+        );
+        assert!(
+            points[3]["balanced_accuracy"].is_null() && points[4]["balanced_accuracy"].is_null()
+        );
+        let cheapest = f["cheapest_within_one_point"].as_str().unwrap();
+        assert!(points.iter().any(|p| p["model"] == cheapest));
+        assert!(points.iter().any(|p| p["pareto"] == true));
+    }
+    let q8 = spikelane_models::ModelFile::load(&out.join("snn-q8.ron")).unwrap();
+    assert_eq!(q8.quantisation.unwrap().bits, 8);
+    let sparse = spikelane_models::ModelFile::load(&out.join("snn-sparse.ron")).unwrap();
+    assert_eq!(sparse.provenance.sparsity.train_delta, Some(1.0));
     // The streaming section quotes the stream's own summary.
     let stream = &summary["stream"];
     let updates = stream["summary"]["counts"]["updates"].as_u64().unwrap();
