@@ -466,8 +466,16 @@ fn accuracy_energy_front(
                     event(&sparse_profile),
                 ),
                 point("SNN int8", metrics(q_metrics.as_ref()), event(&q_profile)),
-                point("ANN-equivalent fp32", (None, None), d.ann_fp32.total_pj),
-                point("ANN-equivalent int8", (None, None), d.ann_int8.total_pj),
+                point(
+                    "ANN-equivalent fp32 (45 nm)",
+                    (None, None),
+                    d.ann_fp32.total_pj,
+                ),
+                point(
+                    "ANN-equivalent int8 (45 nm)",
+                    (None, None),
+                    d.ann_int8.total_pj,
+                ),
             ];
             for (kind, name) in [("esn", "ESN"), ("lstm", "LSTM")] {
                 if let Some(b) = baseline(kind) {
