@@ -294,3 +294,72 @@ fn train_takes_the_step_from_the_extraction() {
         "{err}"
     );
 }
+
+#[test]
+fn sparsity_flags_are_recorded_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let windows_path = dir.path().join("w.csv");
+    write_windows_csv(&windows_path, &synthetic_windows(600, 8)).unwrap();
+    let w = windows_path.to_str().unwrap();
+    let model = dir.path().join("sparse.ron");
+    let m = model.to_str().unwrap();
+    let common = [
+        "train",
+        "--model",
+        "snn",
+        "--windows",
+        w,
+        "--epochs",
+        "2",
+        "--seed",
+        "1",
+    ];
+    let out = spikelane(
+        &[
+            &common[..],
+            &["--out", m, "--spike-penalty", "1.5", "--train-delta", "0.5"],
+        ]
+        .concat(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let file = spikelane_models::ModelFile::load(&model).unwrap();
+    assert_eq!(file.provenance.sparsity.spike_penalty, 1.5);
+    assert_eq!(file.provenance.sparsity.train_delta, Some(0.5));
+    // Without the flags the provenance has no `sparsity` key at all.
+    let plain = dir.path().join("plain.ron");
+    let out = spikelane(&[&common[..], &["--out", plain.to_str().unwrap()]].concat());
+    assert!(out.status.success());
+    assert!(
+        !std::fs::read_to_string(&plain)
+            .unwrap()
+            .contains("sparsity")
+    );
+    for (flag, says) in [
+        ("--spike-penalty=-1", "--spike-penalty"),
+        ("--train-delta=-0.5", "--train-delta"),
+    ] {
+        let out = spikelane(&[&common[..], &["--out", m, flag]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(says), "{err}");
+    }
+    let out = spikelane(&[
+        "train",
+        "--model",
+        "esn",
+        "--windows",
+        w,
+        "--out",
+        m,
+        "--spike-penalty",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("train an SNN"),
+        "{err}"
+    );
+}
