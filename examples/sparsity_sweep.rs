@@ -26,6 +26,7 @@ use spikelane_datasets::extract::ExtractConfig;
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_datasets::{Split, Window, read_windows_csv};
 use spikelane_engine::{EnergyPreset, Network};
+use spikelane_models::model_file::Sparsity;
 use spikelane_models::{Balance, Normalisation, SnnConfig, TrainConfig};
 use std::path::{Path, PathBuf};
 
@@ -59,6 +60,7 @@ fn small_pipeline(scratch: &Path) -> anyhow::Result<(Vec<Window>, Normalisation,
             balance: Balance::Weights,
             ..TrainConfig::default()
         },
+        sparsity: Sparsity::default(),
     };
     let trained = train::train(&job, &splits)?;
     let snn = trained.model.snn().context("an SNN job trains an SNN")?;
@@ -70,16 +72,17 @@ fn main() -> anyhow::Result<()> {
     spikelane::logging::init();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scratch = tempfile::tempdir()?;
-    let (windows_name, model_name, (windows, norm, network)) = match args.as_slice() {
+    let (windows_name, model_name, (windows, norm, network), integer) = match args.as_slice() {
         [w, m, ..] => {
-            let (norm, network) = load_network(m.as_ref())?;
+            let (norm, network, integer) = load_network(m.as_ref())?;
             let windows = read_windows_csv(w.as_ref())?;
-            (w.clone(), m.clone(), (windows, norm, network))
+            (w.clone(), m.clone(), (windows, norm, network), integer)
         }
         [] => (
             "synthetic (10 min, seed 1, stride 5)".to_string(),
             "SNN trained in memory".to_string(),
             small_pipeline(scratch.path())?,
+            None,
         ),
         _ => anyhow::bail!("usage: sparsity_sweep [WINDOWS.csv MODEL.ron [OUT_DIR] [SPLIT]]"),
     };
@@ -109,6 +112,7 @@ fn main() -> anyhow::Result<()> {
                 windows_file: windows_name.clone(),
                 split: split.name().into(),
             },
+            integer,
         },
     )?;
     profile::write(&PathBuf::from(&out), &output)?;

@@ -23,6 +23,7 @@
 //!     step_seconds: 0.1,                // the windows' step, 0.001 to 10 s
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
+//!     // quantisation: (...),           // only in a quantised SNN: see crate::quantise
 //! )
 //! ```
 //!
@@ -47,6 +48,7 @@ use crate::esn::{Esn, EsnConfig};
 use crate::lstm::{Lstm, LstmConfig};
 use crate::named::NamedArray;
 use crate::normalise::Normalisation;
+use crate::quantise::{Quantisation, QuantisedSnn};
 use crate::snn::{Snn, SnnConfig};
 use crate::trainer::{EpochRecord, StopReason, TrainConfig};
 use serde::{Deserialize, Serialize};
@@ -124,6 +126,25 @@ pub struct Provenance {
     pub training_seconds: f64,
     /// Peak resident memory of the training process (`VmHWM`, Linux), bytes.
     pub peak_rss_bytes: Option<u64>,
+    /// Sparsity by training (absent: none).
+    #[serde(default, skip_serializing_if = "Sparsity::is_off")]
+    pub sparsity: Sparsity,
+}
+
+/// How an SNN was made sparse by training (issue 17): a spike-count regulariser
+/// ([`Snn::with_spike_penalty`]) and send-on-delta inputs in the training loop (the first layer
+/// trained on the held signal of a send-on-delta encoder with this threshold, normalised units).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Sparsity {
+    pub spike_penalty: f32,
+    pub train_delta: Option<f32>,
+}
+
+impl Sparsity {
+    /// No regulariser and direct inputs.
+    pub fn is_off(&self) -> bool {
+        *self == Sparsity::default()
+    }
 }
 
 impl Provenance {
@@ -144,6 +165,7 @@ impl Provenance {
             stop: StopReason::MaxEpochs,
             training_seconds: 0.0,
             peak_rss_bytes: None,
+            sparsity: Sparsity::default(),
         }
     }
 }
@@ -159,6 +181,9 @@ pub struct ModelFile {
     pub step_seconds: f32,
     pub labels: Vec<String>,
     pub provenance: Provenance,
+    /// The integers of a quantised SNN ([`crate::quantise`]); absent for float models.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation: Option<Quantisation>,
 }
 
 /// Everything that can go wrong reading or writing a model file; each names the file.
@@ -207,6 +232,7 @@ impl ModelFile {
             step_seconds,
             labels: Label::NAMES.iter().map(|s| s.to_string()).collect(),
             provenance,
+            quantisation: None,
         }
     }
 
@@ -290,6 +316,10 @@ impl ModelFile {
             Architecture::Lstm(c) => c.validate().map_err(|e| format!("architecture.{e}")),
         }
         .map_err(invalid)?;
+        if let Some(q) = &file.quantisation {
+            let snn = file.snn(path)?;
+            q.check(&snn).map_err(|e| invalid(e.to_string()))?;
+        }
         Ok(file)
     }
 
@@ -308,6 +338,18 @@ impl ModelFile {
             Architecture::Lstm(cfg) => boxed(Lstm::from_named_arrays(cfg.clone(), w)),
         }
         .map_err(|message| invalid(path, message))
+    }
+
+    /// A quantised SNN on the engine's integer mode, when the file holds one (`None` for float
+    /// models).
+    pub fn integer_model(&self, path: &Path) -> Result<Option<QuantisedSnn>, ModelError> {
+        let Some(q) = &self.quantisation else {
+            return Ok(None);
+        };
+        let snn = self.snn(path)?;
+        QuantisedSnn::new(&snn, q.mode())
+            .map(Some)
+            .map_err(|e| invalid(path, format!("cannot run in fixed point: {e}")))
     }
 
     /// The SNN the file describes (an error when it holds another kind).
@@ -447,6 +489,7 @@ mod tests {
             },
             training_seconds: 0.02,
             peak_rss_bytes: Some(1 << 20),
+            sparsity: Sparsity::default(),
         }
     }
 

@@ -41,4 +41,6 @@ pub enum Command {
     /// Publish a recording's vehicle states to the partitioned NATS subjects of a fleet of
     /// `stream --nats` workers.
     FleetReplay(commands::fleet_replay::Args),
+    /// Quantise a trained SNN to integers for the engine's fixed-point mode.
+    Quantise(commands::quantise::Args),
 }

@@ -7,6 +7,7 @@ pub mod extract;
 pub mod fleet_replay;
 pub mod import;
 pub mod profile;
+pub mod quantise;
 pub mod run;
 pub mod serve;
 pub mod stream;
@@ -29,6 +30,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Export(a) => export::run(a),
         Command::Import(a) => import::run(a),
         Command::FleetReplay(a) => fleet_replay::run(a),
+        Command::Quantise(a) => quantise::run(a),
     }
 }
 

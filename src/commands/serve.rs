@@ -216,6 +216,7 @@ fn model(
         norm,
         step_s: defaults.extract.window.step_s,
         extract: defaults.extract.clone(),
+        integer: None,
     })
 }
 
@@ -233,6 +234,7 @@ fn run_stream(
         network: &model.network,
         norm: &model.norm,
         step_s: model.step_s,
+        integer: model.integer,
     };
     let mut out = LiveOut::new(feed.writer());
     let mut watch = feed.watch();

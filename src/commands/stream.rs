@@ -36,6 +36,7 @@ use anyhow::Context;
 use spikelane_datasets::ExtractConfig;
 use spikelane_engine::Network;
 use spikelane_models::Normalisation;
+use spikelane_models::quantise::IntegerMode;
 use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -223,6 +224,8 @@ pub(crate) struct LoadedModel {
     pub norm: Normalisation,
     pub step_s: f64,
     pub extract: ExtractConfig,
+    /// A quantised SNN's fixed point (`None`: f32).
+    pub integer: Option<IntegerMode>,
 }
 
 /// Reads an SNN model file, a network file or a `.nir` graph ([`interchange::load`]). An SNN
@@ -261,6 +264,7 @@ pub(crate) fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
                 norm: file.normalisation.clone(),
                 step_s,
                 extract,
+                integer: file.quantisation.as_ref().map(|q| q.mode()),
             })
         }
         Loaded::Network(file) => {
@@ -277,6 +281,7 @@ pub(crate) fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
                 norm: Normalisation::identity(),
                 step_s: extract.window.step_s,
                 extract,
+                integer: None,
             })
         }
     }
@@ -299,6 +304,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         network: &loaded.network,
         norm: &loaded.norm,
         step_s: loaded.step_s,
+        integer: loaded.integer,
     };
     let extract = loaded.extract;
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;

@@ -48,6 +48,7 @@ pub fn train_snn(
     let job = TrainJob {
         model: ModelSpec::Snn(cfg.snn),
         train: cfg.train,
+        sparsity: Default::default(),
     };
     let trained = train::train(&job, &splits)?;
     let snn = trained

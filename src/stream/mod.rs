@@ -40,6 +40,7 @@ use spikelane_datasets::{Label, N_CLASSES};
 use spikelane_engine::Network;
 use spikelane_models::Normalisation;
 use spikelane_models::metrics::argmax;
+use spikelane_models::quantise::IntegerMode;
 use std::borrow::Borrow;
 use std::hash::Hash;
 use std::time::Instant;
@@ -61,6 +62,9 @@ pub struct StreamConfig {
     pub evict_after_s: f64,
     /// Window of the causal differentiator for raw observations (s), as in extraction. 0.6.
     pub slope_window_s: f64,
+    /// A quantised model's integer mode (`None`: f32): states go onto its input grid and the
+    /// engine runs in its fixed point.
+    pub integer: Option<IntegerMode>,
 }
 
 impl StreamConfig {
@@ -73,6 +77,7 @@ impl StreamConfig {
             step_s,
             evict_after_s: DEFAULT_EVICT_AFTER_S,
             slope_window_s: 0.6,
+            integer: None,
         }
     }
 }
@@ -169,7 +174,7 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
     ) -> anyhow::Result<Streamer<K>> {
         Ok(Streamer {
             stepper: Stepper {
-                predictor: Predictor::new(network, cfg.mode, cfg.encoding)?,
+                predictor: Predictor::new(network, cfg.mode, cfg.encoding, cfg.integer)?,
                 norm,
                 grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
                 step_s: cfg.step_s,

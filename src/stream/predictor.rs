@@ -14,14 +14,23 @@
 //!   the output reads the spike rate over the last 12 steps. One neuron step per update, but
 //!   the answers differ from the offline windows (the membrane carries history from before the
 //!   window) and the model was not trained so.
+//!
+//! A quantised model ([`IntegerMode`]) runs on the engine's fixed point: each normalised step
+//! goes onto its input grid first, so a windowed update equals `spikelane eval` of the
+//! quantised model on that window.
+//!
+//! A network [`StreamNet`] does not take (recurrent projections, current-based synapses,
+//! several readout populations: imported NIR graphs) re-runs each vehicle's last 12 steps from
+//! rest on the event-driven executor at every update, as `eval` runs a window.
 
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{EncoderState, SendOnDelta, StepEncoder};
 use spikelane_engine::{
-    BuildError, EventExecutor, Float, FrameEvents, InputId, Network, StepEvent, Stimulus,
-    StreamMode, StreamNet, VehicleNet,
+    BuildError, EventExecutor, Fixed, Float, FrameEvents, InputId, Network, StepEvent, Stimulus,
+    StreamMode, StreamNet, StreamPrecision, VehicleNet,
 };
 use spikelane_models::numeric::softmax;
+use spikelane_models::quantise::IntegerMode;
 
 pub use spikelane_engine::UpdateCounts;
 
@@ -52,22 +61,23 @@ pub struct NetState {
 
 /// A vehicle's part of its [`Runner`].
 #[derive(Debug, Clone)]
-#[expect(
-    clippy::large_enum_variant,
-    reason = "the large variant is the common one: boxing it adds a pointer chase to every update"
-)]
 enum VehicleRun {
-    /// Neuron state on the streaming network.
-    Stream(VehicleNet<Float>),
+    /// Neuron state on the streaming network, in f32 or in fixed point.
+    Float(VehicleNet<Float>),
+    Fixed(VehicleNet<Fixed>),
     /// The vehicle's last steps, `steps[(k mod 12) * 5 + j]`, and how many are held.
-    Window { steps: Vec<f32>, held: usize },
+    Window {
+        steps: Vec<f32>,
+        held: usize,
+    },
 }
 
 impl NetState {
     /// Back to rest with no step held (a new trajectory).
     pub fn reset(&mut self) {
         match &mut self.net {
-            VehicleRun::Stream(net) => net.reset(),
+            VehicleRun::Float(n) => n.reset(),
+            VehicleRun::Fixed(n) => n.reset(),
             VehicleRun::Window { held, .. } => *held = 0,
         }
         self.encoder.reset();
@@ -75,18 +85,16 @@ impl NetState {
 }
 
 /// How the engine runs a vehicle's steps.
-#[expect(
-    clippy::large_enum_variant,
-    reason = "one per predictor, and the large variant is the common one"
-)]
 enum Runner {
     /// [`StreamNet`]: per-vehicle neuron state, one step of work per update (feed-forward
-    /// LIF networks read out from one population).
-    Stream(StreamNet<Float>),
+    /// LIF networks read out from one population), in f32 or in a quantised model's fixed
+    /// point.
+    Float(StreamNet<Float>),
+    Fixed(StreamNet<Fixed>, IntegerMode),
     /// Every update re-runs the vehicle's last 12 steps from rest on the event-driven
     /// executor, as `eval` and `profile` run a window: networks [`StreamNet`] does not take
     /// (recurrent projections, current-based synapses, several readout populations, a
-    /// membrane-mean readout). Windowed mode and direct encoding only; the update's counts
+    /// membrane-mean readout). Windowed mode, direct encoding and f32 only; the update's counts
     /// are the whole window's (its input MACs included), `membrane_updates` counting
     /// synaptic-current updates too.
     Window {
@@ -124,8 +132,13 @@ impl std::fmt::Debug for Predictor {
 impl Predictor {
     /// `network` (one input group of the 5 features, 3 class scores: a trained SNN's
     /// [`Snn::to_network`](spikelane_models::Snn::to_network), or an imported one) in `mode`,
-    /// its steps encoded by `encoding`.
-    pub fn new(network: &Network, mode: Mode, encoding: Encoding) -> anyhow::Result<Predictor> {
+    /// its steps encoded by `encoding`, in f32 or (`integer`, a quantised SNN) in fixed point.
+    pub fn new(
+        network: &Network,
+        mode: Mode,
+        encoding: Encoding,
+        integer: Option<IntegerMode>,
+    ) -> anyhow::Result<Predictor> {
         let fits = matches!(network.inputs(), [g] if g.size == N_FEATURES)
             && network.readout().outputs == N_CLASSES;
         if !fits {
@@ -139,24 +152,30 @@ impl Predictor {
             Mode::Windowed => StreamMode::Windowed,
             Mode::Continuous => StreamMode::Continuous,
         };
-        let runner = match StreamNet::new(network, Float, stream_mode, WINDOW_STEPS) {
-            Ok(net) => Runner::Stream(net),
-            Err(BuildError::Stream(why)) => {
-                if mode != Mode::Windowed || encoding != Encoding::Direct {
-                    anyhow::bail!(
-                        "{why}; such a network streams only windowed with direct encoding (each update re-runs the window)"
+        let runner = match integer {
+            Some(m) => Runner::Fixed(
+                StreamNet::new(network, m.fixed(), stream_mode, WINDOW_STEPS)?,
+                m,
+            ),
+            None => match StreamNet::new(network, Float, stream_mode, WINDOW_STEPS) {
+                Ok(net) => Runner::Float(net),
+                Err(BuildError::Stream(why)) => {
+                    if mode != Mode::Windowed || encoding != Encoding::Direct {
+                        anyhow::bail!(
+                            "{why}; such a network streams only windowed with direct encoding (each update re-runs the window)"
+                        );
+                    }
+                    tracing::info!(
+                        "{why}: each update re-runs the vehicle's last {WINDOW_STEPS} steps on the event-driven executor"
                     );
+                    Runner::Window {
+                        exec: Box::new(EventExecutor::new(network, Float)?),
+                        stimulus: Stimulus::new(WINDOW_STEPS as u32),
+                        frames: vec![0.0; WINDOW_STEPS * N_FEATURES],
+                    }
                 }
-                tracing::info!(
-                    "{why}: each update re-runs the vehicle's last {WINDOW_STEPS} steps on the event-driven executor"
-                );
-                Runner::Window {
-                    exec: Box::new(EventExecutor::new(network, Float)?),
-                    stimulus: Stimulus::new(WINDOW_STEPS as u32),
-                    frames: vec![0.0; WINDOW_STEPS * N_FEATURES],
-                }
-            }
-            Err(e) => return Err(e.into()),
+                Err(e) => return Err(e.into()),
+            },
         };
         let encoder = match encoding {
             Encoding::Direct => StepEncoder::direct(InputId(0), N_FEATURES),
@@ -179,7 +198,8 @@ impl Predictor {
     /// A new vehicle's state, at rest.
     pub fn state(&self) -> NetState {
         let net = match &self.runner {
-            Runner::Stream(net) => VehicleRun::Stream(net.state()),
+            Runner::Float(n) => VehicleRun::Float(n.state()),
+            Runner::Fixed(n, _) => VehicleRun::Fixed(n.state()),
             Runner::Window { .. } => VehicleRun::Window {
                 steps: vec![0.0; WINDOW_STEPS * N_FEATURES],
                 held: 0,
@@ -194,66 +214,95 @@ impl Predictor {
     /// Consumes the vehicle's next normalised step (finite: the streamer's features are).
     #[inline]
     pub fn step(&mut self, state: &mut NetState, x: &[f32; N_FEATURES]) -> StepOutcome {
-        let probs_of = |z: &[f32]| {
-            let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
-            softmax(z)
+        let x = match &self.runner {
+            Runner::Fixed(_, mode) => x.map(|v| mode.input(v)),
+            _ => *x,
         };
-        match (&mut self.runner, &mut state.net) {
-            (Runner::Stream(net), VehicleRun::Stream(vehicle)) => {
-                self.encoder
-                    .encode(&mut state.encoder, x, &mut self.events)
-                    .expect("a step of N_FEATURES finite values encodes");
-                let out = net
-                    .step(vehicle, &self.events)
-                    .expect("the encoder's events fit the network");
-                StepOutcome {
-                    probs: out.logits.map(probs_of),
-                    counts: out.counts,
-                }
-            }
-            (
-                Runner::Window {
-                    exec,
-                    stimulus,
-                    frames,
-                },
-                VehicleRun::Window { steps, held },
-            ) => {
-                let slot = *held % WINDOW_STEPS;
-                steps[slot * N_FEATURES..(slot + 1) * N_FEATURES].copy_from_slice(x);
-                *held += 1;
-                if *held < WINDOW_STEPS {
-                    return StepOutcome {
-                        probs: None,
-                        counts: UpdateCounts::default(),
-                    };
-                }
-                // Oldest step first: the window ending at this step.
-                let first = *held % WINDOW_STEPS;
-                for k in 0..WINDOW_STEPS {
-                    let from = (first + k) % WINDOW_STEPS * N_FEATURES;
-                    frames[k * N_FEATURES..(k + 1) * N_FEATURES]
-                        .copy_from_slice(&steps[from..from + N_FEATURES]);
-                }
-                stimulus.clear(WINDOW_STEPS as u32);
-                stimulus
-                    .push_frames(InputId(0), N_FEATURES, frames, FrameEvents::EveryStep)
-                    .expect("a window of N_FEATURES per step");
-                let record = exec.run(stimulus).expect("a window the network takes");
-                let c = &record.counts;
-                let (_, macs, acs) = c.synaptic_totals();
-                StepOutcome {
-                    probs: Some(probs_of(&record.logits)),
-                    counts: UpdateCounts {
-                        macs,
-                        acs,
-                        membrane_updates: c.membrane_updates() + c.synapse_updates(),
-                        events: c.events(),
-                    },
-                }
-            }
-            _ => unreachable!("a vehicle's state comes from this predictor"),
+        if let (
+            Runner::Window {
+                exec,
+                stimulus,
+                frames,
+            },
+            VehicleRun::Window { steps, held },
+        ) = (&mut self.runner, &mut state.net)
+        {
+            return window_step(exec, stimulus, frames, steps, held, &x);
         }
+        self.encoder
+            .encode(&mut state.encoder, &x, &mut self.events)
+            .expect("a step of N_FEATURES finite values encodes");
+        match (&mut self.runner, &mut state.net) {
+            (Runner::Float(n), VehicleRun::Float(v)) => run_step(n, v, &self.events),
+            (Runner::Fixed(n, _), VehicleRun::Fixed(v)) => run_step(n, v, &self.events),
+            _ => unreachable!("a vehicle's state comes from this predictor's `state`"),
+        }
+    }
+}
+
+/// The three logits as probabilities.
+fn probs_of(z: &[f32]) -> [f32; N_CLASSES] {
+    let z: &[f32; N_CLASSES] = z.try_into().expect("three logits");
+    softmax(z)
+}
+
+/// One step of `events` through `net` on `state`.
+#[inline]
+fn run_step<P: StreamPrecision>(
+    net: &mut StreamNet<P>,
+    state: &mut VehicleNet<P>,
+    events: &[StepEvent],
+) -> StepOutcome {
+    let out = net
+        .step(state, events)
+        .expect("the encoder's events fit the network");
+    StepOutcome {
+        probs: out.logits.map(probs_of),
+        counts: out.counts,
+    }
+}
+
+/// One step of [`Runner::Window`]: `x` joins the vehicle's `steps`; from the 12th on, the
+/// window ending here runs from rest on `exec`.
+fn window_step(
+    exec: &mut EventExecutor<Float>,
+    stimulus: &mut Stimulus,
+    frames: &mut [f32],
+    steps: &mut [f32],
+    held: &mut usize,
+    x: &[f32; N_FEATURES],
+) -> StepOutcome {
+    let slot = *held % WINDOW_STEPS;
+    steps[slot * N_FEATURES..(slot + 1) * N_FEATURES].copy_from_slice(x);
+    *held += 1;
+    if *held < WINDOW_STEPS {
+        return StepOutcome {
+            probs: None,
+            counts: UpdateCounts::default(),
+        };
+    }
+    // Oldest step first: the window ending at this step.
+    let first = *held % WINDOW_STEPS;
+    for k in 0..WINDOW_STEPS {
+        let from = (first + k) % WINDOW_STEPS * N_FEATURES;
+        frames[k * N_FEATURES..(k + 1) * N_FEATURES]
+            .copy_from_slice(&steps[from..from + N_FEATURES]);
+    }
+    stimulus.clear(WINDOW_STEPS as u32);
+    stimulus
+        .push_frames(InputId(0), N_FEATURES, frames, FrameEvents::EveryStep)
+        .expect("a window of N_FEATURES per step");
+    let record = exec.run(stimulus).expect("a window the network takes");
+    let c = &record.counts;
+    let (_, macs, acs) = c.synaptic_totals();
+    StepOutcome {
+        probs: Some(probs_of(&record.logits)),
+        counts: UpdateCounts {
+            macs,
+            acs,
+            membrane_updates: c.membrane_updates() + c.synapse_updates(),
+            events: c.events(),
+        },
     }
 }
 
@@ -271,8 +320,13 @@ mod tests {
     #[test]
     fn windowed_updates_equal_predict_proba_of_the_last_twelve_steps() {
         let mut snn = Snn::new(SnnConfig::default(), 7);
-        let mut p =
-            Predictor::new(&snn.to_network().unwrap(), Mode::Windowed, Encoding::Direct).unwrap();
+        let mut p = Predictor::new(
+            &snn.to_network().unwrap(),
+            Mode::Windowed,
+            Encoding::Direct,
+            None,
+        )
+        .unwrap();
         let xs = steps(40);
         let mut net = p.state();
         for (i, x) in xs.iter().enumerate() {
@@ -299,6 +353,7 @@ mod tests {
             &snn.to_network().unwrap(),
             Mode::Continuous,
             Encoding::Direct,
+            None,
         )
         .unwrap();
         let xs: Vec<[f32; N_FEATURES]> = (0..30)
@@ -333,7 +388,7 @@ mod tests {
         let snn = Snn::new(SnnConfig::default(), 5);
         let run = |encoding| {
             let mut p =
-                Predictor::new(&snn.to_network().unwrap(), Mode::Windowed, encoding).unwrap();
+                Predictor::new(&snn.to_network().unwrap(), Mode::Windowed, encoding, None).unwrap();
             let mut net = p.state();
             let x = [0.5f32; N_FEATURES];
             (0..30)
