@@ -36,22 +36,12 @@ impl Job {
     }
 }
 
-/// Takes a worker out of the queue when it ends; a panicking one stops the stream (the panic
-/// then reaches the caller when the workers are joined).
-struct Leave<'a> {
-    queue: &'a Broadcast<Job>,
-    worker: usize,
-    abort: &'a AtomicBool,
-    stop: &'a Stop,
-}
+/// Takes a worker out of the queue when it ends, panicking or not.
+struct Leave<'q>(&'q Broadcast<Job>, usize);
 
 impl Drop for Leave<'_> {
     fn drop(&mut self) {
-        if std::thread::panicking() {
-            self.abort.store(true, Ordering::Relaxed);
-            self.stop.wake();
-        }
-        self.queue.leave(self.worker);
+        self.0.leave(self.1);
     }
 }
 
@@ -73,12 +63,7 @@ pub(super) fn run_sharded(
             .map(|s| {
                 let (queue, merger) = (&queue, &merger);
                 scope.spawn(move || {
-                    let _leave = Leave {
-                        queue,
-                        worker: s,
-                        abort,
-                        stop,
-                    };
+                    let _leave = Leave(queue, s);
                     let mut w = worker();
                     let mut failed = false;
                     let mut o = Out::default();
