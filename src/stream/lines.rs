@@ -33,9 +33,6 @@ use std::io::Read;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-mod broadcast;
-mod merge;
-mod route;
 mod shard;
 
 /// Bytes read at most per chunk.
@@ -220,7 +217,6 @@ struct TooLong(LineError);
 
 /// Complete lines read at once, shared by the workers: `data[..len]`, `\n`-terminated lines
 /// numbered from `first`.
-#[derive(Clone)]
 struct Chunk {
     data: Arc<Vec<u8>>,
     len: usize,
