@@ -11,12 +11,13 @@
 //!
 //! **`N` threads** ([`shard`]): the calling thread reads each chunk and finds each line's
 //! vehicle shard, `FNV-1a-64(id) mod N` of the id's text (the characters of a string id, the
-//! decimal digits of an integer id, found by a scan of the raw line for its `"vehicle"` key);
-//! each worker owns the vehicles of its shard and parses, updates and formats its lines of the
-//! chunk; the last worker done with a chunk merges the workers' lines by input line number and
-//! writes them in one vectored `write`, after the chunks before it. So the output order is the input order, exactly that
-//! of one thread, whatever `N` (a vehicle's updates in its order, the vehicles interleaved as
-//! their lines were).
+//! decimal digits of an integer id, found by a scan of the raw line for its `"vehicle"` key),
+//! into one index of the chunk that every worker reads; each worker owns the vehicles of its
+//! shard and parses, updates and formats its lines of the chunk into its own buffer; a writer
+//! thread merges the workers' lines by the index, in input line order, and writes each chunk's
+//! lines in one vectored `write` straight from the workers' buffers. So the output order is
+//! the input order, exactly that of one thread, whatever `N` (a vehicle's updates in its
+//! order, the vehicles interleaved as their lines were).
 //!
 //! A malformed line is counted and skipped (the first 20 are logged), or with `strict` ends the
 //! stream: lines before it are written, none after. A line longer than [`MAX_LINE_BYTES`] is

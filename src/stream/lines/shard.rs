@@ -3,9 +3,9 @@
 //!
 //! The reader finds each line of a chunk and its vehicle's shard ([`Router`]) and hands the
 //! chunk with that index ([`Job`]) to every worker; worker `s` runs its shard's lines and sends
-//! its update lines, marked with their input line, to the writer, which writes the chunk's lines
-//! in input order with one vectored write, straight from the workers' buffers, and hands the
-//! buffers back.
+//! its update lines, with where each line's updates end, to the writer, which merges them by the
+//! index and writes the chunk's lines in input order with one vectored write, straight from the
+//! workers' buffers, and hands the buffers back.
 
 use super::{Chunk, Out, Pool, Reader, TooLong, Worker};
 use crate::stream::signal::Stop;
