@@ -19,6 +19,7 @@ use crate::track::Trajectory;
 use crate::windowing::{self, WindowParams, WindowStats};
 use crate::{DataError, Label, N_CLASSES, Split, Window};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Every parameter of the extraction (all recorded in the sidecar).
@@ -173,6 +174,8 @@ pub struct Extraction {
     pub trajectories: Vec<TrajectoryInfo>,
     pub lanes: Vec<SourceLanes>,
     pub stats: ExtractStats,
+    /// Frames per second of each source (the time base of lane changes' frames).
+    pub frame_rates: BTreeMap<String, f64>,
 }
 
 /// Windows per class and lane changes per direction of one split.
@@ -247,6 +250,7 @@ pub(crate) struct Collector {
     pub trajectories: Vec<TrajectoryInfo>,
     pub window_stats: WindowStats,
     pub crossings: u64,
+    pub frame_rates: BTreeMap<String, f64>,
 }
 
 impl Collector {
@@ -263,6 +267,9 @@ impl Collector {
         );
         self.lane_changes.extend(events.changes);
         self.trajectories.push(TrajectoryInfo::from(traj));
+        self.frame_rates
+            .entry(traj.source.clone())
+            .or_insert(traj.frame_rate);
     }
 
     /// Assigns the splits and returns the extraction.
@@ -293,6 +300,7 @@ impl Collector {
             trajectories: self.trajectories,
             lanes,
             stats,
+            frame_rates: self.frame_rates,
         })
     }
 }
@@ -417,6 +425,9 @@ pub struct ExtractMeta {
     /// Every lane change found, with its split (t_s, t_c, lanes, direction).
     pub lane_changes: Vec<LaneChange>,
     pub windows: usize,
+    /// Frames per second of each source (absent in sidecars written before it was recorded).
+    #[serde(default)]
+    pub frame_rates: BTreeMap<String, f64>,
 }
 
 impl ExtractMeta {
@@ -435,6 +446,7 @@ impl ExtractMeta {
             summary: x.summary(),
             lane_changes: x.lane_changes.clone(),
             windows: x.windows.len(),
+            frame_rates: x.frame_rates.clone(),
         }
     }
 }

@@ -170,6 +170,25 @@ fn label(
     clear.then_some(Label::Keep)
 }
 
+/// The label of the window ending at step `k` of `grid` (a trajectory at `rate` frames/s with
+/// lane events `events`), as [`windows`] gives it: `None` when that window is dropped as
+/// ambiguous or is not on the stride. Used by streaming to score the updates the offline
+/// windows hold.
+pub fn label_at(
+    events: &LaneEvents,
+    grid: &StepGrid,
+    k: i64,
+    p: &WindowParams,
+    rate: f64,
+) -> Option<Label> {
+    if k.rem_euclid(p.stride.max(1) as i64) != 0 {
+        return None;
+    }
+    let span = (WINDOW_STEPS - 1) as i64;
+    let (p0, pe) = ((k - span) as f64 * grid.fps, k as f64 * grid.fps);
+    label(events, p0, pe, p.horizon_s * rate, p.margin_s * rate)
+}
+
 /// The labelled windows of one trajectory (split set to `Train`; the splitter assigns it).
 pub fn windows(
     traj: &Trajectory,
@@ -194,21 +213,16 @@ pub fn windows_into(
         return;
     };
     let grid = StepGrid::new(p.step_s, traj.frame_rate);
-    let fps = grid.fps;
     let span = (WINDOW_STEPS - 1) as i64;
     let k_min = grid.first_step_from(traj.frames[warm].frame) + span;
     let k_max = grid.last_step_to(traj.last_frame());
     let stride = p.stride.max(1) as i64;
-    let horizon = p.horizon_s * traj.frame_rate;
-    let margin = p.margin_s * traj.frame_rate;
     for k in k_min..=k_max {
         if k.rem_euclid(stride) != 0 {
             continue;
         }
         stats.candidates += 1;
-        let p0 = (k - span) as f64 * fps;
-        let pe = k as f64 * fps;
-        let Some(label) = label(events, p0, pe, horizon, margin) else {
+        let Some(label) = label_at(events, &grid, k, p, traj.frame_rate) else {
             stats.dropped_ambiguous += 1;
             continue;
         };

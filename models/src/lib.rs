@@ -5,6 +5,7 @@
 //! pass over a batch, and a forward pass that returns class probabilities. The trainer (Adam,
 //! early stopping, balancing) only ever sees that trait, so all three models train the same way.
 
+pub mod alarm;
 pub mod classifier;
 pub mod dataset;
 pub mod engine_check;

@@ -23,6 +23,7 @@
 //!     step_seconds: 0.1,                // the windows' step, 0.001 to 10 s
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
+//!     policy: Some((...)),              // optional: the calibrated alarm policy (crate::alarm)
 //! )
 //! ```
 //!
@@ -42,6 +43,7 @@
 //! Each model implements [`Storable`] and its loader (`from_named_arrays`) next to its own code
 //! ([`crate::esn`], [`crate::lstm`], [`crate::snn::store`]), on the arrays of [`crate::named`].
 
+use crate::alarm::Calibrated;
 use crate::classifier::Classifier;
 use crate::esn::{Esn, EsnConfig};
 use crate::lstm::{Lstm, LstmConfig};
@@ -159,6 +161,10 @@ pub struct ModelFile {
     pub step_seconds: f32,
     pub labels: Vec<String>,
     pub provenance: Provenance,
+    /// The decision policy calibrated for it ([`crate::alarm`]); absent in files written
+    /// without a target (the stream's decision is then the argmax).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<Calibrated>,
 }
 
 /// Everything that can go wrong reading or writing a model file; each names the file.
@@ -207,6 +213,7 @@ impl ModelFile {
             step_seconds,
             labels: Label::NAMES.iter().map(|s| s.to_string()).collect(),
             provenance,
+            policy: None,
         }
     }
 
@@ -280,6 +287,11 @@ impl ModelFile {
             )));
         }
         file.normalisation.check().map_err(invalid)?;
+        if let Some(c) = &file.policy {
+            c.policy
+                .validate()
+                .map_err(|e| invalid(format!("policy.policy.{e}")))?;
+        }
         match &file.architecture {
             Architecture::Snn(a) => a
                 .neuron

@@ -10,16 +10,21 @@
 //! stdout gets one JSON object with the keys `model_file`, `kind`, `windows_file`, `split`,
 //! `metrics` ([`spikelane_models::Metrics`]), `model` ([`spikelane_models::ModelSummary`]) and,
 //! with `--engine-check`, `engine` ([`spikelane_models::engine_check::EngineAgreement`]);
-//! a split without windows is an error. `--predictions` writes one
+//! a split without windows is an error. With the windows' sidecar (its lane changes), the
+//! alarm figures of [`crate::pipeline::alarms`]: `alarm_curve`, `at_fa`, `auc_by_ttc`, and
+//! `policy` for a model with a calibrated policy (`--alarm-plot` draws the curve). `--predictions` writes one
 //! row per window: `split,source,vehicle,end_frame,label,p_keep,p_left,p_right`.
 
 use crate::cli::values::SubsetArg;
 use crate::interchange::{Loaded, NetworkFile, load, predict};
 use crate::pipeline::Subset;
+use crate::pipeline::alarms::{self, AlarmJob, AlarmReport, LaneChanges};
 use crate::pipeline::evaluate::{Evaluation, evaluate};
+use crate::pipeline::extract::WindowsFile;
 use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::read_windows_csv;
+use spikelane_models::alarm::Calibrated;
 use spikelane_models::dataset::write_predictions_csv;
 use spikelane_models::engine_check::{EngineAgreement, compare_with_engine};
 use spikelane_models::{Metrics, ModelSummary, Normalisation};
@@ -47,6 +52,9 @@ pub struct Args {
     /// how they agree with the trainer's forward pass (key `engine`).
     #[arg(long)]
     pub engine_check: bool,
+    /// Draw the anticipation–false-alarm curve into this SVG (needs the windows' sidecar).
+    #[arg(long)]
+    pub alarm_plot: Option<PathBuf>,
 }
 
 /// The JSON summary of `spikelane eval`.
@@ -60,6 +68,9 @@ struct EvalSummary {
     model: ModelInfo,
     #[serde(skip_serializing_if = "Option::is_none")]
     engine: Option<EngineAgreement>,
+    /// `alarm_curve`, `at_fa`, `auc_by_ttc` and `policy`: absent without the windows' sidecar.
+    #[serde(flatten)]
+    alarms: Option<AlarmReport>,
 }
 
 /// What `model` describes: a trained model, or an imported network.
@@ -105,8 +116,13 @@ impl NetworkSummary {
 pub fn run(args: Args) -> anyhow::Result<()> {
     super::check_input("model file", &args.model)?;
     super::check_input("windows file", &args.windows)?;
-    if let Some(path) = &args.predictions {
-        crate::output::check_out("--predictions", path, &[&args.model, &args.windows])?;
+    for (flag, path) in [
+        ("--predictions", &args.predictions),
+        ("--alarm-plot", &args.alarm_plot),
+    ] {
+        if let Some(path) = path {
+            crate::output::check_out(flag, path, &[&args.model, &args.windows])?;
+        }
     }
     let loaded = load(&args.model)?;
     let windows = read_windows_csv(&args.windows)?;
@@ -157,6 +173,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| format!("writing predictions to {}", path.display()))?;
         tracing::info!("wrote {} predictions to {}", ds.len(), path.display());
     }
+    let policy = match &loaded {
+        Loaded::Model(file) => file.policy.as_ref(),
+        Loaded::Network(_) => None,
+    };
+    let alarms = alarm_report(&args, &windows, &ds, &evaluation.probs, policy)?;
+    if let (Some(path), Some(a)) = (&args.alarm_plot, &alarms) {
+        let title = format!(
+            "{}: anticipation against false alarms",
+            args.model.display()
+        );
+        let svg = alarms::curve_svg(&title, &[(kind.clone(), &a.alarm_curve)])?;
+        crate::plot::write_svg(path, &svg)?;
+    }
     let summary = EvalSummary {
         model_file: args.model.display().to_string(),
         kind,
@@ -165,6 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         metrics: evaluation.metrics.context("no windows")?,
         model: model_info,
         engine,
+        alarms,
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -172,6 +202,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// The alarm figures of the evaluated windows, from the lane changes of the windows'
+/// sidecar; `None` (with a warning) without one, an error with `--alarm-plot`. The curve uses
+/// the hysteresis and minimum duration of the model's policy when it has one.
+fn alarm_report(
+    args: &Args,
+    windows: &[spikelane_datasets::Window],
+    ds: &spikelane_models::Dataset,
+    probs: &[f32],
+    policy: Option<&Calibrated>,
+) -> anyhow::Result<Option<AlarmReport>> {
+    let sidecar = spikelane_datasets::extract::meta_path(&args.windows);
+    let file = WindowsFile::open(&args.windows)?;
+    let Some(record) = &file.record else {
+        if args.alarm_plot.is_some() {
+            bail!(
+                "--alarm-plot needs the lane changes of {}, which does not exist",
+                sidecar.display()
+            );
+        }
+        tracing::warn!(
+            "no sidecar {}: no alarm figures (alarm_curve, at_fa, auc_by_ttc)",
+            sidecar.display()
+        );
+        return Ok(None);
+    };
+    let changes = LaneChanges::from_meta(&record.meta, &sidecar.display().to_string())?;
+    let job = policy.map_or_else(AlarmJob::default, |c| AlarmJob {
+        hysteresis: c.hysteresis,
+        min_updates: c.policy.min_updates,
+        ..AlarmJob::default()
+    });
+    Ok(Some(alarms::report(
+        &job, &changes, windows, ds, probs, policy,
+    )?))
 }
 
 fn fmt_opt(v: Option<f64>) -> String {
@@ -227,6 +293,9 @@ fn print_summary(s: &EvalSummary) {
             x.populations.join(", ")
         ),
     }
+    if let Some(a) = &s.alarms {
+        print_alarms(a);
+    }
     if let Some(e) = &s.engine {
         println!(
             "engine: dense identical {}/{}, event identical spikes {}/{} ({} threshold ties, \
@@ -240,5 +309,38 @@ fn print_summary(s: &EvalSummary) {
             e.dense_prediction_mismatches,
             e.event_prediction_mismatches
         );
+    }
+}
+
+fn print_alarms(a: &AlarmReport) {
+    let opt = |v: Option<f64>, d: usize| v.map_or("-".into(), |v| format!("{v:.d$}"));
+    println!("alarms (anticipated: ≥ 1 s before the crossing):");
+    for p in &a.at_fa {
+        println!(
+            "  ≤ {} false alarms per vehicle-hour: {} anticipated, lead mean {} s, median {} s \
+             (threshold {}, {} per vehicle-hour)",
+            p.fa_per_hour,
+            opt(p.anticipated_share, 3),
+            opt(p.mean_lead_s, 2),
+            opt(p.median_lead_s, 2),
+            opt(p.threshold, 2),
+            opt(p.achieved_fa_per_hour, 1)
+        );
+    }
+    if let Some(p) = &a.policy {
+        println!(
+            "  the model's policy (on {:?}): {} of {} anticipated, {} false alarms per vehicle-hour",
+            p.calibrated.policy.on,
+            p.scored.anticipated,
+            p.scored.lane_changes,
+            opt(p.scored.fa_per_hour, 1)
+        );
+    }
+    if let Some(rows) = &a.auc_by_ttc {
+        let cells: Vec<String> = rows
+            .iter()
+            .map(|r| format!("{} {} (n {})", r.bin, opt(r.macro_auc, 4), r.n))
+            .collect();
+        println!("  macro AUC by time to crossing: {}", cells.join(", "));
     }
 }

@@ -213,6 +213,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         snn: &snn,
         norm: &file.normalisation,
         step_s,
+        policy: file.policy.as_ref(),
     };
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;
     let dest = match &args.out {

@@ -9,9 +9,12 @@
 //! summary goes to stdout, as text or, with `--json`, as one JSON object with the keys:
 //! `model_file`, `kind`, `windows_file`, `train_windows`, `val_windows`, `stop`, `best_val_loss`,
 //! `summary` ([`spikelane_models::ModelSummary`]) and `val` ([`spikelane_models::Metrics`] of
-//! the stored weights on the validation split).
+//! the stored weights on the validation split), and with `--target-fa` / `--target-recall`
+//! `policy` (the alarm policy calibrated on the validation split and stored in the model file,
+//! [`crate::pipeline::alarms`]).
 
 use crate::cli::values::{BalanceArg, ModelKindArg, ResetArg, SurrogateArg};
+use crate::pipeline::alarms::{self, AlarmJob, LaneChanges};
 use crate::pipeline::evaluate::evaluate;
 use crate::pipeline::extract::WindowsFile;
 use crate::pipeline::train::{self, ModelSpec, Splits, TrainJob};
@@ -19,6 +22,7 @@ use anyhow::{Context, bail};
 use serde::Serialize;
 use spikelane_datasets::extract::meta_path;
 use spikelane_datasets::read_windows_csv;
+use spikelane_models::alarm::{Calibrated, Target};
 use spikelane_models::trainer::StopReason;
 use spikelane_models::{
     EsnConfig, LstmConfig, Metrics, ModelSummary, SnnConfig, SpikeFn, TrainConfig,
@@ -84,6 +88,19 @@ pub struct Args {
     /// (`--epochs 0` keeps the ridge solution as it is).
     #[arg(long)]
     pub ridge: bool,
+    /// Calibrate the alarm policy on the validation split to at most this many false alarms
+    /// per vehicle-hour and store it in the model file (needs the windows' sidecar).
+    #[arg(long, conflicts_with = "target_recall")]
+    pub target_fa: Option<f64>,
+    /// Calibrate the alarm policy to at least this share of lane changes anticipated ≥ 1 s.
+    #[arg(long)]
+    pub target_recall: Option<f64>,
+    /// Alarm policy: off level = on level − this (probability).
+    #[arg(long, default_value_t = AlarmJob::default().hysteresis)]
+    pub hysteresis: f32,
+    /// Alarm policy: consecutive updates at or above the on level that raise an alarm.
+    #[arg(long, default_value_t = AlarmJob::default().min_updates)]
+    pub min_updates: u32,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -101,6 +118,9 @@ struct TrainSummary {
     best_val_loss: Option<f64>,
     summary: ModelSummary,
     val: Option<Metrics>,
+    /// The calibrated alarm policy (with `--target-fa` / `--target-recall`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    policy: Option<Calibrated>,
 }
 
 impl Args {
@@ -173,12 +193,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let step_s = windows_file.step_s(args.step)?;
     let windows = read_windows_csv(&args.windows)?;
     let splits = Splits::new(&windows).with_context(|| args.windows.display().to_string())?;
+    let target = alarm_target(&args)?;
+    let alarm_job = AlarmJob {
+        hysteresis: args.hysteresis,
+        min_updates: args.min_updates,
+        ..AlarmJob::default()
+    };
+    let changes = match (&target, &windows_file.record) {
+        (None, _) => None,
+        (Some(_), None) => bail!(
+            "--target-fa / --target-recall need the lane changes of the windows' sidecar {},              which does not exist",
+            sidecar.display()
+        ),
+        (Some(_), Some(r)) => Some(LaneChanges::from_meta(
+            &r.meta,
+            &sidecar.display().to_string(),
+        )?),
+    };
     let mut trained = train::train(&job, &splits)?;
-    let file = trained.model_file(&job, &splits.norm, step_s, &windows, &windows_file, "train");
+    let mut file = trained.model_file(&job, &splits.norm, step_s, &windows, &windows_file, "train");
+    let val = evaluate(trained.model.storable_mut(), &splits.val);
+    if let (Some(target), Some(changes)) = (target, &changes) {
+        let c = alarms::calibrate(
+            &alarm_job,
+            changes,
+            &windows,
+            &splits.val,
+            &val.probs,
+            target,
+        )?;
+        c.policy
+            .validate()
+            .map_err(|e| anyhow::anyhow!("calibrated policy: {e}"))?;
+        file.policy = Some(c);
+    }
     file.save(&args.out)?;
     let file_bytes = std::fs::metadata(&args.out).ok().map(|m| m.len());
 
-    let val = evaluate(trained.model.storable_mut(), &splits.val);
     let summary = TrainSummary {
         model_file: args.out.display().to_string(),
         kind: file.kind.clone(),
@@ -189,6 +240,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         best_val_loss: trained.report.best_val_loss,
         summary: file.summary(file_bytes),
         val: val.metrics,
+        policy: file.policy.clone(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -196,6 +248,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print_summary(&summary);
     }
     Ok(())
+}
+
+/// The calibration target of the flags, checked: a rate ≥ 0 or a share in (0, 1].
+fn alarm_target(args: &Args) -> anyhow::Result<Option<Target>> {
+    if !(0.0..=1.0).contains(&args.hysteresis) {
+        bail!(
+            "--hysteresis is {}, expected a probability in [0, 1]",
+            args.hysteresis
+        );
+    }
+    if args.min_updates == 0 {
+        bail!("--min-updates must be at least 1");
+    }
+    Ok(match (args.target_fa, args.target_recall) {
+        (Some(n), _) if !(n.is_finite() && n >= 0.0) => {
+            bail!("--target-fa is {n}, expected false alarms per vehicle-hour ≥ 0")
+        }
+        (Some(n), _) => Some(Target::FaPerHour(n)),
+        (None, Some(r)) if !(r > 0.0 && r <= 1.0) => {
+            bail!("--target-recall is {r}, expected a share in (0, 1]")
+        }
+        (None, Some(r)) => Some(Target::Recall(r)),
+        (None, None) => None,
+    })
 }
 
 fn print_summary(s: &TrainSummary) {
@@ -226,6 +302,20 @@ fn print_summary(s: &TrainSummary) {
                 b as f64 / 1048576.0
             ))
     );
+    if let Some(c) = &s.policy {
+        println!(
+            "alarm policy (calibrated on val to {:?}{}): on {:?}, off {:?}, {} updates; val {} \
+             false alarms per vehicle-hour, {} of lane changes anticipated ≥ 1 s",
+            c.target,
+            if c.reached { "" } else { ", not reached" },
+            c.policy.on,
+            c.policy.off,
+            c.policy.min_updates,
+            c.fa_per_hour.map_or("-".into(), |v| format!("{v:.1}")),
+            c.anticipated_share
+                .map_or("-".into(), |v| format!("{v:.3}"))
+        );
+    }
     if let Some(v) = &s.val {
         println!(
             "validation ({} windows): accuracy {:.4}, balanced accuracy {:.4}, macro F1 {:.4}, macro AUC {}",

@@ -15,6 +15,7 @@
 //! stage and write its results; [`study`] (`spikelane run`) chains every stage in memory. No
 //! stage parses a command line or reads back a file that the pipeline wrote.
 
+pub mod alarms;
 pub mod evaluate;
 pub mod extract;
 pub mod profile;

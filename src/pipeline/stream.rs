@@ -8,7 +8,14 @@
 //! Recordings are read, and their lane changes found and scored, with the parameters of the
 //! extraction the model was trained on: the same lanes, differentiator, lane-change rule and
 //! horizon `H` as its windows. A replay runs on one thread.
+//!
+//! A replay is scored twice: `ground_truth` (the most probable class, stable over `k` updates,
+//! over every update: the figures of before the alarm policy, kept for comparison) and
+//! `alarms` ([`super::alarms`]: the alarm curve, anticipation at ≤ 1, 5, 10 false alarms per
+//! vehicle-hour and the model's policy, over the updates whose window the extraction labels,
+//! exactly as `eval` scores the windows).
 
+use super::alarms::{AlarmJob, AlarmReport};
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
 use crate::stream::lines::{self, Input, LinesConfig};
 use crate::stream::record::RecordWriter;
@@ -23,8 +30,12 @@ use anyhow::bail;
 use spikelane_datasets::lanechange::{self, LaneChange};
 use spikelane_datasets::replay::{self, FrameOrder};
 use spikelane_datasets::track::Trajectory;
+use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{ExtractConfig, Label};
 use spikelane_engine::EnergyPreset;
+use spikelane_models::alarm::sweep::max_gap_frames;
+use spikelane_models::alarm::{AlarmTally, Calibrated, Sweep};
+use spikelane_models::metrics::argmax;
 use spikelane_models::{ModelFile, Normalisation, Snn};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -76,6 +87,8 @@ pub struct StreamModel<'a> {
     pub norm: &'a Normalisation,
     /// The model's step (s): the step of its windows.
     pub step_s: f64,
+    /// Its calibrated alarm policy: the updates' `label` and the scored `alarms.policy`.
+    pub policy: Option<&'a Calibrated>,
 }
 
 /// Where the states come from.
@@ -146,7 +159,7 @@ pub fn stream(
     });
     let started = Instant::now();
     let threads = job.threads.max(1);
-    let (tally, ground_truth, threads) = match source {
+    let (tally, scored, threads) = match source {
         StreamSource::Lines {
             input,
             frame_rate,
@@ -155,7 +168,7 @@ pub fn stream(
             if !(frame_rate.is_finite() && frame_rate > 0.0) {
                 bail!("--frame-rate must be positive, got {frame_rate}");
             }
-            let cfg = config(job, frame_rate, model.step_s);
+            let cfg = config(job, &model, frame_rate);
             // Checked once here, so that the workers' streamers build.
             Streamer::<String>::new(model.snn, model.norm.clone(), &cfg)?;
             let make =
@@ -188,13 +201,14 @@ pub fn stream(
                 rec: &rec,
                 stop,
             };
-            let (tally, gt) = replay.run(recordings, extract, scored, out, &mut plot)?;
-            (tally, Some(gt), 1)
+            let (tally, scored) = replay.run(recordings, extract, scored, out, &mut plot)?;
+            (tally, Some(scored), 1)
         }
     };
     out.flush()?;
     let seconds = started.elapsed().as_secs_f64();
     let counts = tally.counts;
+    let (ground_truth, alarms) = scored.map_or((None, None), |(g, a)| (Some(g), Some(a)));
     Ok(Streamed {
         summary: StreamSummary {
             mode: format!("{:?}", job.mode).to_lowercase(),
@@ -209,6 +223,7 @@ pub fn stream(
             peak_rss_bytes: spikelane_models::trainer::peak_rss_bytes(),
             interrupted_by: stop.signal().map(Stop::name),
             ground_truth,
+            alarms,
         },
         plot,
     })
@@ -230,8 +245,18 @@ impl Replay<'_> {
         scored: Option<&HashSet<(String, String)>>,
         out: &mut LiveOut,
         plot: &mut Option<VehiclePlot>,
-    ) -> anyhow::Result<(Tally, GroundTruthSummary)> {
+    ) -> anyhow::Result<(Tally, (GroundTruthSummary, AlarmReport))> {
         let (job, model) = (self.job, self.model);
+        let alarm_job = AlarmJob {
+            grace_s: job.grace_s,
+            ..model.policy.map_or_else(AlarmJob::default, |c| AlarmJob {
+                hysteresis: c.hysteresis,
+                min_updates: c.policy.min_updates,
+                ..AlarmJob::default()
+            })
+        };
+        let alarm_params = alarm_job.params(extract.window.horizon_s);
+        let mut alarm_tally = AlarmTally::default();
         let mut rec = self.rec.clone();
         let all: Vec<Vec<Trajectory>> = match recordings.format {
             Format::Ngsim => recordings
@@ -257,9 +282,14 @@ impl Replay<'_> {
             let Some(rate) = trajectories.first().map(|t| t.frame_rate) else {
                 continue;
             };
-            let cfg = config(job, rate, model.step_s);
+            let cfg = config(job, &model, rate);
             let mut s: Streamer<usize> = Streamer::new(model.snn, model.norm.clone(), &cfg)?;
             let mut scorer = Scorer::new(params, rate);
+            let policies = alarm_job.policies(model.policy.map(|c| &c.policy));
+            let mut sweep: Sweep<usize> = Sweep::new(policies, alarm_params);
+            let gap = max_gap_frames(model.step_s, extract.window.stride, rate);
+            let grid = StepGrid::new(model.step_s, rate);
+            let mut lane_events = Vec::with_capacity(trajectories.len());
             let index: HashMap<*const Trajectory, usize> = trajectories
                 .iter()
                 .enumerate()
@@ -274,7 +304,9 @@ impl Replay<'_> {
                 let name = (t.source.clone(), t.vehicle.clone());
                 if scored.is_none_or(|set| set.contains(&name)) {
                     scorer.add_vehicle(i, &events.changes);
+                    sweep.add_vehicle(i, rate, gap, &events.changes);
                 }
+                lane_events.push(events);
             }
             let first = trajectories
                 .iter()
@@ -300,8 +332,15 @@ impl Replay<'_> {
                 }
                 let key = index[&std::ptr::from_ref(f.trajectory)];
                 let name = &f.trajectory.vehicle;
+                let events = &lane_events[key];
                 s.push_state(&key, &f.state, |u| {
-                    scorer.observe(u.vehicle, u.frame, u.label);
+                    scorer.observe(u.vehicle, u.frame, Label::ALL[argmax(&u.probs)]);
+                    if sweep.scores(u.vehicle)
+                        && windowing::label_at(events, &grid, u.step, &extract.window, rate)
+                            .is_some()
+                    {
+                        sweep.observe(u.vehicle, u.frame, &u.probs);
+                    }
                     rec.write(&mut out.buf, name, &u);
                     if let Some(p) = plot.as_mut().filter(|p| &p.vehicle == name) {
                         p.points.push((u.time_s, u.probs));
@@ -312,19 +351,22 @@ impl Replay<'_> {
             tally.counts.add_after(&s.counts());
             tally.latency.add(s.latency());
             scores.absorb(scorer.finish());
+            alarm_tally.absorb(sweep.finish());
         }
         tally.stats = rec.stats();
         let gt = GroundTruthSummary::new(params, scores, model.step_s);
-        Ok((tally, gt))
+        let alarms = AlarmReport::of_tally(&alarm_job, &alarm_tally, model.step_s, model.policy);
+        Ok((tally, (gt, alarms)))
     }
 }
 
-fn config(job: &StreamJob, frame_rate: f64, step_s: f64) -> StreamConfig {
+fn config(job: &StreamJob, model: &StreamModel<'_>, frame_rate: f64) -> StreamConfig {
     StreamConfig {
         mode: job.mode,
         encoding: job.encoding,
         evict_after_s: job.evict_after_s,
-        ..StreamConfig::new(frame_rate, step_s)
+        policy: model.policy.map(|c| c.policy),
+        ..StreamConfig::new(frame_rate, model.step_s)
     }
 }
 

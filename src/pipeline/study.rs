@@ -260,6 +260,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         snn,
         norm: &splits.norm,
         step_s,
+        policy: None,
     };
     let stream = match sample_vehicle(x) {
         Some(vehicle) => Some(stream_snn(cfg, work, &recordings, model, x, vehicle)?),

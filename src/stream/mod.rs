@@ -37,6 +37,7 @@ use serde::Serialize;
 use spikelane_datasets::features::{FeatureTracker, FrameState, Observation, slope_samples};
 use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{Label, N_CLASSES};
+use spikelane_models::alarm::{AlarmPolicy, AlarmState};
 use spikelane_models::metrics::argmax;
 use spikelane_models::{Normalisation, Snn};
 use std::borrow::Borrow;
@@ -60,10 +61,13 @@ pub struct StreamConfig {
     pub evict_after_s: f64,
     /// Window of the causal differentiator for raw observations (s), as in extraction. 0.6.
     pub slope_window_s: f64,
+    /// The decision policy of the updates' `label`; `None`: the most probable class.
+    pub policy: Option<AlarmPolicy>,
 }
 
 impl StreamConfig {
-    /// Windowed mode, direct encoding, 2 s eviction, the extraction's 0.6 s differentiator.
+    /// Windowed mode, direct encoding, 2 s eviction, the extraction's 0.6 s differentiator, no
+    /// policy.
     pub fn new(frame_rate: f64, step_s: f64) -> StreamConfig {
         StreamConfig {
             mode: Mode::Windowed,
@@ -72,6 +76,7 @@ impl StreamConfig {
             step_s,
             evict_after_s: DEFAULT_EVICT_AFTER_S,
             slope_window_s: 0.6,
+            policy: None,
         }
     }
 }
@@ -87,6 +92,8 @@ pub struct Update<'a, K: ?Sized> {
     pub time_s: f64,
     /// Probabilities of keep, left, right.
     pub probs: [f32; N_CLASSES],
+    /// The decision: the policy's ([`spikelane_models::alarm::policy`], its state carried over
+    /// the vehicle's updates and restarted at a gap), or the most probable class without one.
     pub label: Label,
     /// The operations of this update.
     pub counts: UpdateCounts,
@@ -138,6 +145,7 @@ struct Stepper {
     norm: Normalisation,
     grid: StepGrid,
     step_s: f64,
+    policy: Option<AlarmPolicy>,
 }
 
 /// The streaming predictor (see the module docs).
@@ -161,6 +169,7 @@ impl<K: Hash + Eq + Clone> Streamer<K> {
                 norm,
                 grid: StepGrid::new(cfg.step_s, cfg.frame_rate),
                 step_s: cfg.step_s,
+                policy: cfg.policy,
             },
             table: VehicleTable::new((cfg.evict_after_s * cfg.frame_rate).ceil() as i64),
             slope_window: slope_samples(cfg.slope_window_s, cfg.frame_rate),
@@ -286,6 +295,7 @@ where
     if gap {
         counts.gaps += 1;
         v.net.reset();
+        v.alarm.reset();
         v.next_step = None;
     }
     Some((v, gap))
@@ -308,6 +318,7 @@ fn fresh_vehicle(frame: i64, net: NetState) -> VehicleState {
         tracker: None,
         next_step: None,
         net,
+        alarm: AlarmState::default(),
     }
 }
 
@@ -339,6 +350,13 @@ impl Stepper {
                 };
                 let out = self.predictor.step(&mut v.net, &self.norm.apply_step(&x));
                 if let Some(probs) = out.probs {
+                    let label = match &self.policy {
+                        Some(policy) => {
+                            policy.step(&mut v.alarm, &probs);
+                            AlarmPolicy::decide(&v.alarm, &probs)
+                        }
+                        None => Label::ALL[argmax(&probs)],
+                    };
                     latency.record(start.elapsed());
                     n += 1;
                     emit(Update {
@@ -347,7 +365,7 @@ impl Stepper {
                         step: k,
                         time_s: k as f64 * self.step_s,
                         probs,
-                        label: Label::ALL[argmax(&probs)],
+                        label,
                         counts: out.counts,
                     });
                 }

@@ -11,6 +11,7 @@
 
 use super::predictor::NetState;
 use spikelane_datasets::features::{FeatureTracker, FrameState};
+use spikelane_models::alarm::AlarmState;
 use std::borrow::Borrow;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
@@ -60,6 +61,8 @@ pub struct VehicleState {
     /// The next grid step to sample, once the features are warm.
     pub next_step: Option<i64>,
     pub net: NetState,
+    /// The state of the model's alarm policy (unused without one).
+    pub alarm: AlarmState,
 }
 
 /// The table of live vehicles (see the module docs).

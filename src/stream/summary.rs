@@ -551,6 +551,9 @@ pub struct StreamSummary {
     pub interrupted_by: Option<String>,
     /// Present for recordings (which carry lane changes).
     pub ground_truth: Option<GroundTruthSummary>,
+    /// The alarm figures ([`crate::pipeline::alarms`]), for recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alarms: Option<crate::pipeline::alarms::AlarmReport>,
 }
 
 impl StreamSummary {

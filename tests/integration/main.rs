@@ -2,6 +2,7 @@
 //! instead of one per file: the test build is most of `cargo test`'s time). Only
 //! `tests/stream_live.rs`, which measures latency, has a binary of its own.
 
+mod alarms;
 mod extract_cli;
 mod nir_cli;
 mod profile_cli;
