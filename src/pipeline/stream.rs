@@ -302,11 +302,11 @@ impl Replay<'_> {
                         .extend(lane_change_markers(&events.changes, rate));
                 }
                 let name = (t.source.clone(), t.vehicle.clone());
-                if scored.is_none_or(|set| set.contains(&name)) {
+                let score = scored.is_none_or(|set| set.contains(&name));
+                if score {
                     scorer.add_vehicle(i, &events.changes);
-                    sweep.add_vehicle(i, rate, gap, &events.changes);
                 }
-                lane_events.push(events);
+                lane_events.push((score, events));
             }
             let first = trajectories
                 .iter()
@@ -332,13 +332,17 @@ impl Replay<'_> {
                 }
                 let key = index[&std::ptr::from_ref(f.trajectory)];
                 let name = &f.trajectory.vehicle;
-                let events = &lane_events[key];
+                let (score, events) = &lane_events[key];
                 s.push_state(&key, &f.state, |u| {
                     scorer.observe(u.vehicle, u.frame, Label::ALL[argmax(&u.probs)]);
-                    if sweep.scores(u.vehicle)
+                    // Scored as `eval` scores windows: a vehicle from its first labelled one.
+                    if *score
                         && windowing::label_at(events, &grid, u.step, &extract.window, rate)
                             .is_some()
                     {
+                        if !sweep.scores(u.vehicle) {
+                            sweep.add_vehicle(*u.vehicle, rate, gap, &events.changes);
+                        }
                         sweep.observe(u.vehicle, u.frame, &u.probs);
                     }
                     rec.write(&mut out.buf, name, &u);
