@@ -19,6 +19,7 @@ fn state(frame: i64, id: u32) -> FrameState {
     FrameState {
         frame,
         lat: 0.8 * phase.sin(),
+        lon: None,
         lane: 1,
         lane_centre: 0.0,
         vx: 25.0 + 3.0 * phase.cos(),

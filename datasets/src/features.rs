@@ -44,6 +44,9 @@ pub struct FrameState {
     pub frame: i64,
     /// Lateral position (m, left positive) of the vehicle centre.
     pub lat: f64,
+    /// Longitudinal position (m, along the direction of travel), when the source gives it
+    /// (for figures; no feature uses it).
+    pub lon: Option<f64>,
     /// Lane index, 0 = leftmost for the driver.
     pub lane: u16,
     /// Centre of `lane` in the `lat` coordinate (m); `dy = lat − lane_centre`.
@@ -216,6 +219,7 @@ impl FeatureTracker {
         FrameState {
             frame: o.frame,
             lat: o.lat,
+            lon: o.lon,
             lane: o.lane,
             lane_centre: o.lane_centre,
             vx,

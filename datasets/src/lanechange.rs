@@ -125,6 +125,7 @@ mod tests {
             .map(|(i, &(lane, vy))| FrameState {
                 frame: 100 + i as i64,
                 lat: 0.0,
+                lon: None,
                 lane,
                 lane_centre: 0.0,
                 vx: 30.0,

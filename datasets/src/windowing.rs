@@ -260,6 +260,7 @@ mod tests {
                 FrameState {
                     frame,
                     lat: 0.01 * frame as f64,
+                    lon: None,
                     lane,
                     lane_centre: if lane == 0 { 3.5 } else { 0.0 },
                     vx: frame as f64,

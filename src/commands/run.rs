@@ -17,7 +17,9 @@
 //! `summary.json` holds `config` (everything needed to repeat the run), `data` (windows and
 //! lane changes per split), `models` (per model: `kind`, `n_params`, `weight_bytes`,
 //! `peak_training_rss_bytes`, `training_seconds`, `epoch_seconds` {`median`, `min`, `max`},
-//! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`)),
+//! `epochs_run`, `epochs_to_converge`, `stop`, `test` (metrics, see `spikelane eval --json`),
+//! `alarms` (`alarm_curve`, `at_fa`, `auc_by_ttc`, `policy` as `spikelane eval --json` gives
+//! them, the policy calibrated on val to `--target-fa`)),
 //! `figures`, `snn_model` (the trained SNN's model file), `profile` (the SNN on the engine over
 //! the test split, as `spikelane profile --json` prints it), `stream` (`vehicle`, `figure`,
 //! `summary`: the stream's summary as `spikelane stream --json` prints it) and `seconds`.
@@ -25,6 +27,7 @@
 use crate::cli::values::{BalanceArg, FormatArg};
 use crate::output::RunDir;
 use crate::pipeline::Recordings;
+use crate::pipeline::alarms::AlarmJob;
 use crate::pipeline::study::{self, DataSource, StudyConfig};
 use spikelane_datasets::extract::ExtractConfig;
 use spikelane_datasets::synth::SynthConfig;
@@ -68,6 +71,10 @@ pub struct Args {
     /// Class balancing of the training loss.
     #[arg(long, value_enum, default_value_t = BalanceArg::Undersample)]
     pub balance: BalanceArg,
+    /// Calibrate each model's alarm policy on the validation split to at most this many false
+    /// alarms per vehicle-hour (the SNN's is stored in `snn.ron` and streamed).
+    #[arg(long, default_value_t = 10.0)]
+    pub target_fa: f64,
     /// Print `summary.json` on stdout as well.
     #[arg(long)]
     pub json: bool,
@@ -115,12 +122,20 @@ impl Args {
                 ..LstmConfig::default()
             },
             out: self.out.clone(),
+            alarms: AlarmJob::default(),
+            target_fa: self.target_fa,
         }
     }
 }
 
 /// Runs `spikelane run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if !(args.target_fa.is_finite() && args.target_fa >= 0.0) {
+        anyhow::bail!(
+            "--target-fa is {}, expected false alarms per vehicle-hour ≥ 0",
+            args.target_fa
+        );
+    }
     let cfg = args.config();
     let dir = RunDir::prepare(&cfg.out, args.force, &args.input)?;
     let result = study::run_study(&cfg, dir.work())?;

@@ -4,6 +4,7 @@
 //! none is typed in.
 
 use super::Recordings;
+use super::alarms::AlarmReport;
 use super::study::{DataSource, ModelResult, StudyResult};
 use crate::format::{count, duration_ns, human};
 use spikelane_datasets::{Label, Split};
@@ -46,12 +47,14 @@ pub fn render(r: &StudyResult) -> String {
     data_table(&mut md, r);
     table_one(&mut md, &r.models);
     honest_table(&mut md, &r.models);
+    alarms_section(&mut md, r);
     energy_section(&mut md, r);
     stream_section(&mut md, r);
     let _ = writeln!(md, "## Figures\n");
-    // The sample case is already shown in the streaming section.
+    // The sample case and the alarm curves are already shown in their sections.
     let shown = r.stream.as_ref().map(|s| s.figure.as_str());
-    for f in r.figures.iter().filter(|f| Some(f.as_str()) != shown) {
+    let listed = |f: &&String| Some(f.as_str()) != shown && f.as_str() != "alarm_curve.svg";
+    for f in r.figures.iter().filter(listed) {
         let _ = writeln!(md, "![{f}]({f})");
     }
     let _ = writeln!(md, "\n## Configuration\n");
@@ -172,12 +175,154 @@ fn stream_section(md: &mut String, r: &StudyResult) {
             )
         );
     }
+    if let Some(p) = s.alarms.as_ref().and_then(|a| a.policy.as_ref()) {
+        let t = &p.scored;
+        let _ = writeln!(
+            md,
+            "\nWith the SNN's calibrated alarm policy (the updates' `label`), scored over the \
+             updates whose window the extraction labels (as the Alarms section scores the \
+             windows, and with the same result): {} of {} lane changes anticipated ≥ {} s \
+             before the crossing (mean lead {} s), {} false alarms per vehicle-hour.",
+            t.anticipated,
+            t.lane_changes,
+            r.config.alarms.lead_s,
+            opt(t.mean_lead_s, 2),
+            opt(t.fa_per_hour, 1)
+        );
+    }
     let _ = writeln!(
         md,
         "\nSample case, test vehicle `{}` (its lane changes' initiation `t_s` and crossing `t_c` \
          marked): ![{}]({})\n",
         st.vehicle, st.figure, st.figure
     );
+}
+
+/// Anticipation against false alarms per model: AUC by time to crossing, anticipation at
+/// ≤ 1, 5, 10 false alarms per vehicle-hour, the calibrated policies, the curves.
+fn alarms_section(md: &mut String, r: &StudyResult) {
+    let _ = writeln!(
+        md,
+        "## Alarms: anticipation against false alarms (test split)\n"
+    );
+    let _ = writeln!(
+        md,
+        "Each model's probabilities, per test vehicle in time order, through the alarm policy \
+         (per direction: on at `p ≥ on` for {} updates, off below `on − {}`). A lane change is \
+         anticipated when the alarm of its direction is on at least {} s before the crossing \
+         (within `[t_s − H, t_c)`); a false alarm is a rise outside every change of that \
+         direction's `[t_s − H, t_c + {} s]`. The policy is calibrated on the validation split \
+         to at most {} false alarms per vehicle-hour.\n",
+        r.config.alarms.min_updates,
+        r.config.alarms.hysteresis,
+        r.config.alarms.lead_s,
+        r.config.alarms.grace_s,
+        r.config.target_fa
+    );
+    let with: Vec<(&ModelResult, &AlarmReport)> = r
+        .models
+        .iter()
+        .filter_map(|m| Some((m, m.alarms.as_ref()?)))
+        .collect();
+    let Some((_, first)) = with.first() else {
+        let _ = writeln!(md, "No test window: no alarm figures.\n");
+        return;
+    };
+    let bins: Vec<&str> = first
+        .auc_by_ttc
+        .iter()
+        .flatten()
+        .map(|b| b.bin.as_str())
+        .collect();
+    let _ = writeln!(
+        md,
+        "Macro AUC by time to crossing of the window's end (each bin with every keep window; \
+         `keep`: class keep one-vs-rest; `all`: the split):\n"
+    );
+    let _ = writeln!(md, "| model | {} |", bins.join(" | "));
+    let _ = writeln!(md, "|---|{}", "---:|".repeat(bins.len()));
+    for (m, a) in &with {
+        let cells: Vec<String> = a
+            .auc_by_ttc
+            .iter()
+            .flatten()
+            .map(|b| format!("{} (n {})", opt(b.macro_auc, 3), b.n))
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", m.kind, cells.join(" | "));
+    }
+    let _ = writeln!(
+        md,
+        "\nAnticipated share, mean and median lead at ≤ N false alarms per vehicle-hour (the \
+         curve's best point within the bound, threshold chosen on the test split):\n"
+    );
+    let heads: Vec<String> = first
+        .at_fa
+        .iter()
+        .map(|a| format!("≤ {} FA/veh-h", a.fa_per_hour))
+        .collect();
+    let _ = writeln!(md, "| model | {} |", heads.join(" | "));
+    let _ = writeln!(md, "|---|{}", "---:|".repeat(heads.len()));
+    for (m, a) in &with {
+        let cells: Vec<String> = a
+            .at_fa
+            .iter()
+            .map(|p| {
+                format!(
+                    "{} ({} / {} s, θ {})",
+                    opt(p.anticipated_share, 3),
+                    opt(p.mean_lead_s, 2),
+                    opt(p.median_lead_s, 2),
+                    opt(p.threshold, 2)
+                )
+            })
+            .collect();
+        let _ = writeln!(md, "| {} | {} |", m.kind, cells.join(" | "));
+    }
+    let _ = writeln!(
+        md,
+        "\nThe calibrated policies (chosen on val, scored on test):\n\n| model | on left | on \
+         right | val FA/veh-h | test FA/veh-h | test anticipated | mean lead s |\n\
+         |---|---:|---:|---:|---:|---:|---:|"
+    );
+    for (m, a) in &with {
+        let Some(p) = &a.policy else { continue };
+        let (c, t) = (&p.calibrated, &p.scored);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} of {} | {} |",
+            m.kind,
+            c.policy.on[0],
+            c.policy.on[1],
+            opt(c.fa_per_hour, 1),
+            opt(t.fa_per_hour, 1),
+            t.anticipated,
+            t.lane_changes,
+            opt(t.mean_lead_s, 2)
+        );
+    }
+    let _ = writeln!(md, "\n![alarm_curve.svg](alarm_curve.svg)\n");
+    let _ = writeln!(
+        md,
+        "The curves (symmetric on level θ; false alarms per vehicle-hour / anticipated share):\n"
+    );
+    let kinds: Vec<&str> = with.iter().map(|(m, _)| m.kind.as_str()).collect();
+    let _ = writeln!(md, "| θ | {} |", kinds.join(" | "));
+    let _ = writeln!(md, "|---:|{}", "---:|".repeat(kinds.len()));
+    for (i, p) in first.alarm_curve.iter().enumerate() {
+        let cells: Vec<String> = with
+            .iter()
+            .map(|(_, a)| {
+                let q = &a.alarm_curve[i];
+                format!(
+                    "{} / {}",
+                    opt(q.fa_per_hour, 1),
+                    opt(q.anticipated_share, 3)
+                )
+            })
+            .collect();
+        let _ = writeln!(md, "| {:.2} | {} |", p.threshold, cells.join(" | "));
+    }
+    let _ = writeln!(md);
 }
 
 fn data_table(md: &mut String, r: &StudyResult) {

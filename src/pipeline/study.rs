@@ -9,6 +9,7 @@
 //! The files are outputs: the trained SNN goes to the profile and the stream in memory, and
 //! the profile's figures are drawn once.
 
+use super::alarms::{self, AlarmJob, AlarmReport, LaneChanges};
 use super::evaluate::evaluate;
 use super::extract::{self, ExtractJob, WindowsFile};
 use super::profile::{self, EncoderSpec, ProfileJob, ProfileOutput};
@@ -26,6 +27,7 @@ use spikelane_datasets::Split;
 use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extraction};
 use spikelane_datasets::synth::SynthConfig;
 use spikelane_engine::EnergyPreset;
+use spikelane_models::alarm::{CurvePoint, Target};
 use spikelane_models::metrics::RocCurve;
 use spikelane_models::trainer::{EpochRecord, StopReason};
 use spikelane_models::{EsnConfig, LstmConfig, Metrics, SnnConfig, TrainConfig};
@@ -55,6 +57,11 @@ pub struct StudyConfig {
     pub esn: EsnConfig,
     pub lstm: LstmConfig,
     pub out: PathBuf,
+    /// How alarms are decided and scored ([`super::alarms`]).
+    pub alarms: AlarmJob,
+    /// Every model's policy is calibrated on the validation split to at most this many false
+    /// alarms per vehicle-hour; the SNN's is stored in `snn.ron` and streamed.
+    pub target_fa: f64,
 }
 
 /// Seconds per epoch: median, minimum, maximum.
@@ -104,6 +111,8 @@ pub struct ModelResult {
     pub stop: StopReason,
     /// Test metrics on the natural class distribution.
     pub test: Option<Metrics>,
+    /// Its alarm figures on the test split, with its policy calibrated on val.
+    pub alarms: Option<AlarmReport>,
     #[serde(skip)]
     pub epochs: Vec<EpochRecord>,
     #[serde(skip)]
@@ -200,16 +209,29 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     let snn_model = "snn.ron".to_string();
     let snn_path = work.join(&snn_model);
     let step_s = windows_file.step_s(None)?;
-    snn.model_file(
+    let changes = LaneChanges::from_extraction(x, &extracted.meta);
+    let scoring = Scoring {
+        job: &cfg.alarms,
+        changes: &changes,
+        windows: &x.windows,
+        target: Target::FaPerHour(cfg.target_fa),
+    };
+    let mut models = vec![test_result(&mut snn, &splits, &scoring)?];
+    let snn_policy = models[0]
+        .alarms
+        .as_ref()
+        .and_then(|a| a.policy.as_ref())
+        .map(|p| p.calibrated.clone());
+    let mut snn_file = snn.model_file(
         &snn_job,
         &splits.norm,
         step_s,
         &x.windows,
         &windows_file,
         "run",
-    )
-    .save(&snn_path)?;
-    let mut models = vec![test_result(&mut snn, &splits)];
+    );
+    snn_file.policy = snn_policy.clone();
+    snn_file.save(&snn_path)?;
     for job in [
         TrainJob {
             model: ModelSpec::Esn {
@@ -226,11 +248,25 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
             },
         },
     ] {
-        models.push(test_result(&mut train::train(&job, &splits)?, &splits));
+        models.push(test_result(
+            &mut train::train(&job, &splits)?,
+            &splits,
+            &scoring,
+        )?);
     }
     let snn = snn.model.snn().context("the SNN job trains an SNN")?;
 
     let mut figures = write_figures(work, &models)?;
+    let curves: Vec<(String, &[CurvePoint])> = models
+        .iter()
+        .filter_map(|m| Some((m.kind.clone(), m.alarms.as_ref()?.alarm_curve.as_slice())))
+        .collect();
+    let title = "Anticipation (≥ 1 s) against false alarms, test split";
+    plot::write_svg(
+        &work.join("alarm_curve.svg"),
+        &alarms::curve_svg(title, &curves)?,
+    )?;
+    figures.push("alarm_curve.svg".into());
     let network = snn
         .to_network()
         .context("the trained SNN cannot run on the engine")?;
@@ -260,7 +296,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         snn,
         norm: &splits.norm,
         step_s,
-        policy: None,
+        policy: snn_policy.as_ref(),
     };
     let stream = match sample_vehicle(x) {
         Some(vehicle) => Some(stream_snn(cfg, work, &recordings, model, x, vehicle)?),
@@ -286,11 +322,44 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     })
 }
 
-/// `trained`'s training figures and its metrics on the test split.
-fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
+/// What alarm scoring needs: the job, the lane changes, the windows and the calibration target.
+struct Scoring<'a> {
+    job: &'a AlarmJob,
+    changes: &'a LaneChanges,
+    windows: &'a [spikelane_datasets::Window],
+    target: Target,
+}
+
+/// `trained`'s training figures, its metrics on the test split, and its alarm figures there
+/// with its policy calibrated on the validation split.
+fn test_result(
+    trained: &mut Trained,
+    splits: &Splits,
+    scoring: &Scoring<'_>,
+) -> anyhow::Result<ModelResult> {
     let model = trained.model.storable_mut();
     let n_params = model.n_params();
     let eval = evaluate(model, &splits.test);
+    let val = evaluate(model, &splits.val);
+    let Scoring {
+        job,
+        changes,
+        windows,
+        target,
+    } = *scoring;
+    let policy = alarms::calibrate(job, changes, windows, &splits.val, &val.probs, target)?;
+    let alarms = (!splits.test.is_empty())
+        .then(|| {
+            alarms::report(
+                job,
+                changes,
+                windows,
+                &splits.test,
+                &eval.probs,
+                Some(&policy),
+            )
+        })
+        .transpose()?;
     let report = &trained.report;
     tracing::info!(
         "{}: test accuracy {}",
@@ -299,7 +368,7 @@ fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
             .as_ref()
             .map_or("-".into(), |m| format!("{:.4}", m.accuracy))
     );
-    ModelResult {
+    Ok(ModelResult {
         kind: trained.kind.to_string(),
         n_params,
         weight_bytes: 4 * n_params,
@@ -311,8 +380,9 @@ fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
         stop: report.stop.clone(),
         roc: eval.roc(&splits.test),
         test: eval.metrics,
+        alarms,
         epochs: report.epochs.clone(),
-    }
+    })
 }
 
 /// The first test-split vehicle that changes lane (the sample case of the report).

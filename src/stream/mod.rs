@@ -307,6 +307,7 @@ fn fresh_vehicle(frame: i64, net: NetState) -> VehicleState {
         prev: FrameState {
             frame,
             lat: 0.0,
+            lon: None,
             lane: 0,
             lane_centre: 0.0,
             vx: 0.0,

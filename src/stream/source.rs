@@ -478,6 +478,7 @@ pub fn parse_bytes(
         StateInput::Features(FrameState {
             frame,
             lat: f[0],
+            lon: None,
             lane: 0,
             lane_centre: 0.0,
             vx: f[1],

@@ -203,7 +203,10 @@ fn run_scores_the_stream_with_the_extraction_horizon() {
     {
         let u: Value = serde_json::from_str(line).unwrap();
         let vehicle = u["vehicle"].as_str().unwrap().to_string();
-        let label = u["label"].as_str().unwrap().to_string();
+        // `ground_truth` scores the most probable class (the `label` is the alarm policy's).
+        let p: Vec<f64> = serde_json::from_value(u["p"].clone()).unwrap();
+        let best = (0..3).fold(0, |b, c| if p[c] > p[b] { c } else { b });
+        let label = ["keep", "left", "right"][best].to_string();
         updates
             .entry(vehicle)
             .or_default()

@@ -92,6 +92,7 @@ fn state(frame: i64, v: f64) -> FrameState {
     FrameState {
         frame,
         lat: 0.1 * v,
+        lon: None,
         lane: 0,
         lane_centre: 0.0,
         vx: 30.0 + v,
