@@ -20,6 +20,7 @@ pub mod evaluate;
 pub mod extract;
 pub mod profile;
 pub mod report;
+pub mod sample_case;
 pub mod stream;
 pub mod study;
 pub mod synth;

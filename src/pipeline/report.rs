@@ -53,7 +53,11 @@ pub fn render(r: &StudyResult) -> String {
     let _ = writeln!(md, "## Figures\n");
     // The sample case and the alarm curves are already shown in their sections.
     let shown = r.stream.as_ref().map(|s| s.figure.as_str());
-    let listed = |f: &&String| Some(f.as_str()) != shown && f.as_str() != "alarm_curve.svg";
+    let listed = |f: &&String| {
+        Some(f.as_str()) != shown
+            && f.as_str() != "alarm_curve.svg"
+            && !f.starts_with("sample_case_")
+    };
     for f in r.figures.iter().filter(listed) {
         let _ = writeln!(md, "![{f}]({f})");
     }
@@ -301,6 +305,20 @@ fn alarms_section(md: &mut String, r: &StudyResult) {
         );
     }
     let _ = writeln!(md, "\n![alarm_curve.svg](alarm_curve.svg)\n");
+    for c in &r.sample_cases {
+        let _ = writeln!(
+            md,
+            "Sample case, {} change of test vehicle `{}` (recording `{}`): the probability of the \
+             true direction from each model (SNN blue, LSTM red, ESN yellow), the horizon band \
+             `[t_s − H, t_c)` shaded, and the top-down scene of the same interval. \
+             ![{}]({})\n",
+            c.direction.name(),
+            c.vehicle,
+            c.source,
+            c.figure,
+            c.figure
+        );
+    }
     let _ = writeln!(
         md,
         "The curves (symmetric on level θ; false alarms per vehicle-hour / anticipated share):\n"

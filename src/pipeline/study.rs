@@ -15,7 +15,7 @@ use super::extract::{self, ExtractJob, WindowsFile};
 use super::profile::{self, EncoderSpec, ProfileJob, ProfileOutput};
 use super::stream::{self, StreamJob, StreamModel, StreamSource};
 use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
-use super::{Format, Recordings, synth};
+use super::{Format, Recordings, sample_case, synth};
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
 use crate::profile::report::ReportMeta;
 use crate::stream::signal::Stop;
@@ -23,9 +23,9 @@ use crate::stream::sink::LiveOut;
 use crate::stream::summary::StreamSummary;
 use anyhow::Context;
 use serde::Serialize;
-use spikelane_datasets::Split;
 use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extraction};
 use spikelane_datasets::synth::SynthConfig;
+use spikelane_datasets::{Split, replay};
 use spikelane_engine::EnergyPreset;
 use spikelane_models::alarm::{CurvePoint, Target};
 use spikelane_models::metrics::RocCurve;
@@ -115,6 +115,9 @@ pub struct ModelResult {
     pub alarms: Option<AlarmReport>,
     #[serde(skip)]
     pub epochs: Vec<EpochRecord>,
+    /// Its probabilities on the test split (`[i * 3 + c]`), for the sample-case figures.
+    #[serde(skip)]
+    pub test_probs: Vec<f32>,
     #[serde(skip)]
     pub roc: Vec<Option<RocCurve>>,
 }
@@ -144,7 +147,86 @@ pub struct StudyResult {
     /// The SNN run on the engine over the test split (direct encoding, every energy preset);
     /// its files are in `profile/`.
     pub profile: ProfileOutput,
+    /// The paper's sample-case figures: one left and one right change of the test split.
+    pub sample_cases: Vec<SampleCaseFigure>,
     pub seconds: f64,
+}
+
+/// A sample-case figure ([`super::sample_case`]).
+#[derive(Debug, Serialize)]
+pub struct SampleCaseFigure {
+    pub direction: spikelane_datasets::Label,
+    pub source: String,
+    pub vehicle: String,
+    /// Relative to the output directory.
+    pub figure: String,
+}
+
+/// Draws the sample case of the first left and the first right lane change of the test split
+/// that can be drawn (its vehicle's positions known), `sample_case_{left,right}.svg`.
+fn draw_sample_cases(
+    cfg: &StudyConfig,
+    work: &Path,
+    recordings: &Recordings,
+    x: &Extraction,
+    splits: &Splits,
+    models: &[ModelResult],
+) -> anyhow::Result<Vec<SampleCaseFigure>> {
+    let trajectories: Vec<spikelane_datasets::track::Trajectory> = match recordings.format {
+        Format::Highd => replay::highd_trajectories(&recordings.inputs)?
+            .into_iter()
+            .flatten()
+            .collect(),
+        Format::Ngsim => {
+            let mut all = Vec::new();
+            for path in &recordings.inputs {
+                all.extend(replay::ngsim_trajectories(path, &cfg.extract)?);
+            }
+            all
+        }
+    };
+    let probs: Vec<(String, &[f32])> = models
+        .iter()
+        .map(|m| (m.kind.clone(), m.test_probs.as_slice()))
+        .collect();
+    let mut out = Vec::new();
+    for direction in [
+        spikelane_datasets::Label::Left,
+        spikelane_datasets::Label::Right,
+    ] {
+        let case = x
+            .lane_changes
+            .iter()
+            .filter(|c| c.split == Some(Split::Test) && c.direction == direction)
+            .find_map(|c| {
+                let horizon = cfg.extract.window.horizon_s;
+                let case = sample_case::build(
+                    c,
+                    horizon,
+                    &x.windows,
+                    &splits.test,
+                    &probs,
+                    &trajectories,
+                )?;
+                (case.curves.iter().any(|(_, p)| !p.is_empty())).then_some(case)
+            });
+        let Some(case) = case else {
+            tracing::warn!(
+                "no {} lane change of the test split to draw",
+                direction.name()
+            );
+            continue;
+        };
+        let figure = format!("sample_case_{}.svg", direction.name());
+        plot::write_svg(&work.join(&figure), &sample_case::render(&case)?)?;
+        out.push(SampleCaseFigure {
+            direction,
+            source: case.source,
+            vehicle: case.vehicle,
+            figure,
+        });
+    }
+    Ok(out)
 }
 
 /// A streamed sample case and the summary of the whole stream.
@@ -305,9 +387,12 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     if let Some(s) = &stream {
         figures.push(s.figure.clone());
     }
+    let sample_cases = draw_sample_cases(cfg, work, &recordings, x, &splits, &models)?;
+    figures.extend(sample_cases.iter().map(|c| c.figure.clone()));
     Ok(StudyResult {
         config: cfg.clone(),
         stream,
+        sample_cases,
         data: DataSummary {
             windows: x.windows.len(),
             lane_changes: x.lane_changes.len(),
@@ -380,6 +465,7 @@ fn test_result(
         stop: report.stop.clone(),
         roc: eval.roc(&splits.test),
         test: eval.metrics,
+        test_probs: eval.probs,
         alarms,
         epochs: report.epochs.clone(),
     })

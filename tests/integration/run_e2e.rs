@@ -66,6 +66,23 @@ fn tiny_run_writes_a_consistent_report() {
         }
     }
 
+    // The paper's sample case, one per direction: three models, the marks, a scene.
+    let cases = summary["sample_cases"].as_array().unwrap();
+    assert!(!cases.is_empty());
+    for c in cases {
+        let svg = std::fs::read_to_string(out.join(c["figure"].as_str().unwrap())).unwrap();
+        for text in ["SNN", "ESN", "LSTM", "t_s − H", "t_c", "top-down scene"] {
+            assert!(svg.contains(text), "{c}: no {text}");
+        }
+    }
+    // Every model carries its alarm figures; the stream's equal the SNN's on the test split.
+    let alarms = &summary["models"][0]["alarms"];
+    assert_eq!(alarms["at_fa"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        summary["stream"]["summary"]["alarms"]["at_fa"], alarms["at_fa"],
+        "stream and eval score the same updates"
+    );
+
     let models = summary["models"].as_array().unwrap();
     let kinds: Vec<&str> = models.iter().map(|m| m["kind"].as_str().unwrap()).collect();
     assert_eq!(kinds, ["snn", "esn", "lstm"]);
