@@ -323,7 +323,7 @@ fn print_alarms(a: &AlarmReport) {
             opt(p.anticipated_share, 3),
             opt(p.mean_lead_s, 2),
             opt(p.median_lead_s, 2),
-            opt(p.threshold, 2),
+            opt(p.threshold, 3),
             opt(p.achieved_fa_per_hour, 1)
         );
     }

@@ -296,20 +296,3 @@ pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Res
         ..Default::default()
     })
 }
-
-/// The curve as a Markdown table (threshold, false alarms per vehicle-hour, share).
-pub fn curve_table(points: &[CurvePoint]) -> String {
-    let mut s = String::from(
-        "| threshold | false alarms / veh-h | anticipated ≥ 1 s |\n|---:|---:|---:|\n",
-    );
-    let opt = |v: Option<f64>, d: usize| v.map_or("-".into(), |v| format!("{v:.d$}"));
-    for p in points {
-        s.push_str(&format!(
-            "| {:.2} | {} | {} |\n",
-            p.threshold,
-            opt(p.fa_per_hour, 1),
-            opt(p.anticipated_share, 3)
-        ));
-    }
-    s
-}

@@ -276,7 +276,7 @@ fn alarms_section(md: &mut String, r: &StudyResult) {
                     opt(p.anticipated_share, 3),
                     opt(p.mean_lead_s, 2),
                     opt(p.median_lead_s, 2),
-                    opt(p.threshold, 2)
+                    opt(p.threshold, 3)
                 )
             })
             .collect();
@@ -338,7 +338,7 @@ fn alarms_section(md: &mut String, r: &StudyResult) {
                 )
             })
             .collect();
-        let _ = writeln!(md, "| {:.2} | {} |", p.threshold, cells.join(" | "));
+        let _ = writeln!(md, "| {} | {} |", p.threshold, cells.join(" | "));
     }
     let _ = writeln!(md);
 }

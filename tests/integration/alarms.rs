@@ -181,7 +181,8 @@ fn train_calibrates_and_eval_reports_the_alarm_keys() {
     ]));
     let e: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let curve = e["alarm_curve"].as_array().unwrap();
-    assert_eq!(curve.len(), 49);
+    assert_eq!(curve.len(), 52);
+    assert_eq!(curve[51]["threshold"], 0.999);
     assert_eq!(curve[0]["threshold"], 0.02);
     let bounds: Vec<f64> = e["at_fa"]
         .as_array()

@@ -18,9 +18,13 @@ use super::sweep::{AlarmTally, ScoredChange};
 use serde::{Deserialize, Serialize};
 use spikelane_datasets::Label;
 
-/// The curve's on levels: 0.02, 0.04, ..., 0.98.
+/// The curve's on levels: 0.02, 0.04, ..., 0.98, then 0.99, 0.995, 0.999 (trained models'
+/// probabilities crowd near 1, where the low false-alarm rates are).
 pub fn thresholds() -> Vec<f32> {
-    (1..=49).map(|i| (f64::from(i) * 0.02) as f32).collect()
+    (1..=49)
+        .map(|i| (f64::from(i) * 0.02) as f32)
+        .chain([0.99, 0.995, 0.999])
+        .collect()
 }
 
 /// A level as the decimal it was written as (`0.84`, not `0.8399999737739563`).
