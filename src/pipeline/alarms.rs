@@ -275,16 +275,21 @@ pub fn calibrate(
 }
 
 /// The anticipation–false-alarm curves of several models as an SVG (x false alarms per
-/// vehicle-hour, y share anticipated ≥ the lead).
+/// vehicle-hour, y share anticipated ≥ the lead), each curve's points in order of x.
 pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Result<String> {
     let series = curves
         .iter()
-        .map(|(name, pts)| Series {
-            name: name.clone(),
-            points: pts
+        .map(|(name, pts)| {
+            // In order of the false-alarm rate, which is not monotone in the threshold.
+            let mut points: Vec<(f64, f64)> = pts
                 .iter()
                 .filter_map(|p| Some((p.fa_per_hour?, p.anticipated_share?)))
-                .collect(),
+                .collect();
+            points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            Series {
+                name: name.clone(),
+                points,
+            }
         })
         .collect();
     render_line_chart(&LineChart {
