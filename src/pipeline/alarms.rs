@@ -274,8 +274,12 @@ pub fn calibrate(
     Ok(c)
 }
 
+/// Where a rate of 0 is drawn on the curve's logarithmic axis (false alarms per vehicle-hour).
+const FA_FLOOR: f64 = 0.1;
+
 /// The anticipation–false-alarm curves of several models as an SVG (x false alarms per
-/// vehicle-hour, y share anticipated ≥ the lead), each curve's points in order of x.
+/// vehicle-hour on a log axis, 0 at [`FA_FLOOR`]; y share anticipated ≥ the lead), each
+/// curve's points in order of x.
 pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Result<String> {
     let series = curves
         .iter()
@@ -283,7 +287,7 @@ pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Res
             // In order of the false-alarm rate, which is not monotone in the threshold.
             let mut points: Vec<(f64, f64)> = pts
                 .iter()
-                .filter_map(|p| Some((p.fa_per_hour?, p.anticipated_share?)))
+                .filter_map(|p| Some((p.fa_per_hour?.max(FA_FLOOR), p.anticipated_share?)))
                 .collect();
             points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
             Series {
@@ -294,10 +298,11 @@ pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Res
         .collect();
     render_line_chart(&LineChart {
         title: title.into(),
-        x_label: "false alarms per vehicle-hour".into(),
+        x_label: format!("false alarms per vehicle-hour (log; 0 drawn at {FA_FLOOR})"),
         y_label: "share of lane changes anticipated ≥ 1 s".into(),
         series,
         y_range: Some((0.0, 1.0)),
+        log_x: true,
         ..Default::default()
     })
 }
