@@ -306,3 +306,56 @@ pub fn curve_svg(title: &str, curves: &[(String, &[CurvePoint])]) -> anyhow::Res
         ..Default::default()
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use spikelane_datasets::{ExtractConfig, extract_ngsim};
+
+    #[test]
+    fn a_sidecar_without_frame_rates_is_refused_by_name_and_ttc_is_measured_from_t_c() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("datasets/tests/fixtures/us101-slice.csv");
+        let cfg = ExtractConfig::default();
+        let x = extract_ngsim(std::slice::from_ref(&path), &cfg).unwrap();
+        let mut meta = ExtractMeta::new("ngsim", &[path], &cfg, &x);
+        let changes = LaneChanges::from_meta(&meta, "w.csv.meta.ron").unwrap();
+        meta.frame_rates.clear();
+        let err = LaneChanges::from_meta(&meta, "w.csv.meta.ron").unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("w.csv.meta.ron: the sidecar records no frame rates")
+        );
+        // A left/right window's time to crossing, recomputed from its change: (t_c − end) / 10.
+        let set = Dataset::select(
+            &x.windows,
+            &spikelane_models::Normalisation::identity(),
+            |_| true,
+        );
+        let ttc = changes.ttc(&x.windows, &set).unwrap();
+        let mut seen = 0;
+        for (i, t) in ttc.iter().enumerate() {
+            let w = &x.windows[set.index[i]];
+            match w.label {
+                Label::Keep => assert_eq!(*t, None),
+                _ => {
+                    // At 10 Hz the last step is the end frame: the change of the window's
+                    // direction whose [t_s − 3 s, t_c) holds it.
+                    let c = x
+                        .lane_changes
+                        .iter()
+                        .find(|c| {
+                            c.vehicle == w.vehicle
+                                && c.direction == w.label
+                                && c.start_frame - 30 <= w.end_frame
+                                && w.end_frame < c.cross_frame
+                        })
+                        .unwrap();
+                    assert_eq!(*t, Some((c.cross_frame - w.end_frame) as f64 / 10.0));
+                    seen += 1;
+                }
+            }
+        }
+        assert!(seen > 0);
+    }
+}
