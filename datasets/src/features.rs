@@ -44,13 +44,13 @@ pub struct FrameState {
     pub frame: i64,
     /// Lateral position (m, left positive) of the vehicle centre.
     pub lat: f64,
+    /// Longitudinal position (m, along the direction of travel), when the source gives it
+    /// (for figures and the live demo's road; no feature uses it).
+    pub lon: Option<f64>,
     /// Lane index, 0 = leftmost for the driver.
     pub lane: u16,
     /// Centre of `lane` in the `lat` coordinate (m); `dy = lat − lane_centre`.
     pub lane_centre: f64,
-    /// Longitudinal position (m) along the direction of travel, when the source gives it (not
-    /// a feature: the live demo draws the vehicle there).
-    pub lon: Option<f64>,
     /// Longitudinal speed (m/s).
     pub vx: f64,
     /// Longitudinal acceleration (m/s²).
@@ -219,9 +219,9 @@ impl FeatureTracker {
         FrameState {
             frame: o.frame,
             lat: o.lat,
+            lon: o.lon,
             lane: o.lane,
             lane_centre: o.lane_centre,
-            lon: o.lon,
             vx,
             ax,
             vy,

@@ -125,9 +125,9 @@ mod tests {
             .map(|(i, &(lane, vy))| FrameState {
                 frame: 100 + i as i64,
                 lat: 0.0,
+                lon: None,
                 lane,
                 lane_centre: 0.0,
-                lon: None,
                 vx: 30.0,
                 ax: 0.0,
                 vy,

@@ -24,6 +24,7 @@
 //!     labels: ["keep", "left", "right"],// class index order of the outputs
 //!     provenance: (...),                // see Provenance
 //!     // quantisation: (...),           // only in a quantised SNN: see crate::quantise
+//!     policy: Some((...)),              // optional: the calibrated alarm policy (crate::alarm)
 //! )
 //! ```
 //!
@@ -43,6 +44,7 @@
 //! Each model implements [`Storable`] and its loader (`from_named_arrays`) next to its own code
 //! ([`crate::esn`], [`crate::lstm`], [`crate::snn::store`]), on the arrays of [`crate::named`].
 
+use crate::alarm::Calibrated;
 use crate::classifier::Classifier;
 use crate::esn::{Esn, EsnConfig};
 use crate::lstm::{Lstm, LstmConfig};
@@ -184,6 +186,10 @@ pub struct ModelFile {
     /// The integers of a quantised SNN ([`crate::quantise`]); absent for float models.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quantisation: Option<Quantisation>,
+    /// The decision policy calibrated for it ([`crate::alarm`]); absent in files written
+    /// without a target (the stream's decision is then the argmax).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<Calibrated>,
 }
 
 /// Everything that can go wrong reading or writing a model file; each names the file.
@@ -233,6 +239,7 @@ impl ModelFile {
             labels: Label::NAMES.iter().map(|s| s.to_string()).collect(),
             provenance,
             quantisation: None,
+            policy: None,
         }
     }
 
@@ -307,6 +314,11 @@ impl ModelFile {
             )));
         }
         file.normalisation.check().map_err(invalid)?;
+        if let Some(c) = &file.policy {
+            c.policy
+                .validate()
+                .map_err(|e| invalid(format!("policy.policy.{e}")))?;
+        }
         match &file.architecture {
             Architecture::Snn(a) => a
                 .neuron

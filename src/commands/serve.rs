@@ -217,6 +217,7 @@ fn model(
         step_s: defaults.extract.window.step_s,
         extract: defaults.extract.clone(),
         integer: None,
+        policy: None,
     })
 }
 
@@ -235,6 +236,7 @@ fn run_stream(
         norm: &model.norm,
         step_s: model.step_s,
         integer: model.integer,
+        policy: model.policy.as_ref(),
     };
     let mut out = LiveOut::new(feed.writer());
     let mut watch = feed.watch();

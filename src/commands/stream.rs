@@ -36,6 +36,7 @@ use anyhow::Context;
 use spikelane_datasets::ExtractConfig;
 use spikelane_engine::Network;
 use spikelane_models::Normalisation;
+use spikelane_models::alarm::Calibrated;
 use spikelane_models::quantise::IntegerMode;
 use std::collections::HashSet;
 use std::io::Write;
@@ -226,6 +227,8 @@ pub(crate) struct LoadedModel {
     pub extract: ExtractConfig,
     /// A quantised SNN's fixed point (`None`: f32).
     pub integer: Option<IntegerMode>,
+    /// The model's calibrated alarm policy (`None`: the most probable class).
+    pub policy: Option<Calibrated>,
 }
 
 /// Reads an SNN model file, a network file or a `.nir` graph ([`interchange::load`]). An SNN
@@ -265,6 +268,7 @@ pub(crate) fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
                 step_s,
                 extract,
                 integer: file.quantisation.as_ref().map(|q| q.mode()),
+                policy: file.policy.clone(),
             })
         }
         Loaded::Network(file) => {
@@ -282,6 +286,7 @@ pub(crate) fn load_model(path: &Path) -> anyhow::Result<LoadedModel> {
                 step_s: extract.window.step_s,
                 extract,
                 integer: None,
+                policy: None,
             })
         }
     }
@@ -305,6 +310,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         norm: &loaded.norm,
         step_s: loaded.step_s,
         integer: loaded.integer,
+        policy: loaded.policy.as_ref(),
     };
     let extract = loaded.extract;
     let stop = Stop::on_signals().context("installing the SIGINT/SIGTERM handlers")?;

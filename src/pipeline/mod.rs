@@ -16,12 +16,14 @@
 //! stage and write its results; [`study`] (`spikelane run`) chains every stage in memory. No
 //! stage parses a command line or reads back a file that the pipeline wrote.
 
+pub mod alarms;
 pub mod demo;
 pub mod evaluate;
 pub mod extract;
 pub mod profile;
 pub mod quantise;
 pub mod report;
+pub mod sample_case;
 pub mod stream;
 pub mod study;
 pub mod synth;

@@ -10,7 +10,14 @@
 //! extraction the model was trained on: the same lanes, differentiator, lane-change rule and
 //! horizon `H` as its windows. A replay runs on one thread, as fast as it computes or paced
 //! ([`StreamJob::pace`]); a [`Watch`] (the live demo's) is told of every state it streams.
+//!
+//! A replay is scored twice: `ground_truth` (the most probable class, stable over `k` updates,
+//! over every update: the figures of before the alarm policy, kept for comparison) and
+//! `alarms` ([`super::alarms`]: the alarm curve, anticipation at ≤ 1, 5, 10 false alarms per
+//! vehicle-hour and the model's policy, over the updates whose window the extraction labels,
+//! exactly as `eval` scores the windows).
 
+use super::alarms::{AlarmJob, AlarmReport};
 use crate::fleet::worker::{self, WorkerConfig};
 use crate::plot::{LineChart, Series, render_line_chart, write_svg};
 use crate::stream::lines::{self, Input, LinesConfig};
@@ -26,9 +33,13 @@ use anyhow::bail;
 use spikelane_datasets::lanechange::{self, LaneChange};
 use spikelane_datasets::replay::{self, FrameOrder, ReplayFrame};
 use spikelane_datasets::track::Trajectory;
+use spikelane_datasets::windowing::{self, StepGrid};
 use spikelane_datasets::{ExtractConfig, Label};
 use spikelane_engine::{EnergyPreset, Network};
 use spikelane_models::Normalisation;
+use spikelane_models::alarm::sweep::max_gap_frames;
+use spikelane_models::alarm::{AlarmTally, Calibrated, Sweep};
+use spikelane_models::metrics::argmax;
 use spikelane_models::quantise::IntegerMode;
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -85,6 +96,8 @@ pub struct StreamModel<'a> {
     pub step_s: f64,
     /// A quantised model's integer mode (`None`: f32).
     pub integer: Option<IntegerMode>,
+    /// Its calibrated alarm policy: the updates' `label` and the scored `alarms.policy`.
+    pub policy: Option<&'a Calibrated>,
 }
 
 /// Where the states come from.
@@ -183,7 +196,7 @@ pub fn stream(
     let started = Instant::now();
     let threads = job.threads.max(1);
     let mut nats = None;
-    let (tally, ground_truth, threads) = match source {
+    let (tally, scored, threads) = match source {
         StreamSource::Lines {
             input,
             frame_rate,
@@ -250,13 +263,14 @@ pub fn stream(
                 rec: &rec,
                 stop,
             };
-            let (tally, gt) = replay.run(recordings, extract, scored, out, &mut plot, watch)?;
-            (tally, Some(gt), 1)
+            let (tally, scored) = replay.run(recordings, extract, scored, out, &mut plot, watch)?;
+            (tally, Some(scored), 1)
         }
     };
     out.flush()?;
     let seconds = started.elapsed().as_secs_f64();
     let counts = tally.counts;
+    let (ground_truth, alarms) = scored.map_or((None, None), |(g, a)| (Some(g), Some(a)));
     Ok(Streamed {
         summary: StreamSummary {
             mode: format!("{:?}", job.mode).to_lowercase(),
@@ -272,6 +286,7 @@ pub fn stream(
             interrupted_by: stop.signal().map(Stop::name),
             ground_truth,
             nats,
+            alarms,
         },
         plot,
     })
@@ -294,8 +309,18 @@ impl Replay<'_> {
         out: &mut LiveOut,
         plot: &mut Option<VehiclePlot>,
         mut watch: Option<&mut dyn Watch>,
-    ) -> anyhow::Result<(Tally, GroundTruthSummary)> {
+    ) -> anyhow::Result<(Tally, (GroundTruthSummary, AlarmReport))> {
         let (job, model) = (self.job, self.model);
+        let alarm_job = AlarmJob {
+            grace_s: job.grace_s,
+            ..model.policy.map_or_else(AlarmJob::default, |c| AlarmJob {
+                hysteresis: c.hysteresis,
+                min_updates: c.policy.min_updates,
+                ..AlarmJob::default()
+            })
+        };
+        let alarm_params = alarm_job.params(extract.window.horizon_s);
+        let mut alarm_tally = AlarmTally::default();
         let mut rec = self.rec.clone();
         let all: Vec<Vec<Trajectory>> = match recordings.format {
             Format::Ngsim => recordings
@@ -324,6 +349,11 @@ impl Replay<'_> {
             let cfg = config(job, rate, &model);
             let mut s: Streamer<usize> = Streamer::new(model.network, model.norm.clone(), &cfg)?;
             let mut scorer = Scorer::new(params, rate);
+            let policies = alarm_job.policies(model.policy.map(|c| &c.policy));
+            let mut sweep: Sweep<usize> = Sweep::new(policies, alarm_params);
+            let gap = max_gap_frames(model.step_s, extract.window.stride, rate);
+            let grid = StepGrid::new(model.step_s, rate);
+            let mut lane_events = Vec::with_capacity(trajectories.len());
             let index: HashMap<*const Trajectory, usize> = trajectories
                 .iter()
                 .enumerate()
@@ -337,10 +367,12 @@ impl Replay<'_> {
                         .extend(lane_change_markers(&events.changes, rate));
                 }
                 let name = (t.source.clone(), t.vehicle.clone());
-                if scored.is_none_or(|set| set.contains(&name)) {
+                let score = scored.is_none_or(|set| set.contains(&name));
+                if score {
                     scorer.add_vehicle(i, &events.changes);
                 }
-                changes.push(events.changes);
+                changes.push(events.changes.clone());
+                lane_events.push((score, events));
             }
             if let Some(w) = watch.as_deref_mut() {
                 w.recording(trajectories, &changes, rate);
@@ -369,8 +401,19 @@ impl Replay<'_> {
                 }
                 let key = index[&std::ptr::from_ref(f.trajectory)];
                 let name = &f.trajectory.vehicle;
+                let (score, events) = &lane_events[key];
                 s.push_state(&key, &f.state, |u| {
-                    scorer.observe(u.vehicle, u.frame, u.label);
+                    scorer.observe(u.vehicle, u.frame, Label::ALL[argmax(&u.probs)]);
+                    // Scored as `eval` scores windows: a vehicle from its first labelled one.
+                    if *score
+                        && windowing::label_at(events, &grid, u.step, &extract.window, rate)
+                            .is_some()
+                    {
+                        if !sweep.scores(u.vehicle) {
+                            sweep.add_vehicle(*u.vehicle, rate, gap, &events.changes);
+                        }
+                        sweep.observe(u.vehicle, u.frame, &u.probs);
+                    }
                     rec.write(&mut out.buf, name, &u);
                     if let Some(p) = plot.as_mut().filter(|p| &p.vehicle == name) {
                         p.points.push((u.time_s, u.probs));
@@ -389,19 +432,22 @@ impl Replay<'_> {
             tally.counts.add_after(&s.counts());
             tally.latency.add(s.latency());
             scores.absorb(scorer.finish());
+            alarm_tally.absorb(sweep.finish());
         }
         tally.stats = rec.stats();
         let gt = GroundTruthSummary::new(params, scores, model.step_s);
-        Ok((tally, gt))
+        let alarms = AlarmReport::of_tally(&alarm_job, &alarm_tally, model.step_s, model.policy);
+        Ok((tally, (gt, alarms)))
     }
 }
 
-fn config(job: &StreamJob, frame_rate: f64, model: &StreamModel) -> StreamConfig {
+fn config(job: &StreamJob, frame_rate: f64, model: &StreamModel<'_>) -> StreamConfig {
     StreamConfig {
         mode: job.mode,
         encoding: job.encoding,
         evict_after_s: job.evict_after_s,
         integer: model.integer,
+        policy: model.policy.map(|c| c.policy),
         ..StreamConfig::new(frame_rate, model.step_s)
     }
 }

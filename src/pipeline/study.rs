@@ -9,13 +9,14 @@
 //! The files are outputs: the trained SNN goes to the profile and the stream in memory, and
 //! the profile's figures are drawn once.
 
+use super::alarms::{self, AlarmJob, AlarmReport, LaneChanges};
 use super::evaluate::evaluate;
 use super::extract::{self, ExtractJob, WindowsFile};
 use super::profile::{self, EncoderSpec, ProfileJob, ProfileOutput};
 use super::quantise;
 use super::stream::{self, StreamJob, StreamModel, StreamSource};
 use super::train::{self, ModelSpec, Splits, TrainJob, Trained};
-use super::{Format, Recordings, synth};
+use super::{Format, Recordings, sample_case, synth};
 use crate::plot::{self, Bar, BarChart, LineChart, Series};
 use crate::profile::front::{FrontPoint, PresetFront};
 use crate::profile::report::ReportMeta;
@@ -24,10 +25,11 @@ use crate::stream::sink::LiveOut;
 use crate::stream::summary::StreamSummary;
 use anyhow::Context;
 use serde::Serialize;
-use spikelane_datasets::Split;
 use spikelane_datasets::extract::{self as datasets_extract, ExtractConfig, Extraction};
 use spikelane_datasets::synth::SynthConfig;
+use spikelane_datasets::{Split, replay};
 use spikelane_engine::EnergyPreset;
+use spikelane_models::alarm::{CurvePoint, Target};
 use spikelane_models::metrics::RocCurve;
 use spikelane_models::model_file::{Sparsity, fnv1a64_hex};
 use spikelane_models::quantise::{DEFAULT_FRAC_BITS, DEFAULT_INPUT_RANGE};
@@ -62,6 +64,11 @@ pub struct StudyConfig {
     pub esn: EsnConfig,
     pub lstm: LstmConfig,
     pub out: PathBuf,
+    /// How alarms are decided and scored ([`super::alarms`]).
+    pub alarms: AlarmJob,
+    /// Every model's policy is calibrated on the validation split to at most this many false
+    /// alarms per vehicle-hour; the SNN's is stored in `snn.ron` and streamed.
+    pub target_fa: f64,
 }
 
 /// Seconds per epoch: median, minimum, maximum.
@@ -111,8 +118,13 @@ pub struct ModelResult {
     pub stop: StopReason,
     /// Test metrics on the natural class distribution.
     pub test: Option<Metrics>,
+    /// Its alarm figures on the test split, with its policy calibrated on val.
+    pub alarms: Option<AlarmReport>,
     #[serde(skip)]
     pub epochs: Vec<EpochRecord>,
+    /// Its probabilities on the test split (`[i * 3 + c]`), for the sample-case figures.
+    #[serde(skip)]
+    pub test_probs: Vec<f32>,
     #[serde(skip)]
     pub roc: Vec<Option<RocCurve>>,
 }
@@ -145,7 +157,86 @@ pub struct StudyResult {
     /// Per energy preset, accuracy against pJ per window of every compared model
     /// ([`crate::profile::front`]; figures `front-<preset>.svg`).
     pub front: Vec<PresetFront>,
+    /// The paper's sample-case figures: one left and one right change of the test split.
+    pub sample_cases: Vec<SampleCaseFigure>,
     pub seconds: f64,
+}
+
+/// A sample-case figure ([`super::sample_case`]).
+#[derive(Debug, Serialize)]
+pub struct SampleCaseFigure {
+    pub direction: spikelane_datasets::Label,
+    pub source: String,
+    pub vehicle: String,
+    /// Relative to the output directory.
+    pub figure: String,
+}
+
+/// Draws the sample case of the first left and the first right lane change of the test split
+/// that can be drawn (its vehicle's positions known), `sample_case_{left,right}.svg`.
+fn draw_sample_cases(
+    cfg: &StudyConfig,
+    work: &Path,
+    recordings: &Recordings,
+    x: &Extraction,
+    splits: &Splits,
+    models: &[ModelResult],
+) -> anyhow::Result<Vec<SampleCaseFigure>> {
+    let trajectories: Vec<spikelane_datasets::track::Trajectory> = match recordings.format {
+        Format::Highd => replay::highd_trajectories(&recordings.inputs)?
+            .into_iter()
+            .flatten()
+            .collect(),
+        Format::Ngsim => {
+            let mut all = Vec::new();
+            for path in &recordings.inputs {
+                all.extend(replay::ngsim_trajectories(path, &cfg.extract)?);
+            }
+            all
+        }
+    };
+    let probs: Vec<(String, &[f32])> = models
+        .iter()
+        .map(|m| (m.kind.clone(), m.test_probs.as_slice()))
+        .collect();
+    let mut out = Vec::new();
+    for direction in [
+        spikelane_datasets::Label::Left,
+        spikelane_datasets::Label::Right,
+    ] {
+        let case = x
+            .lane_changes
+            .iter()
+            .filter(|c| c.split == Some(Split::Test) && c.direction == direction)
+            .find_map(|c| {
+                let horizon = cfg.extract.window.horizon_s;
+                let case = sample_case::build(
+                    c,
+                    horizon,
+                    &x.windows,
+                    &splits.test,
+                    &probs,
+                    &trajectories,
+                )?;
+                (case.curves.iter().any(|(_, p)| !p.is_empty())).then_some(case)
+            });
+        let Some(case) = case else {
+            tracing::warn!(
+                "no {} lane change of the test split to draw",
+                direction.name()
+            );
+            continue;
+        };
+        let figure = format!("sample_case_{}.svg", direction.name());
+        plot::write_svg(&work.join(&figure), &sample_case::render(&case)?)?;
+        out.push(SampleCaseFigure {
+            direction,
+            source: case.source,
+            vehicle: case.vehicle,
+            figure,
+        });
+    }
+    Ok(out)
 }
 
 /// A streamed sample case and the summary of the whole stream.
@@ -211,7 +302,20 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     let snn_model = "snn.ron".to_string();
     let snn_path = work.join(&snn_model);
     let step_s = windows_file.step_s(None)?;
-    let snn_file = snn.model_file(
+    let changes = LaneChanges::from_extraction(x, &extracted.meta);
+    let scoring = Scoring {
+        job: &cfg.alarms,
+        changes: &changes,
+        windows: &x.windows,
+        target: Target::FaPerHour(cfg.target_fa),
+    };
+    let mut models = vec![test_result(&mut snn, &splits, &scoring)?];
+    let snn_policy = models[0]
+        .alarms
+        .as_ref()
+        .and_then(|a| a.policy.as_ref())
+        .map(|p| p.calibrated.clone());
+    let mut snn_file = snn.model_file(
         &snn_job,
         &splits.norm,
         step_s,
@@ -219,8 +323,8 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         &windows_file,
         "run",
     );
+    snn_file.policy = snn_policy.clone();
     snn_file.save(&snn_path)?;
-    let mut models = vec![test_result(&mut snn, &splits)];
     for job in [
         TrainJob {
             model: ModelSpec::Esn {
@@ -239,11 +343,25 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
             sparsity: Sparsity::default(),
         },
     ] {
-        models.push(test_result(&mut train::train(&job, &splits)?, &splits));
+        models.push(test_result(
+            &mut train::train(&job, &splits)?,
+            &splits,
+            &scoring,
+        )?);
     }
     let snn = snn.model.snn().context("the SNN job trains an SNN")?;
 
     let mut figures = write_figures(work, &models)?;
+    let curves: Vec<(String, &[CurvePoint])> = models
+        .iter()
+        .filter_map(|m| Some((m.kind.clone(), m.alarms.as_ref()?.alarm_curve.as_slice())))
+        .collect();
+    let title = "Anticipation (≥ 1 s) against false alarms, test split";
+    plot::write_svg(
+        &work.join("alarm_curve.svg"),
+        &alarms::curve_svg(title, &curves)?,
+    )?;
+    figures.push("alarm_curve.svg".into());
     let network = snn
         .to_network()
         .context("the trained SNN cannot run on the engine")?;
@@ -294,6 +412,7 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
         norm: &splits.norm,
         step_s,
         integer: None,
+        policy: snn_policy.as_ref(),
     };
     let stream = match sample_vehicle(x) {
         Some(vehicle) => Some(stream_snn(cfg, work, &recordings, model, x, vehicle)?),
@@ -302,9 +421,12 @@ pub fn run_study(cfg: &StudyConfig, work: &Path) -> anyhow::Result<StudyResult> 
     if let Some(s) = &stream {
         figures.push(s.figure.clone());
     }
+    let sample_cases = draw_sample_cases(cfg, work, &recordings, x, &splits, &models)?;
+    figures.extend(sample_cases.iter().map(|c| c.figure.clone()));
     Ok(StudyResult {
         config: cfg.clone(),
         stream,
+        sample_cases,
         data: DataSummary {
             windows: x.windows.len(),
             lane_changes: x.lane_changes.len(),
@@ -487,11 +609,44 @@ fn accuracy_energy_front(
         .collect())
 }
 
-/// `trained`'s training figures and its metrics on the test split.
-fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
+/// What alarm scoring needs: the job, the lane changes, the windows and the calibration target.
+struct Scoring<'a> {
+    job: &'a AlarmJob,
+    changes: &'a LaneChanges,
+    windows: &'a [spikelane_datasets::Window],
+    target: Target,
+}
+
+/// `trained`'s training figures, its metrics on the test split, and its alarm figures there
+/// with its policy calibrated on the validation split.
+fn test_result(
+    trained: &mut Trained,
+    splits: &Splits,
+    scoring: &Scoring<'_>,
+) -> anyhow::Result<ModelResult> {
     let model = trained.model.storable_mut();
     let n_params = model.n_params();
     let eval = evaluate(model, &splits.test);
+    let val = evaluate(model, &splits.val);
+    let Scoring {
+        job,
+        changes,
+        windows,
+        target,
+    } = *scoring;
+    let policy = alarms::calibrate(job, changes, windows, &splits.val, &val.probs, target)?;
+    let alarms = (!splits.test.is_empty())
+        .then(|| {
+            alarms::report(
+                job,
+                changes,
+                windows,
+                &splits.test,
+                &eval.probs,
+                Some(&policy),
+            )
+        })
+        .transpose()?;
     let report = &trained.report;
     tracing::info!(
         "{}: test accuracy {}",
@@ -500,7 +655,7 @@ fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
             .as_ref()
             .map_or("-".into(), |m| format!("{:.4}", m.accuracy))
     );
-    ModelResult {
+    Ok(ModelResult {
         kind: trained.kind.to_string(),
         n_params,
         weight_bytes: 4 * n_params,
@@ -512,8 +667,10 @@ fn test_result(trained: &mut Trained, splits: &Splits) -> ModelResult {
         stop: report.stop.clone(),
         roc: eval.roc(&splits.test),
         test: eval.metrics,
+        test_probs: eval.probs,
+        alarms,
         epochs: report.epochs.clone(),
-    }
+    })
 }
 
 /// The first test-split vehicle that changes lane (the sample case of the report).

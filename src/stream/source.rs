@@ -486,9 +486,9 @@ pub fn parse_bytes(
         StateInput::Features(FrameState {
             frame,
             lat: f[0],
+            lon: None,
             lane: 0,
             lane_centre: 0.0,
-            lon: None,
             vx: f[1],
             ax: f[2],
             vy: f[3],

@@ -559,6 +559,9 @@ pub struct StreamSummary {
     /// Present for a NATS worker: its subjects, partitions and message counts.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nats: Option<crate::fleet::worker::NatsCounts>,
+    /// The alarm figures ([`crate::pipeline::alarms`]), for recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alarms: Option<crate::pipeline::alarms::AlarmReport>,
 }
 
 impl StreamSummary {

@@ -99,9 +99,9 @@ fn state(frame: i64, v: f64) -> FrameState {
     FrameState {
         frame,
         lat: 0.1 * v,
+        lon: None,
         lane: 0,
         lane_centre: 0.0,
-        lon: None,
         vx: 30.0 + v,
         ax: 0.0,
         vy: 0.05 * v,
