@@ -63,6 +63,8 @@ type Placed = (String, f64, f64, Option<&'static str>, Option<&'static str>);
 struct Record {
     vehicle: String,
     p: [f32; N_CLASSES],
+    /// The stream's decision (the model's alarm policy, or the argmax).
+    label: String,
     ops: Ops,
     energy_pj: HashMap<String, f64>,
 }
@@ -165,7 +167,8 @@ impl Feed {
         s.panel.record(r.ops.macs + r.ops.acs, energy);
         if s.rate.is_some() {
             let label = Label::ALL[argmax(&r.p)];
-            s.labels.insert(r.vehicle, (label, decision::alarm(&r.p)));
+            s.labels
+                .insert(r.vehicle, (label, decision::alarm(&r.label)));
         }
         Ok(())
     }
