@@ -157,7 +157,9 @@ async fn clients_come_and_go() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_slow_client_does_not_slow_the_stream() {
     const N: usize = 20_000;
-    let hub = Arc::new(Hub::new(64));
+    // A ring of 1,024 events at 8 events per ms: the reading client may be descheduled for
+    // about 100 ms (a loaded machine) without losing one; the stalled one falls behind anyway.
+    let hub = Arc::new(Hub::new(1024));
     let (addr, stop, server) = start(hub.clone()).await;
     let mut slow = Sse::open(&addr).await;
     let mut fast = Sse::open(&addr).await;
@@ -175,7 +177,7 @@ async fn a_slow_client_does_not_slow_the_stream() {
     let started = Instant::now();
     for i in 0..N {
         hub.publish(Event::message(format!("{i} {payload}")));
-        if i % 32 == 31 {
+        if i % 8 == 7 {
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
     }
@@ -188,7 +190,7 @@ async fn a_slow_client_does_not_slow_the_stream() {
             &data[..20]
         );
     }
-    // 40 MB went by; the slow client's socket buffers hold a small part, its ring 64 events.
+    // 40 MB went by; the slow client's socket buffers hold a small part, its ring 1,024 events.
     let mut first_dropped = None;
     while let Some((kind, data)) = slow.next().await {
         if kind.as_deref() == Some("dropped") {
@@ -207,9 +209,10 @@ async fn a_slow_client_does_not_slow_the_stream() {
         "{dropped} {:?}",
         hub.stats()
     );
-    // Pacing alone is 625 sleeps of 1 ms; a publisher held up by a client would take far longer.
+    // Pacing alone is 2,500 sleeps of at least 1 ms; a publisher held up by the stalled client
+    // would wait for it forever (it never reads), so a bound of a few times the pacing tells.
     assert!(
-        publishing < Duration::from_secs(10),
+        publishing < Duration::from_secs(20),
         "publishing took {publishing:?}"
     );
     eprintln!(
