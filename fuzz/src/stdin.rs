@@ -8,6 +8,7 @@
 //! [`MAX_FRAME`], and finite probabilities summing to 1.
 
 use crate::{Case, Outcome, Seed, Target, check_message, kind_of_message};
+use spikelane::stream::lines::MAX_LINE_BYTES;
 use spikelane::stream::source::{MAX_FRAME, StateInput, parse_bytes};
 use spikelane::stream::{StreamConfig, Streamer};
 use spikelane_datasets::extract::ExtractConfig;
@@ -24,9 +25,6 @@ pub const STDIN: Target = Target {
 
 /// Frames per second of the lines.
 const FRAME_RATE: f64 = 10.0;
-
-/// The longest line the stream reads (longer ones are malformed).
-const MAX_LINE: usize = 64 * 1024;
 
 fn stdin_seeds() -> Vec<Seed> {
     let dir = tempfile::tempdir().expect("a temporary directory");
@@ -88,7 +86,7 @@ fn run_stdin(case: &Case) -> Outcome {
     let mut out = Outcome::accepted();
     for (i, line) in bytes.split(|&b| b == b'\n').enumerate() {
         let n = i as u64 + 1;
-        if line.len() > MAX_LINE {
+        if line.len() > MAX_LINE_BYTES {
             continue;
         }
         let state = match parse_bytes(line, n, FRAME_RATE) {

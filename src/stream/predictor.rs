@@ -26,8 +26,8 @@
 use spikelane_datasets::{N_CLASSES, N_FEATURES, WINDOW_STEPS};
 use spikelane_encoders::{EncoderState, SendOnDelta, StepEncoder};
 use spikelane_engine::{
-    BuildError, EventExecutor, Fixed, Float, FrameEvents, InputId, Network, StepEvent, Stimulus,
-    StreamMode, StreamNet, StreamPrecision, VehicleNet,
+    BuildError, EventExecutor, Fixed, Float, FrameEvents, InputId, InputKind, Network, StepEvent,
+    Stimulus, StreamMode, StreamNet, StreamPrecision, VehicleNet,
 };
 use spikelane_models::numeric::softmax;
 use spikelane_models::quantise::IntegerMode;
@@ -139,11 +139,11 @@ impl Predictor {
         encoding: Encoding,
         integer: Option<IntegerMode>,
     ) -> anyhow::Result<Predictor> {
-        let fits = matches!(network.inputs(), [g] if g.size == N_FEATURES)
+        let fits = matches!(network.inputs(), [g] if g.kind == InputKind::Real && g.size == N_FEATURES)
             && network.readout().outputs == N_CLASSES;
         if !fits {
             anyhow::bail!(
-                "the network takes {} inputs and gives {} scores; streaming needs one input group of {N_FEATURES} and {N_CLASSES} scores",
+                "the network takes {} inputs and gives {} scores; streaming needs one real-valued input group of {N_FEATURES} and {N_CLASSES} scores",
                 network.input_width(),
                 network.readout().outputs
             );
