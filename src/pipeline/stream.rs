@@ -202,12 +202,7 @@ pub fn stream(
             frame_rate,
             strict,
         } => {
-            if !(frame_rate.is_finite() && frame_rate > 0.0) {
-                bail!("--frame-rate must be positive, got {frame_rate}");
-            }
-            let cfg = config(job, frame_rate, &model);
-            // Checked once here, so that the workers' streamers build.
-            Streamer::<String>::new(model.network, model.norm.clone(), &cfg)?;
+            let cfg = line_config(job, &model, frame_rate)?;
             let make = || {
                 Streamer::new(model.network, model.norm.clone(), &cfg).expect("built once already")
             };
@@ -229,13 +224,7 @@ pub fn stream(
             (tally, None, threads)
         }
         StreamSource::Nats { cfg, ready } => {
-            let frame_rate = cfg.frame_rate;
-            if !(frame_rate.is_finite() && frame_rate > 0.0) {
-                bail!("--frame-rate must be positive, got {frame_rate}");
-            }
-            let cfg_s = config(job, frame_rate, &model);
-            // Checked once here, so that the partitions' streamers build.
-            Streamer::<String>::new(model.network, model.norm.clone(), &cfg_s)?;
+            let cfg_s = line_config(job, &model, cfg.frame_rate)?;
             let make = || {
                 Streamer::new(model.network, model.norm.clone(), &cfg_s)
                     .expect("built once already")
@@ -439,6 +428,22 @@ impl Replay<'_> {
         let alarms = AlarmReport::of_tally(&alarm_job, &alarm_tally, model.step_s, model.policy);
         Ok((tally, (gt, alarms)))
     }
+}
+
+/// The streamer configuration of JSON-line states at `frame_rate` (stdin's or the fleet's),
+/// checked: a positive rate, and a streamer of `model` builds with it (so that the workers' or
+/// partitions' streamers, built later, do).
+fn line_config(
+    job: &StreamJob,
+    model: &StreamModel<'_>,
+    frame_rate: f64,
+) -> anyhow::Result<StreamConfig> {
+    if !(frame_rate.is_finite() && frame_rate > 0.0) {
+        bail!("--frame-rate must be positive, got {frame_rate}");
+    }
+    let cfg = config(job, frame_rate, model);
+    Streamer::<String>::new(model.network, model.norm.clone(), &cfg)?;
+    Ok(cfg)
 }
 
 fn config(job: &StreamJob, frame_rate: f64, model: &StreamModel<'_>) -> StreamConfig {
